@@ -1,0 +1,162 @@
+"""Compiled batch evaluation of CasADi functions over many configurations.
+
+A scalar CasADi function ``f(q) -> (out_1, ...)`` is turned into C by CasADi's code
+generator, wrapped in an OpenMP loop over configurations and compiled once with the
+machine's C compiler into a cache directory (``$PLANNER_CACHE`` or
+``~/.cache/planner``), keyed by a hash of the source. Where no compiler is found, the
+interpreter (``Function.map`` with threads) is used instead.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+_LOOP = r"""
+#include <stdlib.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+int {name}_batch(const casadi_real* x, casadi_real* y, long long npts, long long nin,
+                 long long nout, int nthreads) {{
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  {name}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  int failed = 0;
+  #pragma omp parallel num_threads(nthreads) reduction(|:failed)
+  {{
+    const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 0 ? sz_arg : 1));
+    casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 0 ? sz_res : 1));
+    casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+    casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+    long long k;
+    #pragma omp for schedule(static)
+    for (k = 0; k < npts; ++k) {{
+      arg[0] = x + k * nin;
+      {res_assign}
+      if ({name}(arg, res, iw, w, 0)) failed = 1;
+    }}
+    free(arg); free(res); free(iw); free(w);
+  }}
+  return failed;
+}}
+"""
+
+
+def cache_dir() -> Path:
+    """Directory for compiled code: ``$PLANNER_CACHE`` or ``~/.cache/planner``."""
+    root = os.environ.get("PLANNER_CACHE") or Path.home() / ".cache" / "planner"
+    path = Path(root)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def find_compiler() -> str | None:
+    """Path of a C compiler (``$CC``, gcc, cc, clang) or None."""
+    for cand in (os.environ.get("CC"), "gcc", "cc", "clang"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    return None
+
+
+class BatchFunction:
+    """Evaluate a one-input CasADi function at many points.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        One dense column-vector input (nin,), any number of dense outputs.
+    threads : int, optional
+        Worker threads; default: the number of CPUs.
+
+    Calling ``bf(x)`` with ``x`` of shape (N, nin) returns a tuple of arrays of shape
+    (N, rows, cols) per output (column vectors give (N, rows)).
+    """
+
+    def __init__(self, fun: ca.Function, threads: int | None = None, compile: bool = True):
+        self.fun = fun
+        self.nin = fun.size1_in(0)
+        self.shapes = [fun.size_out(i) for i in range(fun.n_out())]
+        self.nout = sum(r * c for r, c in self.shapes)
+        self.threads = threads or os.cpu_count() or 1
+        self._lib = None
+        self.compiled = False
+        if compile and find_compiler():
+            self._lib = self._build()
+            self.compiled = True
+
+    def _build(self):
+        name = self.fun.name()
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
+            cg.add(self.fun)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp, f"{name}.c").read_text()
+        offsets, off = [], 0
+        for r, c in self.shapes:
+            offsets.append(off)
+            off += r * c
+        res_assign = " ".join(f"res[{i}] = y + k * nout + {o};" for i, o in enumerate(offsets))
+        src += _LOOP.format(name=name, res_assign=res_assign)
+        digest = hashlib.sha256(src.encode()).hexdigest()[:16]
+        lib = cache_dir() / f"{name}_{digest}.so"
+        if not lib.exists():
+            cfile = lib.with_suffix(".c")
+            cfile.write_text(src)
+            tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+            cmd = [find_compiler(), "-O3", "-fPIC", "-shared", "-fopenmp", str(cfile), "-o", str(tmp_lib), "-lm"]
+            subprocess.run(cmd, check=True, capture_output=True)
+            os.replace(tmp_lib, lib)  # atomic: concurrent builders never see a partial library
+        handle = ctypes.CDLL(str(lib))
+        fn = getattr(handle, f"{name}_batch")
+        fn.restype = ctypes.c_int
+        fn.argtypes = [
+            ctypes.c_void_p,
+            ctypes.c_void_p,
+            ctypes.c_longlong,
+            ctypes.c_longlong,
+            ctypes.c_longlong,
+            ctypes.c_int,
+        ]
+        return fn
+
+    def raw(self, x: np.ndarray) -> np.ndarray:
+        """Outputs packed per point: (N, nout), each output flattened column-major."""
+        x = np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=float)))
+        if x.shape[1] != self.nin:
+            raise ValueError(f"expected points of length {self.nin}, got shape {x.shape}")
+        npts = x.shape[0]
+        y = np.empty((npts, self.nout))
+        if self._lib is not None:
+            if self._lib(x.ctypes.data, y.ctypes.data, npts, self.nin, self.nout, self.threads):
+                raise RuntimeError(f"{self.fun.name()}: evaluation failed")
+            return y
+        chunk = 4096
+        fmap = self.fun.map(chunk, "thread", self.threads)
+        for s in range(0, npts, chunk):
+            xs = x[s : s + chunk]
+            pad = chunk - xs.shape[0]
+            outs = fmap(np.vstack([xs, np.repeat(xs[-1:], pad, axis=0)]).T if pad else xs.T)
+            outs = outs if isinstance(outs, tuple) else (outs,)
+            cols = []
+            for (r, c), o in zip(self.shapes, outs):
+                o = np.asarray(o).reshape(r, chunk, c, order="F")  # map stacks outputs horizontally
+                cols.append(o.transpose(1, 2, 0).reshape(chunk, r * c))  # column-major flatten
+            y[s : s + chunk] = np.hstack(cols)[: xs.shape[0]]
+        return y
+
+    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        y = self.raw(x)
+        out, off = [], 0
+        for r, c in self.shapes:
+            block = y[:, off : off + r * c].reshape(-1, c, r).transpose(0, 2, 1)
+            out.append(block[:, :, 0] if c == 1 else block)
+            off += r * c
+        return tuple(out)

@@ -1,0 +1,4 @@
+"""(being written) planners of this module register here."""
+
+PLANNERS = {}
+KINDS = {}

@@ -1,0 +1,125 @@
+"""Named planning problems: ``problems/*.toml`` validated into frozen dataclasses.
+
+A problem file has a common header and a ``[params]`` table whose schema is chosen
+by ``kind``::
+
+    name = "ptp-3phase"
+    kind = "ptp"                 # selects the params dataclass
+    robot = "ets7-7dof"          # a name under problems/robots/ or a path relative to the file
+    default_planner = "rns-3phase"
+    planners = ["rns-3phase", "joint-interp", ...]
+    description = "..."
+    [joints]                     # optional: joint-name mapping for other URDFs
+    arm = [...]; wheels = [...]; positioning = [...]; wrist = [...]
+    [params]
+    ...
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .config import build, read_toml
+from .errors import PlannerError
+from .robot import REPO_ROOT, load_robot
+
+PROBLEMS_DIR = REPO_ROOT / "problems"
+
+
+@dataclass(frozen=True)
+class JointMap:
+    """Optional joint-name mapping (defaults as in :func:`planner.load_robot`)."""
+
+    arm: tuple[str, ...] | None = None
+    wheels: tuple[str, ...] | None = None
+    positioning: tuple[str, ...] | None = None
+    wrist: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Header:
+    name: str
+    kind: str
+    robot: str
+    default_planner: str
+    planners: tuple[str, ...]
+    description: str = ""
+    joints: JointMap = field(default_factory=JointMap)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A loaded problem: header fields, kind-specific ``params`` and the source file."""
+
+    name: str
+    kind: str
+    robot: str
+    default_planner: str
+    planners: tuple[str, ...]
+    description: str
+    joints: JointMap
+    params: Any
+    path: Path
+
+    def load_robot(self):
+        """The problem's robot, with its joint mapping applied."""
+        j = self.joints
+        return load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
+
+    def robot_path(self) -> Path | str:
+        cand = (self.path.parent / self.robot) if self.robot.endswith(".urdf") else None
+        return cand if cand is not None else self.robot
+
+
+def problem_path(name_or_path: str | Path) -> Path:
+    """File of a named problem (``problems/NAME.toml``) or a given path."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml":
+        if not p.is_file():
+            raise PlannerError(f"{p}: problem file not found")
+        return p
+    cand = PROBLEMS_DIR / f"{name_or_path}.toml"
+    if not cand.is_file():
+        raise PlannerError(f"unknown problem '{name_or_path}'; known problems: {', '.join(list_problems())}")
+    return cand
+
+
+def list_problems() -> list[str]:
+    """Names of the problems under ``problems/``."""
+    return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml"))
+
+
+def load_problem(name_or_path: str | Path) -> Problem:
+    """Load and validate a problem file; every error names the file and the key."""
+    from .registry import planner_names, problem_kinds
+
+    path = problem_path(name_or_path)
+    data = read_toml(path)
+    where = str(path)
+    params_raw = data.pop("params", None)
+    if params_raw is None:
+        raise PlannerError(f"{where}: missing table [params]")
+    header = build(Header, data, where)
+    kinds = problem_kinds()
+    if header.kind not in kinds:
+        raise PlannerError(f"{where}.kind: unknown kind '{header.kind}'; known kinds: {', '.join(sorted(kinds))}")
+    valid = planner_names()
+    for pname in (*header.planners, header.default_planner):
+        if pname not in valid:
+            raise PlannerError(f"{where}.planners: unknown planner '{pname}'; valid planners: {', '.join(valid)}")
+    if header.default_planner not in header.planners:
+        raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
+    params = build(kinds[header.kind], params_raw, f"{where}.params")
+    return Problem(
+        name=header.name,
+        kind=header.kind,
+        robot=header.robot,
+        default_planner=header.default_planner,
+        planners=header.planners,
+        description=header.description,
+        joints=header.joints,
+        params=params,
+        path=path,
+    )

@@ -1,0 +1,137 @@
+"""Result records (SPEC "Result records"): metrics from a simulation, JSON output."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .attitude import deviation_deg
+from .rns import relative_residual
+from .robot import REPO_ROOT
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A time interval of a plan [s]; ``reactionless`` phases must satisfy M~_wm qdot = 0."""
+
+    name: str
+    t0: float
+    t1: float
+    reactionless: bool
+
+
+def reactionless_mask(t: np.ndarray, phases) -> np.ndarray:
+    """Samples that lie inside a reactionless phase (boundaries included)."""
+    mask = np.zeros(len(t), dtype=bool)
+    for ph in phases:
+        if ph.reactionless:
+            mask |= (t >= ph.t0 - 1e-9) & (t <= ph.t1 + 1e-9)
+    return mask
+
+
+def metrics(sim, phases) -> dict:
+    """SPEC metrics of a simulation: deviations [deg], energies [J, J s], RW torque [N m], residual."""
+    dev = deviation_deg(sim.quat)
+    mask = reactionless_mask(sim.t, phases)
+    resid = relative_residual(sim.mwm[mask], sim.qdot[mask]) if mask.any() else None
+    return {
+        "max_dev_deg": np.abs(dev).max(axis=0).tolist(),
+        "final_dev_deg": dev[-1].tolist(),
+        "T_sum": float(np.trapezoid(sim.energy, sim.t)),
+        "T_max": float(sim.energy.max()),
+        "max_rw_torque": float(np.abs(sim.wheel_torque).max()) if sim.wheel_torque.size else 0.0,
+        "max_reactionless_residual": None if resid is None else float(resid.max()),
+    }
+
+
+def solver_info(status="success", return_status="closed_form", iterations=0, solve_time_s=0.0, cost=None, **extra):
+    """The ``solver`` block of a record; NLP planners add primal/dual infeasibility."""
+    return {
+        "status": status,
+        "return_status": return_status,
+        "iterations": int(iterations),
+        "solve_time_s": float(solve_time_s),
+        "cost": None if cost is None else float(cost),
+        **extra,
+    }
+
+
+def relative_path(path: Path) -> str:
+    """Path relative to the repository when inside it, else absolute."""
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, extra=None, record_dt: float = 0.01):
+    """Assemble a SPEC result record from a :class:`planner.simulate.Simulation`.
+
+    ``q``/``qdot``/``base_quat`` are sampled every ``record_dt`` seconds (and at the
+    final time); metrics are computed on the full simulation grid.
+    """
+    step = max(1, int(round(record_dt / (sim.t[1] - sim.t[0]))))
+    idx = np.unique(np.r_[np.arange(0, len(sim.t), step), len(sim.t) - 1])
+    rec = {
+        "problem": problem,
+        "planner": planner,
+        "robot": relative_path(robot.urdf),
+        "joint_names": list(robot.arm_joints),
+        "wheel_names": list(robot.wheel_joints),
+        "mode": "rw" if sim.wheels else "free-floating",
+        "t": sim.t[idx].tolist(),
+        "q": sim.q[idx].tolist(),
+        "qdot": sim.qdot[idx].tolist(),
+        "base_quat": sim.quat[idx].tolist(),
+        "wheel_rate": sim.wheel_rate[idx].tolist(),
+        "phases": [asdict(p) for p in phases],
+        "metrics": metrics(sim, phases),
+        "solver": solver,
+    }
+    if extra:
+        rec["metrics"].update(extra)
+    return rec
+
+
+def _clean(obj):
+    """JSON-safe copy: numpy to lists and floats, NaN/inf to None."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def write_record(record: dict, path: str | Path) -> Path:
+    """Write a record as JSON atomically: a failed write leaves no partial file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(_clean(record), fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_record(path: str | Path) -> dict:
+    """Load a record written by :func:`write_record`."""
+    return json.loads(Path(path).read_text())

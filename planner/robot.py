@@ -1,0 +1,250 @@
+"""Robot models: a URDF with a free-flyer root, arm and wheel joint groups, momentum maps.
+
+``load_robot`` is the entry point. Everything (Pinocchio numerics, CasADi symbolics,
+plots) is built from the URDF alone.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .codegen import BatchFunction
+from .errors import PlannerError
+from .momentum import build_symbolic, energy_inertia, reduced_blocks
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+ROBOTS_DIR = REPO_ROOT / "problems" / "robots"
+DEFAULT_FRAMES = ("wrist", "camera")
+
+
+def resolve_urdf(name_or_path: str | Path) -> Path:
+    """URDF path of a robot name under ``problems/robots/`` or of a file path."""
+    path = Path(name_or_path)
+    if path.suffix == ".urdf" or path.exists():
+        if not path.is_file():
+            raise PlannerError(f"{path}: URDF file not found")
+        return path.resolve()
+    cand = ROBOTS_DIR / f"{name_or_path}.urdf"
+    if not cand.is_file():
+        known = sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf"))
+        raise PlannerError(f"robot '{name_or_path}' not found: no {cand}; known robots: {', '.join(known)}")
+    return cand
+
+
+def load_robot(
+    name_or_path: str | Path,
+    arm_joints: list[str] | None = None,
+    wheel_joints: list[str] | None = None,
+    positioning_joints: list[str] | None = None,
+    wrist_joints: list[str] | None = None,
+) -> Robot:
+    """Load a free-floating robot from a URDF.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A robot name under ``problems/robots/`` (for example ``"ets7-7dof"``) or a URDF path.
+    arm_joints, wheel_joints : list of str, optional
+        Joint names of the arm and of the reaction wheels. Default: joints named
+        ``rw_*`` are wheels, every other movable joint is arm, in tree order.
+    positioning_joints, wrist_joints : list of str, optional
+        Subchains of the arm (paper 3.2). Default: the first 4 arm joints and the rest.
+    """
+    return Robot(resolve_urdf(name_or_path), arm_joints, wheel_joints, positioning_joints, wrist_joints)
+
+
+class Robot:
+    """A free-floating robot: Pinocchio model, joint groups and compiled momentum maps.
+
+    Angles in rad, rates in rad/s, every matrix in the base frame.
+    """
+
+    def __init__(self, urdf: Path, arm_joints=None, wheel_joints=None, positioning_joints=None, wrist_joints=None):
+        self.urdf = Path(urdf)
+        try:
+            self.model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
+        except (RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise PlannerError(f"{self.urdf}: cannot parse URDF: {first}") from None
+        self.name = self.model.name or self.urdf.stem
+        movable = [self.model.names[j] for j in range(2, self.model.njoints)]
+        if wheel_joints is None:
+            wheel_joints = [j for j in movable if j.startswith("rw_")]
+        if arm_joints is None:
+            arm_joints = [j for j in movable if j not in wheel_joints]
+        for group, names in (("arm", arm_joints), ("wheel", wheel_joints)):
+            missing = [j for j in names if j not in movable]
+            if missing:
+                raise PlannerError(
+                    f"{self.urdf}: {group} joint(s) {', '.join(missing)} not found; movable joints: {', '.join(movable)}"
+                )
+        if not arm_joints:
+            raise PlannerError(f"{self.urdf}: no arm joints")
+        self.arm_joints = tuple(arm_joints)
+        self.wheel_joints = tuple(wheel_joints)
+        self.positioning_joints = tuple(positioning_joints if positioning_joints is not None else arm_joints[:4])
+        self.wrist_joints = tuple(
+            wrist_joints if wrist_joints is not None else [j for j in arm_joints if j not in self.positioning_joints]
+        )
+        for group, names in (("positioning", self.positioning_joints), ("wrist", self.wrist_joints)):
+            bad = [j for j in names if j not in self.arm_joints]
+            if bad:
+                raise PlannerError(f"{self.urdf}: {group} joint(s) {', '.join(bad)} are not arm joints")
+        self.n = len(self.arm_joints)
+        self.nr = len(self.wheel_joints)
+        self.arm_ids = [self.model.getJointId(j) for j in self.arm_joints]
+        self.wheel_ids = [self.model.getJointId(j) for j in self.wheel_joints]
+        self.frames = tuple(f for f in DEFAULT_FRAMES if self.model.existFrame(f))
+        self.sym = build_symbolic(self.model, self.arm_ids, self.wheel_ids, list(self.frames))
+        self.positioning_index = np.array([self.arm_joints.index(j) for j in self.positioning_joints], dtype=int)
+        self.wrist_index = np.array([self.arm_joints.index(j) for j in self.wrist_joints], dtype=int)
+
+    # ------------------------------------------------------------------ data
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Arm joint lower limits (n,) [rad]; -inf for continuous joints."""
+        return np.array([self._limit(j, self.model.lowerPositionLimit) for j in self.arm_ids])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Arm joint upper limits (n,) [rad]; +inf for continuous joints."""
+        return np.array([self._limit(j, self.model.upperPositionLimit) for j in self.arm_ids])
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Arm joint rate limits (n,) [rad/s] from the URDF."""
+        return np.array([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
+
+    def _limit(self, jid: int, arr) -> float:
+        jm = self.model.joints[jid]
+        if jm.nq != 1:
+            return float("inf") if arr is self.model.upperPositionLimit else -float("inf")
+        return float(arr[jm.idx_q])
+
+    @property
+    def wheel_spin_inertia(self) -> np.ndarray:
+        """Spin inertia of each wheel about its axis (nr,) [kg m^2]."""
+        return np.diag(self.reduced_inertia(np.zeros(self.n))[3 + self.n :, 3 + self.n :]).copy()
+
+    def check_q(self, q, what: str = "q") -> np.ndarray:
+        """Validate an arm configuration: length n, finite. Returns a float array."""
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.n,):
+            raise PlannerError(
+                f"{what} has shape {arr.shape}, expected ({self.n},) for arm joints {', '.join(self.arm_joints)}"
+            )
+        if not np.all(np.isfinite(arr)):
+            bad = [self.arm_joints[i] for i in np.flatnonzero(~np.isfinite(arr))]
+            raise PlannerError(f"{what} is not finite at joint(s) {', '.join(bad)}")
+        return arr
+
+    # --------------------------------------------------------- CasADi functions
+    @cached_property
+    def f_reduced(self) -> ca.Function:
+        """q (n,) -> A (3+n+nr, 3+n+nr): reduced inertia over [omega_b, qdot, phidot]."""
+        return ca.Function("reduced_inertia", [self.sym.q], [self.sym.A], ["q"], ["A"])
+
+    @cached_property
+    def f_full(self) -> ca.Function:
+        """q (n,) -> M (6+n+nr square): locked-base-pose inertia (equals Pinocchio's CRBA)."""
+        return ca.Function("full_inertia", [self.sym.q], [self.sym.M], ["q"], ["M"])
+
+    @cached_property
+    def f_momentum(self) -> ca.Function:
+        """q (n,) -> (M~_w (3,3), M~_wm (3,n)), eq. (2)."""
+        b = reduced_blocks(self.sym.A, self.n, self.nr)
+        return ca.Function("momentum", [self.sym.q], [b["Mw"], b["Mwm"]], ["q"], ["Mw", "Mwm"]).expand()
+
+    @cached_property
+    def f_lambda(self) -> ca.Function:
+        """q (n,) -> (Lambda_m, Lambda_r) (n,n) each, eq. (15)."""
+        lam_m, lam_r = energy_inertia(self.sym.A, self.n, self.nr)
+        return ca.Function("energy_inertia", [self.sym.q], [lam_m, lam_r], ["q"], ["Lm", "Lr"])
+
+    def f_frame(self, frame: str) -> ca.Function:
+        """q -> (position (3,), rotation (3,3), Jv (3,n), Jw (3,n)) of a frame, base frame."""
+        if frame not in self.sym.frame_pos:
+            raise PlannerError(f"frame '{frame}' not in {self.urdf.name}; frames: {', '.join(self.frames)}")
+        s = self.sym
+        return ca.Function(
+            f"frame_{frame}", [s.q], [s.frame_pos[frame], s.frame_rot[frame], s.frame_jv[frame], s.frame_jw[frame]]
+        )
+
+    # ------------------------------------------------------------- numerics
+    def momentum_matrices(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """M~_w (3,3) and M~_wm (3,n) of eq. (2) at arm angles ``q`` (n,) [rad].
+
+        Base frame, wheels at rest, base linear motion eliminated (zero linear momentum).
+        """
+        mw, mwm = self.f_momentum(self.check_q(q))
+        return np.array(mw), np.array(mwm)
+
+    def reduced_inertia(self, q) -> np.ndarray:
+        """Reduced inertia A (3+n+nr square) over [omega_b, qdot, phidot] at ``q``."""
+        return np.array(self.f_reduced(self.check_q(q)))
+
+    def blocks(self, q) -> dict:
+        """Named blocks of the reduced inertia: Mw, Mwm, Mwr, Mm, Mr (numpy)."""
+        return reduced_blocks(self.reduced_inertia(q), self.n, self.nr)
+
+    def lambdas(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Lambda_m and Lambda_r (n, n) of eq. (15) at ``q``."""
+        lm, lr = self.f_lambda(self.check_q(q))
+        return np.array(lm), np.array(lr)
+
+    def frame(self, q, name: str):
+        """Position (3,), rotation (3,3), Jv (3,n), Jw (3,n) of frame ``name`` at ``q``."""
+        return tuple(np.array(x) for x in self.f_frame(name)(self.check_q(q)))
+
+    # ---------------------------------------------------------------- batches
+    @cached_property
+    def momentum_batch(self) -> BatchFunction:
+        """Compiled batch map Q (N, n) -> (M~_w (N,3,3), M~_wm (N,3,n))."""
+        return BatchFunction(self.f_momentum)
+
+    @cached_property
+    def reduced_batch(self) -> BatchFunction:
+        """Compiled batch map Q (N, n) -> A (N, 3+n+nr, 3+n+nr)."""
+        return BatchFunction(self.f_reduced.expand())
+
+    # -------------------------------------------------------------- Pinocchio
+    def pin_configuration(self, q, base_quat=(0.0, 0.0, 0.0, 1.0), base_pos=(0.0, 0.0, 0.0), phi=None) -> np.ndarray:
+        """Pinocchio configuration vector from arm angles, base pose and wheel angles."""
+        qp = pin.neutral(self.model)
+        qp[:3] = base_pos
+        qp[3:7] = base_quat
+        angles = list(zip(self.arm_ids, self.check_q(q)))
+        angles += list(zip(self.wheel_ids, np.zeros(self.nr) if phi is None else phi))
+        for jid, angle in angles:
+            jm = self.model.joints[jid]
+            if jm.nq == 2:  # continuous joints are stored as (cos, sin)
+                qp[jm.idx_q : jm.idx_q + 2] = (np.cos(angle), np.sin(angle))
+            else:
+                qp[jm.idx_q] = angle
+        return qp
+
+    def pin_velocity(self, v_base, w_base, qdot, phidot=None) -> np.ndarray:
+        """Pinocchio velocity vector: base linear and angular (base frame), arm and wheel rates."""
+        v = np.zeros(self.model.nv)
+        v[:3], v[3:6] = v_base, w_base
+        rates = list(zip(self.arm_ids, qdot)) + list(
+            zip(self.wheel_ids, np.zeros(self.nr) if phidot is None else phidot)
+        )
+        for jid, rate in rates:
+            v[self.model.joints[jid].idx_v] = rate
+        return v
+
+    def velocity_index(self) -> np.ndarray:
+        """Indices into Pinocchio's v of [base (6), arm (n), wheels (nr)]: our matrix order."""
+        idx = list(range(6)) + [self.model.joints[j].idx_v for j in self.arm_ids]
+        return np.array(idx + [self.model.joints[j].idx_v for j in self.wheel_ids])

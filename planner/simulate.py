@@ -1,0 +1,279 @@
+"""Free-floating simulation: joints, base attitude (unit quaternion) and wheels.
+
+The base attitude never feeds back into the joint motion, so a run has two stages:
+1. the joint trajectory, given as samples with a C1 interpolant or integrated from a
+   joint-velocity law ``qdot = f(t, q)`` (RK4, compiled by CasADi ``mapaccum``);
+2. the base attitude on SO(3) by a 4th-order Runge-Kutta-Munthe-Kaas scheme, with
+   the base rate from angular-momentum conservation (eq. 2, zero momentum):
+   free-floating mode (wheels locked) ``omega_b = -M~_w^-1 M~_wm qdot``; RW mode, the
+   wheel torque of eq. (26), held over each control step, drives the wheel momenta and
+   ``[omega_b, phidot]`` solve the coupled momentum equations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .attitude import cumulative_product, dexpinv_body, quat_exp
+from .errors import PlannerError
+from .momentum import reduced_blocks
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A joint trajectory on [t0, t1] with a sampler ``ts (K,) -> (q (K, n), qdot (K, n))``."""
+
+    t0: float
+    t1: float
+    sampler: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+    def sample(self, ts) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and rates at times ``ts`` [s]."""
+        return self.sampler(np.clip(np.asarray(ts, dtype=float), self.t0, self.t1))
+
+    @staticmethod
+    def from_samples(t, q, qdot) -> Trajectory:
+        """Cubic-Hermite (C1) interpolant through nodes ``t`` (K,), ``q``, ``qdot`` (K, n)."""
+        t = np.asarray(t, dtype=float)
+        q = np.asarray(q, dtype=float)
+        qdot = np.asarray(qdot, dtype=float)
+        if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
+            raise PlannerError("trajectory times must be strictly increasing with at least two samples")
+
+        def sampler(ts):
+            k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 2)
+            h = (t[k + 1] - t[k])[:, None]
+            s = ((ts - t[k])[:, None]) / h
+            s2, s3 = s * s, s * s * s
+            qk, qk1, vk, vk1 = q[k], q[k + 1], qdot[k], qdot[k + 1]
+            pos = (
+                (2 * s3 - 3 * s2 + 1) * qk + (s3 - 2 * s2 + s) * h * vk + (-2 * s3 + 3 * s2) * qk1 + (s3 - s2) * h * vk1
+            )
+            vel = (
+                (6 * s2 - 6 * s) / h * qk
+                + (3 * s2 - 4 * s + 1) * vk
+                + (6 * s - 6 * s2) / h * qk1
+                + (3 * s2 - 2 * s) * vk1
+            )
+            return pos, vel
+
+        return Trajectory(float(t[0]), float(t[-1]), sampler)
+
+    @staticmethod
+    def concatenate(parts: list[Trajectory]) -> Trajectory:
+        """Join consecutive trajectories (each starts where the previous ends)."""
+        bounds = np.array([p.t1 for p in parts[:-1]])
+
+        def sampler(ts):
+            idx = np.searchsorted(bounds, ts, side="left")
+            q = v = None
+            for i, part in enumerate(parts):
+                mask = idx == i
+                if not np.any(mask):
+                    continue
+                qi, vi = part.sample(ts[mask])
+                if q is None:
+                    q = np.empty((len(ts), qi.shape[1]))
+                    v = np.empty_like(q)
+                q[mask], v[mask] = qi, vi
+            return q, v
+
+        return Trajectory(parts[0].t0, parts[-1].t1, sampler)
+
+
+def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) -> Trajectory:
+    """Integrate ``qdot = law(t, q)`` by RK4 from ``q0`` over [t0, t1].
+
+    Parameters
+    ----------
+    law : casadi.Function
+        (t scalar [s], q (n,) [rad]) -> qdot (n,) [rad/s].
+    q0 : (n,) initial joint angles [rad]
+    dt : step [s]; the number of steps is rounded up so the last node is t1.
+
+    Returns a Trajectory through the RK4 nodes, with qdot = law(t_k, q_k).
+    """
+    q0 = np.asarray(q0, dtype=float)
+    nsteps = max(1, int(np.ceil((t1 - t0) / dt - 1e-9)))
+    h = (t1 - t0) / nsteps
+    n = q0.size
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", n)
+    k1 = law(t, x)
+    k2 = law(t + h / 2, x + h / 2 * k1)
+    k3 = law(t + h / 2, x + h / 2 * k2)
+    k4 = law(t + h, x + h * k3)
+    step = ca.Function("rk4", [x, t], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    ts = t0 + h * np.arange(nsteps + 1)
+    xs = np.array(step.mapaccum(nsteps)(q0, ts[:-1].reshape(1, -1)))
+    qs = np.vstack([q0, xs.T])
+    qd = np.array(law.map(nsteps + 1)(ts.reshape(1, -1), qs.T)).T
+    if not np.all(np.isfinite(qs)):
+        raise PlannerError("joint-velocity law produced non-finite joint angles (singular configuration?)")
+    return Trajectory.from_samples(ts, qs, qd)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Output of :func:`simulate` on the grid ``t`` (N + 1,).
+
+    Attributes
+    ----------
+    q, qdot : (N+1, n) arm angles [rad] and rates [rad/s]
+    quat : (N+1, 4) base attitude [x, y, z, w], base-to-inertial
+    omega : (N+1, 3) base angular velocity, base frame [rad/s]
+    wheel_rate : (N+1, nr) wheel rates relative to the base [rad/s] (0 in free-floating mode)
+    wheel_torque : (N, nr) wheel torque held over each step [N m] (0 in free-floating mode)
+    coupling : (N+1, 3) coupling angular momentum M~_wm qdot [N m s]
+    mwm : (N+1, 3, n) M~_wm at the nodes
+    energy : (N+1,) T = qdot^T (Lambda_m + Lambda_r) qdot / 2 [J] (eqs. 15, 24)
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    quat: np.ndarray
+    omega: np.ndarray
+    wheel_rate: np.ndarray
+    wheel_torque: np.ndarray
+    coupling: np.ndarray
+    mwm: np.ndarray
+    energy: np.ndarray
+    wheels: bool
+
+
+def _solve(a, b):
+    return np.linalg.solve(a, b[..., None])[..., 0]
+
+
+def energy_inertia_batch(A: np.ndarray, n: int, nr: int) -> np.ndarray:
+    """Lambda = Lambda_m + Lambda_r (eq. 15) from reduced inertias A (N, 3+n+nr, 3+n+nr)."""
+    b = reduced_blocks(A, n, nr)
+    mw_r = b["Mwr"]
+    w = mw_r @ np.linalg.solve(b["Mr"], np.swapaxes(mw_r, -1, -2))
+    return b["Mm"] + np.swapaxes(b["Mwm"], -1, -2) @ np.linalg.solve(w, b["Mwm"])
+
+
+def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):
+    """Base angular velocity and wheel rates from zero angular momentum.
+
+    Parameters
+    ----------
+    A : (N, 3+n+nr, 3+n+nr) reduced inertias
+    qdot : (N, n) joint rates
+    wheel_momentum : (N, nr) generalized wheel momenta dT/dphidot, or None for locked wheels
+
+    Returns omega (N, 3) and wheel rates (N, nr).
+    """
+    b = reduced_blocks(A, n, nr)
+    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
+    if wheel_momentum is None or nr == 0:
+        return -_solve(b["Mw"], h_c), np.zeros((len(qdot), nr))
+    idx = np.r_[0:3, 3 + n : 3 + n + nr]
+    K = A[:, idx][:, :, idx]
+    mrm = A[:, 3 + n :, 3 : 3 + n]
+    rhs = np.concatenate([-h_c, wheel_momentum - np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
+    sol = _solve(K, rhs)
+    return sol[:, :3], sol[:, 3:]
+
+
+def wheel_momentum_demand(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> np.ndarray:
+    """Wheel momenta that keep omega_b = 0 (eq. 26 integrated): (N, nr)."""
+    b = reduced_blocks(A, n, nr)
+    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
+    phidot = -np.einsum("kij,kj->ki", np.linalg.pinv(b["Mwr"]), h_c)
+    mrm = A[:, 3 + n :, 3 : 3 + n]
+    return np.einsum("kij,kj->ki", b["Mr"], phidot) + np.einsum("kij,kj->ki", mrm, qdot)
+
+
+def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, quat0=(0.0, 0.0, 0.0, 1.0)) -> Simulation:
+    """Simulate the base attitude (and wheels) along a joint trajectory.
+
+    Parameters
+    ----------
+    robot : planner.Robot
+    traj : Trajectory of the arm joints
+    dt : integration and control step [s] (1 kHz default)
+    wheels : False for free-floating mode (wheels locked), True for RW mode where the
+        wheel torque of eq. (26), computed from the reference and held over each step,
+        compensates the coupling momentum.
+    quat0 : initial base attitude [x, y, z, w]
+    """
+    if wheels and robot.nr == 0:
+        raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
+    nsteps = max(1, int(np.ceil((traj.t1 - traj.t0) / dt - 1e-9)))
+    h = (traj.t1 - traj.t0) / nsteps
+    t = traj.t0 + h * np.arange(nsteps + 1)
+    tm = t[:-1] + h / 2
+    q, qd = traj.sample(t)
+    qm, qdm = traj.sample(tm)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise PlannerError("joint trajectory is not finite")
+    n, nr = robot.n, robot.nr
+    (A,) = robot.reduced_batch(q)
+    (Am,) = robot.reduced_batch(qm)
+    torque = np.zeros((nsteps, nr))
+    if wheels:
+        s_nodes = wheel_momentum_demand(A, qd, n, nr)
+        torque = np.diff(s_nodes, axis=0) / h
+        s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
+        w, phid = base_rates(A, qd, n, nr, s_nodes)
+        wm, _ = base_rates(Am, qdm, n, nr, s_mid)
+    else:
+        w, phid = base_rates(A, qd, n, nr)
+        wm, _ = base_rates(Am, qdm, n, nr)
+    # RKMK4 on SO(3): R_{k+1} = R_k exp(Omega_k)
+    k1 = w[:-1]
+    k2 = dexpinv_body(0.5 * h * k1, wm)
+    k3 = dexpinv_body(0.5 * h * k2, wm)
+    k4 = dexpinv_body(h * k3, w[1:])
+    big_omega = h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    quat = cumulative_product(np.asarray(quat0, dtype=float), quat_exp(big_omega))
+    b = reduced_blocks(A, n, nr)
+    lam = energy_inertia_batch(A, n, nr) if nr else b["Mm"]
+    energy = 0.5 * np.einsum("ki,kij,kj->k", qd, lam, qd)
+    return Simulation(
+        t=t,
+        q=q,
+        qdot=qd,
+        quat=quat,
+        omega=w,
+        wheel_rate=phid,
+        wheel_torque=torque,
+        coupling=np.einsum("kij,kj->ki", b["Mwm"], qd),
+        mwm=b["Mwm"],
+        energy=energy,
+        wheels=wheels,
+    )
+
+
+def pinocchio_momentum(robot, sim: Simulation, index) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centroidal momentum of the full Pinocchio model at samples ``index`` of ``sim``.
+
+    The base linear velocity follows from zero linear momentum of the symbolic model;
+    Pinocchio's own CRBA-free ``computeCentroidalMomentum`` then checks the whole state.
+
+    Returns linear (K, 3) and angular (K, 3) momenta (world frame, about the CoM) and,
+    for scale, the largest link momentum norm (K,) at each sample.
+    """
+    import pinocchio as pin
+
+    data = robot.model.createData()
+    lin, ang, scale = [], [], []
+    for k in np.atleast_1d(index):
+        M = np.array(robot.f_full(sim.q[k]))
+        rest = np.concatenate([sim.omega[k], sim.qdot[k], sim.wheel_rate[k]])
+        v_b = -np.linalg.solve(M[:3, :3], M[:3, 3:] @ rest)
+        qp = robot.pin_configuration(sim.q[k], sim.quat[k])
+        v = robot.pin_velocity(v_b, sim.omega[k], sim.qdot[k], sim.wheel_rate[k])
+        hg = pin.computeCentroidalMomentum(robot.model, data, qp, v)
+        lin.append(np.array(hg.linear))
+        ang.append(np.array(hg.angular))
+        pin.forwardKinematics(robot.model, data, qp, v)
+        link = [np.linalg.norm((robot.model.inertias[j] * data.v[j]).vector) for j in range(1, robot.model.njoints)]
+        scale.append(max(link))
+    return np.array(lin), np.array(ang), np.array(scale)
