@@ -13,6 +13,7 @@ by ``kind``::
     arm = [...]; wheels = [...]; positioning = [...]; wrist = [...]
     [params]
     ...
+    [nlp]                        # optional: transcription settings (planner.nlp.NLPSettings)
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ class Problem:
     joints: JointMap
     params: Any
     path: Path
+    nlp: Any = None
 
     def load_robot(self):
         """The problem's robot, with its joint mapping applied."""
@@ -101,6 +103,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
     params_raw = data.pop("params", None)
     if params_raw is None:
         raise PlannerError(f"{where}: missing table [params]")
+    nlp_raw = data.pop("nlp", None)
     header = build(Header, data, where)
     kinds = problem_kinds()
     if header.kind not in kinds:
@@ -112,6 +115,11 @@ def load_problem(name_or_path: str | Path) -> Problem:
     if header.default_planner not in header.planners:
         raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
     params = build(kinds[header.kind], params_raw, f"{where}.params")
+    nlp = None
+    if nlp_raw is not None:
+        from .nlp import NLPSettings
+
+        nlp = build(NLPSettings, nlp_raw, f"{where}.nlp")
     return Problem(
         name=header.name,
         kind=header.kind,
@@ -122,4 +130,5 @@ def load_problem(name_or_path: str | Path) -> Problem:
         joints=header.joints,
         params=params,
         path=path,
+        nlp=nlp,
     )
