@@ -6,6 +6,7 @@ plots) is built from the URDF alone.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from functools import cached_property
 from pathlib import Path
 
@@ -66,6 +67,10 @@ class Robot:
 
     def __init__(self, urdf: Path, arm_joints=None, wheel_joints=None, positioning_joints=None, wrist_joints=None):
         self.urdf = Path(urdf)
+        try:  # parse first: urdfdom would print its own multi-line XML error on stderr
+            ET.parse(self.urdf)
+        except ET.ParseError as exc:
+            raise PlannerError(f"{self.urdf}: malformed URDF XML: {exc}") from None
         try:
             self.model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:
@@ -113,22 +118,23 @@ class Robot:
     @property
     def lower(self) -> np.ndarray:
         """Arm joint lower limits (n,) [rad]; -inf for continuous joints."""
-        return np.array([self._limit(j, self.model.lowerPositionLimit) for j in self.arm_ids])
+        return np.array([self._limit(j, upper=False) for j in self.arm_ids])
 
     @property
     def upper(self) -> np.ndarray:
         """Arm joint upper limits (n,) [rad]; +inf for continuous joints."""
-        return np.array([self._limit(j, self.model.upperPositionLimit) for j in self.arm_ids])
+        return np.array([self._limit(j, upper=True) for j in self.arm_ids])
 
     @property
     def velocity_limit(self) -> np.ndarray:
         """Arm joint rate limits (n,) [rad/s] from the URDF."""
         return np.array([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
 
-    def _limit(self, jid: int, arr) -> float:
+    def _limit(self, jid: int, upper: bool) -> float:
         jm = self.model.joints[jid]
-        if jm.nq != 1:
-            return float("inf") if arr is self.model.upperPositionLimit else -float("inf")
+        if jm.nq != 1:  # continuous joint: unbounded
+            return float("inf") if upper else -float("inf")
+        arr = self.model.upperPositionLimit if upper else self.model.lowerPositionLimit
         return float(arr[jm.idx_q])
 
     @property

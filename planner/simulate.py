@@ -155,7 +155,9 @@ def energy_inertia_batch(A: np.ndarray, n: int, nr: int) -> np.ndarray:
     b = reduced_blocks(A, n, nr)
     mw_r = b["Mwr"]
     w = mw_r @ np.linalg.solve(b["Mr"], np.swapaxes(mw_r, -1, -2))
-    return b["Mm"] + np.swapaxes(b["Mwm"], -1, -2) @ np.linalg.solve(w, b["Mwm"])
+    # pinv: with fewer than three wheels (a planar robot) W is singular off the wheel axes,
+    # where M~_wm has no component to compensate
+    return b["Mm"] + np.swapaxes(b["Mwm"], -1, -2) @ np.linalg.pinv(w, hermitian=True) @ b["Mwm"]
 
 
 def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):

@@ -1,0 +1,177 @@
+"""Foundation invariants: symbolic momentum = Pinocchio, RNS algebra, momentum conservation."""
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import planner
+from planner import rns
+from planner.attitude import cumulative_product, deviation_deg, quat_exp, quat_mul
+from planner.errors import PlannerError
+from planner.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate
+
+ROBOTS = ["ets7", "cont3", "planar"]
+
+
+def crba_reduced(robot, q):
+    """Independent reduction: Pinocchio CRBA, then block elimination of the base linear velocity."""
+    data = robot.model.createData()
+    M = pin.crba(robot.model, data, robot.pin_configuration(q))
+    M = np.triu(M) + np.triu(M, 1).T
+    idx = robot.velocity_index()
+    M = M[np.ix_(idx, idx)]
+    return M, M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
+
+
+def random_q(robot, rng, size=None):
+    lo = np.maximum(robot.lower, -np.pi)
+    hi = np.minimum(robot.upper, np.pi)
+    return rng.uniform(lo, hi, size=(size, robot.n) if size else robot.n)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_momentum_matrices_equal_pinocchio_crba(name, request):
+    robot = request.getfixturevalue(name)
+    rng = np.random.default_rng(1)
+    Q = random_q(robot, rng, 1000)
+    mw_b, mwm_b = robot.momentum_batch(Q)
+    worst = 0.0
+    for k, q in enumerate(Q):
+        M, red = crba_reduced(robot, q)
+        mw, mwm = robot.momentum_matrices(q)
+        scale = np.abs(red).max()
+        err = max(np.abs(mw - red[:3, :3]).max(), np.abs(mwm - red[:3, 3 : 3 + robot.n]).max()) / scale
+        err_b = max(np.abs(mw_b[k] - mw).max(), np.abs(mwm_b[k] - mwm).max()) / scale
+        if k % 100 == 0:  # the full matrix too: every block, not just the reduced ones
+            full = np.array(robot.f_full(q))
+            assert np.abs(full - M).max() / np.abs(M).max() < 1e-12, f"{name} config {k}: full inertia differs"
+        worst = max(worst, err, err_b)
+        assert err < 1e-9, f"{name} config {k}: relative error {err:.2e}"
+        assert err_b < 1e-12, f"{name} config {k}: batch differs from single evaluation by {err_b:.2e}"
+    print(f"{name}: worst relative error {worst:.2e}")
+
+
+def test_continuous_joints_have_cos_sin_coordinates(cont3):
+    assert cont3.model.nq != cont3.model.nv
+    assert cont3.nr == 3 and cont3.n == 3
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_rns_projector_and_decomposition(ets7, seed):
+    q = random_q(ets7, np.random.default_rng(seed))
+    _, mwm = ets7.momentum_matrices(q)
+    P = rns.projector(mwm)
+    assert np.abs(mwm @ P).max() / np.abs(mwm).max() < 1e-10
+    assert np.allclose(P @ P, P, atol=1e-10) and np.allclose(P, P.T, atol=1e-12)
+    basis = rns.null_basis(mwm)
+    assert basis.shape == (7, 4), "RNS of the 7-DoF arm is 4-dimensional"
+    assert np.allclose(basis.T @ basis, np.eye(4), atol=1e-12)
+    assert rns.null_basis(mwm[:, ets7.positioning_index]).shape == (4, 1), "positioning RNS is 1-dimensional"
+    B, n = rns.decomposition(mwm, ets7.positioning_index, ets7.wrist_index)
+    assert B.shape == (4, 3) and n.shape == (4,)
+    assert np.abs(B.T @ n).max() <= 1e-10 * np.linalg.norm(B) * np.linalg.norm(n)
+    mp = mwm[:, ets7.positioning_index]
+    assert np.linalg.norm(mp @ n) <= 1e-10 * np.linalg.norm(mp) * np.linalg.norm(n)
+    # eq. (5): wrist motion mapped by B plus the elbow motion is reactionless
+    qdot = np.concatenate([B @ np.array([0.3, -0.2, 0.1]) + 0.7 * n / np.linalg.norm(n), [0.3, -0.2, 0.1]])
+    assert np.linalg.norm(mwm @ qdot) < 1e-10 * np.linalg.norm(mwm) * np.linalg.norm(qdot)
+    assert rns.singularity_measure(mwm, ets7.positioning_index) > 0
+
+
+def test_cofactor_vector_symbolic_matches_numeric(ets7):
+    q = random_q(ets7, np.random.default_rng(3))
+    mp_sym = ca.SX.sym("m", 3, 4)
+    f = ca.Function("n", [mp_sym], [rns.cofactor_null_vector(mp_sym)])
+    _, mwm = ets7.momentum_matrices(q)
+    mp = mwm[:, ets7.positioning_index]
+    assert np.allclose(np.array(f(mp)).ravel(), rns.cofactor_null_vector(mp), rtol=1e-12)
+
+
+def smooth_motion(q0, amplitude=0.3, period=30.0):
+    """A random-looking smooth joint motion: distinct harmonics per joint."""
+    q0 = np.asarray(q0, dtype=float)
+    w = 2 * np.pi / period * (1 + np.arange(q0.size))[None, :] * 0.7
+    phase = np.linspace(0, 2, q0.size)[None, :]
+
+    def sampler(ts):
+        arg = w * ts[:, None] + phase
+        return q0 + amplitude * (np.sin(arg) - np.sin(phase)), amplitude * w * np.cos(arg)
+
+    return Trajectory(0.0, period, sampler)
+
+
+@pytest.mark.parametrize("wheels", [False, True])
+def test_momentum_conserved_and_quaternion_unit(ets7, wheels):
+    q0 = np.deg2rad([-20, -40, 0, -60, 180, 180, 0])
+    traj = smooth_motion(q0)
+    sim = simulate(ets7, traj, dt=1e-3, wheels=wheels)
+    idx = np.linspace(0, len(sim.t) - 1, 61).astype(int)
+    lin, ang, scale = pinocchio_momentum(ets7, sim, idx)
+    rel = max(np.abs(lin).max(), np.abs(ang).max()) / scale.max()
+    print(f"wheels={wheels}: momentum / largest link momentum = {rel:.2e}")
+    assert rel < 1e-9
+    assert np.abs(np.linalg.norm(sim.quat, axis=1) - 1).max() < 1e-12
+    fine = simulate(ets7, traj, dt=5e-4, wheels=wheels)
+    change = np.abs(deviation_deg(np.vstack([sim.quat[-1], fine.quat[-1]]))[1]).max()
+    print(f"wheels={wheels}: halving the step changes the final attitude by {change:.2e} deg")
+    assert change < 1e-6
+    if not wheels:
+        assert np.abs(deviation_deg(sim.quat)).max() > 0.1, "the test motion must disturb a free-floating base"
+    else:
+        assert np.abs(sim.wheel_torque).max() > 0.1, "the wheels must work to hold the base"
+
+
+def test_pure_rns_motion_keeps_attitude(ets7):
+    mwm = ets7.f_momentum(ets7.sym.q)[1]
+    t = ca.SX.sym("t")
+    qa = ca.vertcat(*[0.2 * ca.cos(0.2 * (k + 1) * t) for k in range(ets7.n)])
+    proj = ca.SX.eye(ets7.n) - mwm.T @ ca.solve(mwm @ mwm.T, mwm)
+    law = ca.Function("rns", [t, ets7.sym.q], [proj @ qa])
+    q0 = np.deg2rad([90, -30, 0, -70, 180, -30, 0])
+    traj = integrate_law(law, q0, 0.0, 30.0, 1e-3)
+    sim = simulate(ets7, traj)
+    dev = np.abs(deviation_deg(sim.quat)).max()
+    moved = np.abs(sim.q[-1] - sim.q[0]).max()
+    print(f"RNS motion: joints moved {np.rad2deg(moved):.1f} deg, base deviation {dev:.2e} deg")
+    assert moved > 0.1
+    assert dev < 1e-6
+
+
+def test_cumulative_product_matches_sequential():
+    rng = np.random.default_rng(0)
+    steps = quat_exp(rng.normal(scale=0.1, size=(37, 3)))
+    q0 = quat_exp(np.array([0.1, 0.2, 0.3]))
+    seq = [q0]
+    for s in steps:
+        seq.append(quat_mul(seq[-1], s))
+    assert np.allclose(cumulative_product(q0, steps), np.array(seq), atol=1e-14)
+
+
+def test_deviation_angles_zyx():
+    roll, pitch, yaw = 0.1, -0.2, 0.3
+    qz, qy, qx = quat_exp([0, 0, yaw]), quat_exp([0, pitch, 0]), quat_exp([roll, 0, 0])
+    q = quat_mul(quat_mul(qz, qy), qx)
+    dev = deviation_deg(np.vstack([[0, 0, 0, 1.0], q]))
+    assert np.allclose(dev[1], np.rad2deg([roll, pitch, yaw]), atol=1e-12)
+
+
+def test_bad_input_messages(ets7, tmp_path):
+    with pytest.raises(PlannerError, match="not found"):
+        planner.load_robot(tmp_path / "missing.urdf")
+    with pytest.raises(PlannerError, match="robot 'nope' not found"):
+        planner.load_robot("nope")
+    with pytest.raises(PlannerError, match="joint9"):
+        planner.load_robot("ets7-7dof", arm_joints=["joint1", "joint9"])
+    with pytest.raises(PlannerError, match=r"shape \(5,\), expected \(7,\)"):
+        ets7.momentum_matrices(np.zeros(5))
+    with pytest.raises(PlannerError, match="not finite at joint.*joint3"):
+        ets7.momentum_matrices([0, 0, np.nan, 0, 0, 0, 0])
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(PlannerError, match="bad.urdf"):
+        planner.load_robot(bad)
+    for exc in (pytest.raises(PlannerError),):
+        with exc as info:
+            ets7.momentum_matrices([0, 0, np.nan, 0, 0, 0, 0])
+        assert "\n" not in str(info.value)
