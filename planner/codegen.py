@@ -108,12 +108,18 @@ class BatchFunction:
         digest = hashlib.sha256(src.encode()).hexdigest()[:16]
         lib = cache_dir() / f"{name}_{digest}.so"
         if not lib.exists():
-            cfile = lib.with_suffix(".c")
-            cfile.write_text(src)
+            # per-process temporaries and an atomic rename: concurrent builders (dask workers,
+            # parallel test runs) never see a partial source or library
+            cfile = lib.with_suffix(f".{os.getpid()}.c")
             tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+            cfile.write_text(src)
             cmd = [find_compiler(), "-O3", "-fPIC", "-shared", "-fopenmp", str(cfile), "-o", str(tmp_lib), "-lm"]
-            subprocess.run(cmd, check=True, capture_output=True)
-            os.replace(tmp_lib, lib)  # atomic: concurrent builders never see a partial library
+            try:
+                subprocess.run(cmd, check=True, capture_output=True)
+                os.replace(tmp_lib, lib)
+            finally:
+                cfile.unlink(missing_ok=True)
+                tmp_lib.unlink(missing_ok=True)
         handle = ctypes.CDLL(str(lib))
         fn = getattr(handle, f"{name}_batch")
         fn.restype = ctypes.c_int
@@ -147,7 +153,7 @@ class BatchFunction:
             outs = outs if isinstance(outs, tuple) else (outs,)
             cols = []
             for (r, c), o in zip(self.shapes, outs):
-                o = np.asarray(o).reshape(r, chunk, c, order="F")  # map stacks outputs horizontally
+                o = np.asarray(o).reshape(r, chunk, c)  # map stacks the per-point outputs horizontally
                 cols.append(o.transpose(1, 2, 0).reshape(chunk, r * c))  # column-major flatten
             y[s : s + chunk] = np.hstack(cols)[: xs.shape[0]]
         return y

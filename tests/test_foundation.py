@@ -175,3 +175,15 @@ def test_bad_input_messages(ets7, tmp_path):
         with exc as info:
             ets7.momentum_matrices([0, 0, np.nan, 0, 0, 0, 0])
         assert "\n" not in str(info.value)
+
+
+def test_interpreted_fallback_equals_compiled(ets7):
+    from planner.codegen import BatchFunction
+
+    Q = random_q(ets7, np.random.default_rng(5), 5000)  # more than one 4096-point chunk
+    compiled = ets7.momentum_batch
+    interp = BatchFunction(ets7.f_momentum, compile=False)
+    assert compiled.compiled and not interp.compiled
+    for a, b in zip(compiled(Q), interp(Q), strict=True):
+        assert a.shape == b.shape
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
