@@ -102,9 +102,9 @@ def cmd_solve(args) -> int:
     if args.out:
         write_record(record, args.out)
     if args.plot:
-        from .plots import plot_solve
+        from .plots import plot_record
 
-        for path in plot_solve(record, prob, args.plot):
+        for path in plot_record(record, prob, args.plot):
             print(f"wrote {path}")
     _print_table([record])
     if args.out:
@@ -248,6 +248,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("planner: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head & co.: stop quietly
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

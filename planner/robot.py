@@ -210,7 +210,8 @@ class Robot:
 
     def frame(self, q, name: str):
         """Position (3,), rotation (3,3), Jv (3,n), Jw (3,n) of frame ``name`` at ``q``."""
-        return tuple(np.array(x) for x in self.f_frame(name)(self.check_q(q)))
+        pos, rot, jv, jw = (np.array(x) for x in self.f_frame(name)(self.check_q(q)))
+        return pos.ravel(), rot, jv, jw
 
     # ---------------------------------------------------------------- batches
     @cached_property

@@ -23,27 +23,39 @@
   GEOMETRY (paper Fig. 1 is not available; this is our design)
   Kinematic type: yaw - pitch - roll - pitch(elbow) - roll - pitch - roll, the
   arm pointing straight up (+z) at theta = 0, wrist straight at theta6 = 0.
-  * Table 1 fixes link lengths: a slender rod with I = m L^2 / 12 gives
+  * Table 1 fixes link sizes: a slender rod with I = m L^2 / 12 gives
     link 3 about 1.0 m along its z (upper arm), link 4 about 0.81 m along its
     x (forearm), link 5 about 0.36 m along z (forearm roll), link 7 about
     0.24 m along z (tool roll); links 1, 2 and 6 are compact.
   * Joint 1 (shoulder yaw) axis is -z (into the base) and its frame is yawed
-    by 16 deg; joint 2 (shoulder pitch) axis is the joint-1 frame's y. These
-    two choices are what make both paper configurations sensible at once: the
-    stowed [pi/2, -pi/2, 0, -pi, pi, *, *] lays the folded arm flat along the
-    base top, 0.22 m above it, inside the 2.5 m footprint, and the PTP final
-    configuration [-120 50 0 -60 180 180 0] deg reaches out beyond the -x face.
-  * Offsets: shoulder J1-J2 0.22 m up; J2-J3 0.19 m and J3-J4 0.89 m along the
-    upper arm (upper arm 1.08 m); elbow offset 0.25 m along the elbow axis, so
-    the forearm folds fully (theta4 = +-pi) beside the upper arm; J4-J5 0.73 m,
-    J5-J6 0.29 m along the forearm (forearm 1.02 m to the wrist centre); wrist
-    offset 0.15 m along the wrist-pitch axis so the hand folds back
-    (theta6 = pi, used in every paper configuration) beside the forearm;
-    J6-J7 0.22 m and camera 0.32 m beyond J7 along the tool axis.
-    Lengths were fitted (least squares, regularised towards the Table 1 rod
-    lengths and the ETS-VII offsets) so that the camera of the PTP final
-    configuration lands at [-1.77, 0.52, 1.75] m, 0.11 m from the paper's
-    task-space target [-1.7, 0.45, 1.7] m.
+    by 30.6 deg (0.534 rad); joint 2 (shoulder pitch) axis is that frame's y;
+    the elbow axis is -y. These sign choices are what make both paper
+    configurations sensible at once: the stowed [pi/2, -pi/2, 0, -pi, pi, *, *]
+    lays the folded arm flat along the base top (0.325 m above it, the elbow
+    0.04 m past the -x face), and the PTP final configuration
+    [-120 50 0 -60 180 180 0] deg reaches out beyond the -x face.
+  * Offsets: shoulder 0.325 m up and 0.375 m sideways along the pitch axis
+    (ETS-VII: J1-J2 [0, 0.275, 0.35] m); J2-J3 0.19 m and J3-J4 0.83 m along
+    the upper arm (upper arm 1.02 m); elbow offset 0.36 m along the elbow
+    axis, so the forearm folds fully (theta4 = +-pi) beside the upper arm;
+    J4-J5 0.59 m and J5-J6 0.20 m along the forearm (0.79 m to the wrist
+    centre); wrist offset 0.12 m along the wrist-pitch axis so the hand folds
+    back (theta6 = pi, used in every paper configuration) beside the forearm;
+    J6-J7 0.18 m and the camera 0.25 m beyond J7 on the tool axis. Link CoMs
+    sit at the middle of each segment.
+  * How the numbers were chosen: a search over the offsets, lengths (within
+    about 25 % of the rod lengths above) and axis signs, scoring the paper's
+    reactionless paths on the 1-D reaction null space of the positioning
+    subchain (dq/dtheta4 = n / n_4, eqs. 5, 10): from q_i and from q_f to the
+    fold theta4 = -pi (3-phase FA-1, FA-2), from the deploy-partial final
+    configuration to the fold, and the unfolding from the stowed
+    configuration; then, among the candidates, the 3-phase roll deviation
+    against JS-C, IJ-C and TJ-C (paper Fig. 9). On this geometry every path
+    stays away from algorithmic singularities (smallest singular value of
+    M~_wm,P >= 1.3 kg m^2, |n| / |n_4| <= 3.8) and keeps the arm's joint
+    axes at least 0.12 m above the base top. The price: the camera of the PTP
+    final configuration lands at [-1.71, 0.35, 1.86] m, 0.19 m from the
+    paper's task-space target [-1.7, 0.45, 1.7] m (mostly in height).
   * Joint 2 is limited to [-pi/2, pi/2] (the paper restricts theta2 so the
     arm cannot pass through the base); joint 4 to [-1.75 pi, 1.05 pi] so that
     both the folded +-pi and the -300 deg of deploy-partial are reachable.
@@ -91,18 +103,18 @@
   <!-- arm -->
   <joint name="joint1" type="revolute">
     <parent link="base_link"/><child link="link1"/>
-    <origin xyz="-0.785 -0.295 1.0" rpy="0 0 0.2792527"/><axis xyz="0 0 -1"/>
+    <origin xyz="-0.785 -0.295 1.0" rpy="0 0 0.534"/><axis xyz="0 0 -1"/>
     <limit lower="-6.2832" upper="6.2832" velocity="0.1" effort="100"/>
   </joint>
   <link name="link1">
-    <inertial><origin xyz="0 0 0.11" rpy="0 0 0"/><mass value="30.0"/>
+    <inertial><origin xyz="0 0.1875 0.1625" rpy="0 0 0"/><mass value="30.0"/>
       <inertia ixx="0.0671" ixy="0" ixz="0" iyy="0.0671" iyz="0" izz="0.0851"/></inertial>
   </link>
 
   <joint name="joint2" type="revolute">
     <parent link="link1"/><child link="link2"/>
-    <origin xyz="0 0 0.22" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-1.5707963" upper="1.5707963" velocity="0.1" effort="100"/>
+    <origin xyz="0 0.375 0.325" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5707964" upper="1.5707964" velocity="0.1" effort="100"/>
   </joint>
   <link name="link2">
     <!-- Table 1 x axis (0.0843) along the upper arm -->
@@ -116,61 +128,61 @@
     <limit lower="-6.2832" upper="6.2832" velocity="0.1" effort="100"/>
   </joint>
   <link name="link3">
-    <inertial><origin xyz="0 0 0.445" rpy="0 0 0"/><mass value="45.0"/>
+    <inertial><origin xyz="0 0 0.415" rpy="0 0 0"/><mass value="45.0"/>
       <inertia ixx="3.81" ixy="0" ixz="0" iyy="3.81" iyz="0" izz="0.127"/></inertial>
   </link>
 
   <joint name="joint4" type="revolute">
     <parent link="link3"/><child link="link4"/>
-    <origin xyz="0 0.25 0.89" rpy="0 0 0"/><axis xyz="0 -1 0"/>
+    <origin xyz="0 -0.36 0.83" rpy="0 0 0"/><axis xyz="0 -1 0"/>
     <limit lower="-5.4977871" upper="3.2986723" velocity="0.1" effort="100"/>
   </joint>
   <link name="link4">
     <!-- Table 1 x axis (0.113) along the forearm -->
-    <inertial><origin xyz="0 0 0.365" rpy="0 -1.5707963 0"/><mass value="40.0"/>
+    <inertial><origin xyz="0 0 0.295" rpy="0 -1.5707963 0"/><mass value="40.0"/>
       <inertia ixx="0.113" ixy="0" ixz="0" iyy="2.19" iyz="0" izz="2.19"/></inertial>
   </link>
 
   <joint name="joint5" type="revolute">
     <parent link="link4"/><child link="link5"/>
-    <origin xyz="0 0 0.73" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <origin xyz="0 0 0.59" rpy="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-6.2832" upper="6.2832" velocity="0.1" effort="100"/>
   </joint>
   <link name="link5">
-    <inertial><origin xyz="0 0 0.145" rpy="0 0 0"/><mass value="20.0"/>
+    <inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="20.0"/>
       <inertia ixx="0.213" ixy="0" ixz="0" iyy="0.213" iyz="0" izz="0.0250"/></inertial>
   </link>
 
   <joint name="joint6" type="revolute">
     <parent link="link5"/><child link="link6"/>
-    <origin xyz="0 0 0.29" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <origin xyz="0 0 0.2" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit lower="-6.2832" upper="6.2832" velocity="0.1" effort="100"/>
   </joint>
   <link name="link6">
     <!-- Table 1 x axis (0.0250) along the wrist offset (y) -->
-    <inertial><origin xyz="0 0.075 0.05" rpy="0 0 1.5707963"/><mass value="20.0"/>
+    <inertial><origin xyz="0 0.06 0.09" rpy="0 0 1.5707963"/><mass value="20.0"/>
       <inertia ixx="0.0250" ixy="0" ixz="0" iyy="0.0292" iyz="0" izz="0.0292"/></inertial>
   </link>
 
   <joint name="joint7" type="revolute">
     <parent link="link6"/><child link="link7"/>
-    <origin xyz="0 0.15 0.22" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <origin xyz="0 0.12 0.18" rpy="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-6.2832" upper="6.2832" velocity="0.1" effort="100"/>
   </joint>
   <link name="link7">
-    <inertial><origin xyz="0 0 0.12" rpy="0 0 0"/><mass value="25.0"/>
+    <inertial><origin xyz="0 0 0.125" rpy="0 0 0"/><mass value="25.0"/>
       <inertia ixx="0.0990" ixy="0" ixz="0" iyy="0.0990" iyz="0" izz="0.0313"/></inertial>
   </link>
 
   <!-- frames -->
   <joint name="wrist_fixed" type="fixed">
     <parent link="link5"/><child link="wrist"/>
-    <origin xyz="0 0 0.29" rpy="0 0 0"/>
+    <origin xyz="0 0 0.2" rpy="0 0 0"/>
   </joint>
   <link name="wrist"/>
   <joint name="camera_fixed" type="fixed">
     <parent link="link7"/><child link="camera"/>
-    <origin xyz="0 0 0.32" rpy="0 0 0"/>
+    <origin xyz="0 0 0.25" rpy="0 0 0"/>
   </joint>
   <link name="camera"/>
 </robot>
