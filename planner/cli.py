@@ -120,7 +120,22 @@ def _fmt(v, spec=".4g"):
     return format(v, spec)
 
 
+def _print_analysis(record) -> None:
+    """Scalar figures of an analysis record (sweeps and energy tables carry no trajectory)."""
+    print(f"{record['problem']} / {record['planner']}")
+    for key, val in record["metrics"].items():
+        if val is not None and not isinstance(val, (list, dict)):
+            print(f"  {key:28s} {_fmt(val, ".6g")}")
+    print(f"  {'solve_time_s':28s} {_fmt(record['solver'].get('solve_time_s'), '.3f')}")
+
+
 def _print_table(records) -> None:
+    analyses = [r for r in records if r.get("mode") == "analysis"]
+    for r in analyses:
+        _print_analysis(r)
+    records = [r for r in records if r.get("mode") != "analysis"]
+    if not records:
+        return
     head = [
         "planner",
         "mode",
