@@ -125,7 +125,7 @@ def _print_analysis(record) -> None:
     print(f"{record['problem']} / {record['planner']}")
     for key, val in record["metrics"].items():
         if val is not None and not isinstance(val, (list, dict)):
-            print(f"  {key:28s} {_fmt(val, ".6g")}")
+            print(f"  {key:28s} {_fmt(val, '.6g')}")
     print(f"  {'solve_time_s':28s} {_fmt(record['solver'].get('solve_time_s'), '.3f')}")
 
 
