@@ -1,0 +1,118 @@
+"""nlp-3phase / nlp-deploy: solve time (median of 5), costs, deviations vs RNS, mesh doubling.
+
+Run: ``.venv/bin/python benchmarks/nlp.py [--repeats 5] [--no-mesh]``
+
+For each problem and objective the planner runs ``repeats`` times through the registry;
+``solve_time_s`` is the registry's span (warm start + NLP build + IPOPT + re-simulation),
+``ipopt_time_s`` IPOPT's own wall time. Then one table shows the trade-off between the
+objectives against the RNS planner, and one the change of the optimal cost when every
+phase's mesh is doubled. Target (SPEC): nlp-3phase solve <= 2 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import statistics
+import time
+
+from planner.problems import load_problem
+from planner.registry import Options, solve
+
+CASES = (("ptp-3phase", "nlp-3phase", "rns-3phase"), ("deploy-partial", "nlp-deploy", "rns-deploy-partial"))
+
+
+def peak(rec) -> float:
+    return max(abs(x) for x in rec["metrics"]["max_dev_deg"])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--no-mesh", action="store_true", help="skip the mesh-doubling solves")
+    ap.add_argument("--json", help="write the numbers to this file")
+    ap.add_argument("--only", choices=[c[0] for c in CASES], help="one problem only")
+    ap.add_argument("--objective", choices=["attitude", "energy"], help="one objective only")
+    args = ap.parse_args(argv)
+    print(f"cores: {os.cpu_count()}  repeats: {args.repeats}")
+    results = []
+    cases = [c for c in CASES if args.only in (None, c[0])]
+    for prob, planner, rns in cases:
+        problem = load_problem(prob)
+        base = solve(problem, rns)
+        for objective in [o for o in ("attitude", "energy") if args.objective in (None, o)]:
+            opts = Options(objective=objective)
+            times, ipopt_times, rec = [], [], None
+            for _ in range(args.repeats):
+                rec = solve(problem, planner, opts)
+                times.append(rec["solver"]["solve_time_s"])
+                ipopt_times.append(rec["solver"]["ipopt_time_s"])
+            row = {
+                "problem": prob,
+                "planner": planner,
+                "objective": objective,
+                "solve_time_median_s": statistics.median(times),
+                "ipopt_time_median_s": statistics.median(ipopt_times),
+                "iterations": rec["solver"]["iterations"],
+                "return_status": rec["solver"]["return_status"],
+                "cost": rec["solver"]["cost"],
+                "max_dev_deg": rec["metrics"]["max_dev_deg"],
+                "peak_dev_deg": peak(rec),
+                "rns_peak_dev_deg": peak(base),
+                "dev_ratio_vs_rns": peak(rec) / peak(base),
+                "T_sum": rec["metrics"]["T_sum"],
+                "rns_T_sum": base["metrics"]["T_sum"],
+                "max_reactionless_residual": rec["metrics"]["max_reactionless_residual"],
+                "variables": rec["solver"]["variables"],
+                "constraints": rec["solver"]["constraints"],
+            }
+            if not args.no_mesh:
+                fine = tuple(2 * n for n in problem.nlp.intervals)
+                t0 = time.perf_counter()
+                rec2 = solve(
+                    dataclasses.replace(problem, nlp=dataclasses.replace(problem.nlp, intervals=fine)), planner, opts
+                )
+                row["mesh2_cost"] = rec2["solver"]["cost"]
+                row["mesh2_change"] = abs(rec2["solver"]["cost"] - row["cost"]) / abs(row["cost"])
+                row["mesh2_time_s"] = time.perf_counter() - t0
+                row["mesh2_status"] = rec2["solver"]["return_status"]
+            results.append(row)
+            print(json.dumps(row), flush=True)
+
+    print("\nsolve time (median of", args.repeats, ")")
+    print(f"{'problem':16s} {'objective':9s} {'solve [s]':>9s} {'ipopt [s]':>9s} {'iter':>5s} {'status':18s}")
+    for r in results:
+        print(
+            f"{r['problem']:16s} {r['objective']:9s} {r['solve_time_median_s']:9.2f} {r['ipopt_time_median_s']:9.2f} "
+            f"{r['iterations']:5d} {r['return_status']:18s}"
+        )
+    print("\ntrade-off (peak = largest roll/pitch/yaw deviation)")
+    print(f"{'problem':16s} {'plan':22s} {'peak [deg]':>10s} {'ratio':>7s} {'T_sum [J s]':>12s} {'cost':>10s}")
+    for prob, planner, rns in cases:
+        rows = [r for r in results if r["problem"] == prob]
+        print(
+            f"{prob:16s} {rns:22s} {rows[0]['rns_peak_dev_deg']:10.4f} {1.0:7.3f} {rows[0]['rns_T_sum']:12.1f} {'-':>10s}"
+        )
+        for r in rows:
+            label = f"{planner} ({r['objective']})"
+            print(
+                f"{prob:16s} {label:22s} {r['peak_dev_deg']:10.4f} {r['dev_ratio_vs_rns']:7.3f} "
+                f"{r['T_sum']:12.1f} {r['cost']:10.4g}"
+            )
+    if not args.no_mesh:
+        print("\nmesh doubling")
+        for r in results:
+            print(
+                f"{r['problem']:16s} {r['objective']:9s} cost {r['cost']:.6g} -> {r['mesh2_cost']:.6g} "
+                f"({100 * r['mesh2_change']:.3f} %), {r['mesh2_status']}, {r['mesh2_time_s']:.1f} s"
+            )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(results, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
