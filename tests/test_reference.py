@@ -1,0 +1,130 @@
+"""Regression: a fresh solve of every (problem, planner) reproduces results/reference/.
+
+Entries whose solve took longer than ``planner.reference.SLOW_S`` at update time are
+marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` rewrites
+the data (the only writer).
+"""
+
+import re
+import shutil
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from planner import reference as ref
+from planner.problems import load_problem
+from planner.robot import resolve_urdf
+
+ENTRIES = ref.load_entries()
+
+
+def _param(entry):
+    return pytest.param(entry, id=entry.id, marks=[pytest.mark.slow] if entry.slow else [])
+
+
+@pytest.mark.parametrize("entry", [_param(e) for e in ENTRIES])
+def test_reference(entry):
+    ref.assert_matches(entry, ref.solve_entry(entry))
+
+
+def test_reference_covers_every_run():
+    planned = {(p, pl, v) for p, pl, v, _ in ref.planned_runs()}
+    stored = {(e.problem, e.planner, e.variant) for e in ENTRIES}
+    missing, stale = sorted(planned - stored), sorted(stored - planned)
+    assert not missing and not stale, f"missing {missing}, stale {stale}: run `planner reference update`"
+
+
+def test_entries_are_complete():
+    for e in ENTRIES:
+        assert e.values, f"{e.id}: no values"
+        for v in e.values:
+            assert v.rtol >= 0 and v.atol >= 0, f"{e.id} {v.path}"
+            assert v.reason.strip() and "\n" not in v.reason, f"{e.id} {v.path}: a one-line reason is required"
+        assert any(v.path.startswith(("solver.cost", "metrics.")) for v in e.values)
+
+
+def test_assert_near_equal():
+    ref.assert_near_equal(1.0 + 5e-7, 1.0, 1e-6, 0.0, "a")  # relative
+    ref.assert_near_equal(3e-10, 0.0, 1e-6, 1e-9, "a")  # absolute floor near zero
+    with pytest.raises(AssertionError, match=r"^p/q metrics.T_sum: fresh 1.00001 vs reference 1 "):
+        ref.assert_near_equal(1.00001, 1.0, 1e-6, 1e-9, "p/q metrics.T_sum")
+    with pytest.raises(AssertionError, match="fresh value None"):
+        ref.assert_near_equal(None, 1.0, 1e-6, 1e-9, "a")
+    with pytest.raises(AssertionError):
+        ref.assert_near_equal(float("nan"), 1.0, 1.0, 1.0, "a")
+
+
+def test_entry_round_trip(tmp_path):
+    rec = {"metrics": {"max_dev_deg": [0.1, 2.0, 0.0], "T_sum": 12.5, "points": 10}, "solver": {"cost": 3.0}}
+    rec["solver"].update(status="success", return_status="Solve_Succeeded", iterations=12, solve_time_s=11.0)
+    entry = ref.make_entry("p", "q", "grid=5", {"grid": 5}, rec)
+    path = tmp_path / "e.toml"
+    path.write_text(ref.entry_toml(entry))
+    back = ref.read_entry(path)
+    assert back.id == "p/q[grid=5]" and back.slow and back.options == {"grid": 5}
+    assert [(v.path, v.value) for v in back.values] == [(v.path, v.value) for v in entry.values]
+    tol = {v.path: (v.rtol, v.atol) for v in back.values}
+    assert tol["metrics.points"] == (0.0, 0.0)  # counts match exactly
+    assert tol["solver.cost"][0] == 1e-4  # an IPOPT optimum
+    ref.assert_matches(back, rec)
+
+
+def _heavier_link_copy(urdf, arm_joints, dst, factor=1.2):
+    """Copy a URDF with the mass of its heaviest arm link scaled; returns (link, old mass, new mass)."""
+    tree = ET.parse(urdf)
+    root = tree.getroot()
+    child = {j.get("name"): j.find("child").get("link") for j in root.iter("joint")}
+    links = {lk.get("name"): lk for lk in root.iter("link")}
+    masses = {child[j]: links[child[j]].find("inertial/mass") for j in arm_joints}
+    name = max(masses, key=lambda k: float(masses[k].get("value")))
+    old = float(masses[name].get("value"))
+    masses[name].set("value", repr(old * factor))
+    tree.write(dst)
+    return name, old, old * factor
+
+
+def _copy_problem(entry, tmp_path, urdf_name):
+    """A copy of the entry's problem file whose robot is the URDF ``urdf_name`` beside it."""
+    src = load_problem(entry.problem).path
+    text = re.sub(r"(?m)^robot\s*=.*$", f'robot = "{urdf_name}"', src.read_text())
+    dst = tmp_path / src.name
+    dst.write_text(text)
+    return load_problem(dst)
+
+
+def _cheapest_simulated_entry():
+    """The fastest non-slow entry that simulates a motion (it has T_sum), on a robot URDF file."""
+    cands = [e for e in ENTRIES if not e.slow and any(v.path == "metrics.T_sum" for v in e.values)]
+    if not cands:
+        pytest.fail("results/reference/ holds no simulated entry: run `planner reference update`")
+    return min(cands, key=lambda e: e.solve_time_s)
+
+
+def test_changed_link_mass_fails_with_entry_and_values(tmp_path):
+    entry = _cheapest_simulated_entry()
+    prob = load_problem(entry.problem)
+    urdf = resolve_urdf(prob.robot_path())
+    robot = prob.load_robot()
+
+    # control: the copied problem with an unchanged copy of the URDF still matches
+    shutil.copy(urdf, tmp_path / "same.urdf")
+    same = _copy_problem(entry, tmp_path, "same.urdf")
+    ref.assert_matches(entry, ref.solve_entry(entry, problem=same))
+
+    link, old, new = _heavier_link_copy(urdf, robot.arm_joints, tmp_path / "heavy.urdf")
+    heavy = _copy_problem(entry, tmp_path, "heavy.urdf")
+    assert heavy.load_robot().mass == pytest.approx(robot.mass + new - old)
+    record = ref.solve_entry(entry, problem=heavy)
+    with pytest.raises(AssertionError) as info:
+        ref.assert_matches(entry, record)
+    message = str(info.value)
+    lines = [line for line in message.splitlines() if line.startswith(entry.id + " ")]
+    assert lines, f"no line names the entry {entry.id}: {message}"
+    stored = {v.path: v.value for v in entry.values}
+    for line in lines:
+        m = re.match(re.escape(entry.id) + r" (\S+): fresh (\S+) vs reference (\S+) ", line)
+        assert m, line
+        path, fresh, desired = m.group(1), float(m.group(2)), float(m.group(3))
+        assert desired == pytest.approx(stored[path], rel=1e-9)
+        assert fresh == pytest.approx(ref.metric_value(record, path), rel=1e-9)
+        assert fresh != pytest.approx(desired, rel=1e-6)
