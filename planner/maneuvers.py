@@ -106,8 +106,24 @@ class InspectionParams:
         }
 
 
+class _EndpointMotion:
+    """Shared by the kinds that move from ``q_i`` to ``q_f`` over consecutive ``durations``."""
+
+    def __post_init__(self):
+        _finite_q(self.q_i, "q_i")
+        _finite_q(self.q_f, "q_f")
+
+    @property
+    def total_time(self) -> float:
+        return float(sum(self.durations))
+
+    def final_joint_error(self, sim) -> float:
+        """Largest final joint error to q_f [rad]."""
+        return float(np.abs(sim.q[-1] - np.asarray(self.q_f)).max())
+
+
 @dataclass(frozen=True)
-class PTPParams:
+class PTPParams(_EndpointMotion):
     """Kind ``ptp`` (paper 4.2).
 
     q_i, q_f : initial and final configurations [rad] (``*_deg``)
@@ -128,19 +144,11 @@ class PTPParams:
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
     dls: DLSSettings = field(default_factory=DLSSettings)
 
-    def __post_init__(self):
-        _finite_q(self.q_i, "q_i")
-        _finite_q(self.q_f, "q_f")
-
-    @property
-    def total_time(self) -> float:
-        return float(sum(self.durations))
-
     def extras(self, robot, sim) -> dict:
         """Final joint error to q_f [rad] (max over joints) and final task-space error [m]."""
         x, _ = ctl.frame_positions(robot, self.task_frame, sim.q[-1:])
         return {
-            "final_joint_error_rad": float(np.abs(sim.q[-1] - np.asarray(self.q_f)).max()),
+            "final_joint_error_rad": self.final_joint_error(sim),
             "final_task_error_m": float(np.linalg.norm(x[0] - np.asarray(self.target))),
         }
 
@@ -174,7 +182,7 @@ class DeployFullParams:
 
 
 @dataclass(frozen=True)
-class DeployPartialParams:
+class DeployPartialParams(_EndpointMotion):
     """Kind ``deploy-partial`` (paper 4.3.2).
 
     q_i : stowed configuration [rad]; q_f : final configuration [rad]
@@ -188,19 +196,11 @@ class DeployPartialParams:
     fold_angle: float = -math.pi
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
 
-    def __post_init__(self):
-        _finite_q(self.q_i, "q_i")
-        _finite_q(self.q_f, "q_f")
-
-    @property
-    def total_time(self) -> float:
-        return float(sum(self.durations))
-
     def extras(self, robot, sim) -> dict:
         """Pitch deviation (max |pitch| [deg], the paper's figure of merit) and final joint error [rad]."""
         return {
             "max_pitch_dev_deg": float(np.abs(deviation_deg(sim.quat)[:, 1]).max()),
-            "final_joint_error_rad": float(np.abs(sim.q[-1] - np.asarray(self.q_f)).max()),
+            "final_joint_error_rad": self.final_joint_error(sim),
         }
 
 
