@@ -230,15 +230,19 @@ def reduced_blocks(A, n: int, nr: int) -> dict:
 
 
 def energy_inertia(A, n: int, nr: int):
-    """Lambda_m and Lambda_r of eq. (15) from the reduced inertia (SX).
+    """Lambda_m and Lambda_r of eq. (15) from the reduced inertia: SX, or batched numpy (..., k, k).
 
-    Lambda_r = M~_wm^T (M~_wr M~_r^-1 M~_wr^T)^-1 M~_wm: the wheel kinetic energy
-    needed to hold the base still (omega_b = 0), per unit joint rate.
+    Lambda_r = M~_wm^T W^+ M~_wm with W = M~_wr M~_r^-1 M~_wr^T: the wheel kinetic energy
+    needed to hold the base still (omega_b = 0), per unit joint rate. With B = M~_wr of full
+    column rank, W^+ = B (B^T B)^-1 M~_r (B^T B)^-1 B^T: only nr x nr solves, so fewer than
+    three wheels (a planar robot, W singular off the wheel axes) work too, in SX as in numpy.
     """
     b = reduced_blocks(A, n, nr)
-    lam_m = b["Mm"]
     if nr == 0:
         raise PlannerError("Lambda_r needs reaction wheels; the robot has none")
-    w = b["Mwr"] @ ca.solve(b["Mr"], b["Mwr"].T)
-    lam_r = b["Mwm"].T @ ca.solve(w, b["Mwm"])
-    return lam_m, lam_r
+    if isinstance(A, np.ndarray):
+        wr, wm = b["Mwr"], b["Mwm"]
+        proj = np.linalg.solve(np.swapaxes(wr, -1, -2) @ wr, np.swapaxes(wr, -1, -2) @ wm)  # (B^T B)^-1 B^T M~_wm
+        return b["Mm"], np.swapaxes(proj, -1, -2) @ b["Mr"] @ proj
+    proj = ca.solve(b["Mwr"].T @ b["Mwr"], b["Mwr"].T @ b["Mwm"])
+    return b["Mm"], proj.T @ b["Mr"] @ proj

@@ -20,7 +20,7 @@ import numpy as np
 
 from .attitude import cumulative_product, dexpinv_body, quat_exp
 from .errors import PlannerError
-from .momentum import reduced_blocks
+from .momentum import energy_inertia, reduced_blocks
 
 
 @dataclass(frozen=True)
@@ -152,12 +152,8 @@ def _solve(a, b):
 
 def energy_inertia_batch(A: np.ndarray, n: int, nr: int) -> np.ndarray:
     """Lambda = Lambda_m + Lambda_r (eq. 15) from reduced inertias A (N, 3+n+nr, 3+n+nr)."""
-    b = reduced_blocks(A, n, nr)
-    mw_r = b["Mwr"]
-    w = mw_r @ np.linalg.solve(b["Mr"], np.swapaxes(mw_r, -1, -2))
-    # pinv: with fewer than three wheels (a planar robot) W is singular off the wheel axes,
-    # where M~_wm has no component to compensate
-    return b["Mm"] + np.swapaxes(b["Mwm"], -1, -2) @ np.linalg.pinv(w, hermitian=True) @ b["Mwm"]
+    lam_m, lam_r = energy_inertia(A, n, nr)
+    return lam_m + lam_r
 
 
 def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):
