@@ -1,12 +1,15 @@
 """nlp-3phase / nlp-deploy: solve time (median of 5), costs, deviations vs RNS, mesh doubling.
 
-Run: ``.venv/bin/python benchmarks/nlp.py [--repeats 5] [--no-mesh]``
+Run: ``.venv/bin/python benchmarks/nlp.py [--repeats 5] [--no-mesh] [--cold]``
 
 For each problem and objective the planner runs ``repeats`` times through the registry;
 ``solve_time_s`` is the registry's span (warm start + NLP build + IPOPT + re-simulation),
-``ipopt_time_s`` IPOPT's own wall time. Then one table shows the trade-off between the
+the same span as every other planner's; ``ipopt_time_s`` is IPOPT's own wall time over
+the continuation stages. The first run of a structure compiles the robot's point
+function (cached afterwards, see planner.codegen); ``--cold`` uses an empty cache so
+that the first run shows that cost. Then one table shows the trade-off between the
 objectives against the RNS planner, and one the change of the optimal cost when every
-phase's mesh is doubled. Target (SPEC): nlp-3phase solve <= 2 s on 2 cores.
+phase's mesh is doubled (``[nlp] refine = 1``). Target (SPEC): solve <= 2 s on 2 cores.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import dataclasses
 import json
 import os
 import statistics
+import tempfile
 import time
 
 from planner.problems import load_problem
@@ -35,7 +39,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="write the numbers to this file")
     ap.add_argument("--only", choices=[c[0] for c in CASES], help="one problem only")
     ap.add_argument("--objective", choices=["attitude", "energy"], help="one objective only")
+    ap.add_argument("--cold", action="store_true", help="start from an empty compile cache")
     args = ap.parse_args(argv)
+    if args.cold:
+        os.environ["PLANNER_CACHE"] = tempfile.mkdtemp(prefix="planner-cold-")
     print(f"cores: {os.cpu_count()}  repeats: {args.repeats}")
     results = []
     cases = [c for c in CASES if args.only in (None, c[0])]
@@ -54,6 +61,8 @@ def main(argv=None) -> int:
                 "planner": planner,
                 "objective": objective,
                 "solve_time_median_s": statistics.median(times),
+                "solve_time_first_s": times[0],
+                "solve_times_s": times,
                 "ipopt_time_median_s": statistics.median(ipopt_times),
                 "iterations": rec["solver"]["iterations"],
                 "return_status": rec["solver"]["return_status"],
@@ -69,24 +78,25 @@ def main(argv=None) -> int:
                 "constraints": rec["solver"]["constraints"],
             }
             if not args.no_mesh:
-                fine = tuple(2 * n for n in problem.nlp.intervals)
                 t0 = time.perf_counter()
                 rec2 = solve(
-                    dataclasses.replace(problem, nlp=dataclasses.replace(problem.nlp, intervals=fine)), planner, opts
+                    dataclasses.replace(problem, nlp=dataclasses.replace(problem.nlp, refine=1)), planner, opts
                 )
-                row["mesh2_cost"] = rec2["solver"]["cost"]
-                row["mesh2_change"] = abs(rec2["solver"]["cost"] - row["cost"]) / abs(row["cost"])
+                history = rec2["metrics"]["mesh_history"]
+                row["mesh2_intervals"] = history[-1]["intervals"]
+                row["mesh2_cost"] = history[-1]["cost"]
+                row["mesh2_change"] = rec2["metrics"]["mesh_change"]
                 row["mesh2_time_s"] = time.perf_counter() - t0
                 row["mesh2_status"] = rec2["solver"]["return_status"]
             results.append(row)
             print(json.dumps(row), flush=True)
 
     print("\nsolve time (median of", args.repeats, ")")
-    print(f"{'problem':16s} {'objective':9s} {'solve [s]':>9s} {'ipopt [s]':>9s} {'iter':>5s} {'status':18s}")
+    print(f"{'problem':16s} {'objective':9s} {'solve [s]':>9s} {'first [s]':>9s} {'ipopt [s]':>9s} {'iter':>5s} status")
     for r in results:
         print(
-            f"{r['problem']:16s} {r['objective']:9s} {r['solve_time_median_s']:9.2f} {r['ipopt_time_median_s']:9.2f} "
-            f"{r['iterations']:5d} {r['return_status']:18s}"
+            f"{r['problem']:16s} {r['objective']:9s} {r['solve_time_median_s']:9.2f} {r['solve_time_first_s']:9.2f} "
+            f"{r['ipopt_time_median_s']:9.2f} {r['iterations']:5d} {r['return_status']}"
         )
     print("\ntrade-off (peak = largest roll/pitch/yaw deviation)")
     print(f"{'problem':16s} {'plan':22s} {'peak [deg]':>10s} {'ratio':>7s} {'T_sum [J s]':>12s} {'cost':>10s}")
@@ -105,8 +115,8 @@ def main(argv=None) -> int:
         print("\nmesh doubling")
         for r in results:
             print(
-                f"{r['problem']:16s} {r['objective']:9s} cost {r['cost']:.6g} -> {r['mesh2_cost']:.6g} "
-                f"({100 * r['mesh2_change']:.3f} %), {r['mesh2_status']}, {r['mesh2_time_s']:.1f} s"
+                f"{r['problem']:16s} {r['objective']:9s} mesh x2 {r['mesh2_intervals']}: cost {r['cost']:.6g} -> "
+                f"{r['mesh2_cost']:.6g} ({100 * r['mesh2_change']:.3f} %), {r['mesh2_status']}, {r['mesh2_time_s']:.1f} s"
             )
     if args.json:
         with open(args.json, "w") as fh:

@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -66,6 +67,32 @@ def find_compiler() -> str | None:
     return None
 
 
+def compile_library(src: str, name: str, flags: tuple[str, ...], key: str | None = None) -> Path:
+    """Compile C source into ``cache_dir()/name_<key>.so`` unless it is there already.
+
+    ``key`` defaults to a hash of the source and flags; ``src`` may then be a callable
+    returning the source, called only when the library has to be built.
+    """
+    if key is None:
+        key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{name}_{key}.so"
+    if not lib.exists():
+        src = src() if callable(src) else src
+        # per-process temporaries and an atomic rename: concurrent builders (dask workers,
+        # parallel test runs) never see a partial source or library
+        cfile = lib.with_suffix(f".{os.getpid()}.c")
+        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+        cfile.write_text(src)
+        cmd = [find_compiler(), *flags, "-fPIC", "-shared", str(cfile), "-o", str(tmp_lib), "-lm"]
+        try:
+            subprocess.run(cmd, check=True, capture_output=True)
+            os.replace(tmp_lib, lib)
+        finally:
+            cfile.unlink(missing_ok=True)
+            tmp_lib.unlink(missing_ok=True)
+    return lib
+
+
 class BatchFunction:
     """Evaluate a one-input CasADi function at many points.
 
@@ -105,21 +132,7 @@ class BatchFunction:
             off += r * c
         res_assign = " ".join(f"res[{i}] = y + k * nout + {o};" for i, o in enumerate(offsets))
         src += _LOOP.format(name=name, res_assign=res_assign)
-        digest = hashlib.sha256(src.encode()).hexdigest()[:16]
-        lib = cache_dir() / f"{name}_{digest}.so"
-        if not lib.exists():
-            # per-process temporaries and an atomic rename: concurrent builders (dask workers,
-            # parallel test runs) never see a partial source or library
-            cfile = lib.with_suffix(f".{os.getpid()}.c")
-            tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-            cfile.write_text(src)
-            cmd = [find_compiler(), "-O3", "-fPIC", "-shared", "-fopenmp", str(cfile), "-o", str(tmp_lib), "-lm"]
-            try:
-                subprocess.run(cmd, check=True, capture_output=True)
-                os.replace(tmp_lib, lib)
-            finally:
-                cfile.unlink(missing_ok=True)
-                tmp_lib.unlink(missing_ok=True)
+        lib = compile_library(src, name, ("-O3", "-fopenmp"))
         handle = ctypes.CDLL(str(lib))
         fn = getattr(handle, f"{name}_batch")
         fn.restype = ctypes.c_int
@@ -166,3 +179,44 @@ class BatchFunction:
             out.append(block[:, :, 0] if c == 1 else block)
             off += r * c
         return tuple(out)
+
+
+def compiled_functions(
+    base: ca.Function, derived: Callable[[ca.Function], list[ca.Function]], flags: tuple[str, ...] = ("-O1",)
+) -> list[ca.Function]:
+    """``base`` and the functions ``derived(base)`` compiled into one cached shared library.
+
+    Returns them in that order, each loaded back with ``casadi.external`` under its own
+    name; a function named ``jac_<base name>`` (``base.jacobian()``) makes ``base``
+    differentiable inside a CasADi graph, as CasADi looks derivatives up in the library
+    by name. The library is keyed by ``base`` (serialised), the CasADi version and the
+    flags: ``derived`` must be a deterministic function of ``base``; it is called (its
+    symbolic derivatives built) only when the library is not cached. The names of the
+    derived functions are stored next to the library. Without a C compiler the
+    functions are returned as they are (interpreted by CasADi's VM).
+
+    ``-O1`` because these are large straight-line functions (second derivatives of the
+    momentum matrices): ``-O3`` compiles several times longer for little speed.
+    """
+    name = base.name()
+    key = hashlib.sha256((base.serialize() + ca.__version__ + " ".join(flags)).encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{name}_{key}.so"
+    index = lib.with_suffix(".names")
+    if not lib.exists() or not index.exists():
+        funs = [base, *derived(base)]
+        if not find_compiler():
+            return funs
+
+        def source() -> str:
+            with tempfile.TemporaryDirectory() as tmp:
+                cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
+                for f in funs:
+                    cg.add(f)
+                cg.generate(tmp + os.sep)
+                return Path(tmp, f"{name}.c").read_text()
+
+        compile_library(source, name, flags, key)
+        tmp_index = index.with_suffix(f".{os.getpid()}.tmp")
+        tmp_index.write_text("\n".join(f.name() for f in funs))
+        os.replace(tmp_index, index)
+    return [ca.external(n, str(lib)) for n in index.read_text().split()]

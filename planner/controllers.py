@@ -143,6 +143,9 @@ class FoldPath:
     limited : True when the path stops short of ``target`` (singularity or turning point)
     min_singular_value : smallest singular value of M~_wm,P along the pre-traced path [kg m^2]
     max_gain : largest |dq_P / dtheta_fold| = |n| / |n_fold| along it
+    fold : index of the fold joint in the arm
+    trace_q : (K, n) the geometric pre-trace from ``q0`` to the reached end [rad], in
+        fold-angle steps of at most ``trace_step`` (what :mod:`planner.rns_curve` fits)
     """
 
     traj: Trajectory
@@ -151,6 +154,8 @@ class FoldPath:
     limited: bool
     min_singular_value: float
     max_gain: float
+    fold: int
+    trace_q: np.ndarray
 
     def info(self, prefix: str) -> dict:
         """Record fields describing the path, keys prefixed by ``prefix``."""
@@ -266,6 +271,8 @@ def fold_path(
         limited=bool(bad.size),
         min_singular_value=float(sv[: last + 1].min()),
         max_gain=float(gain[: last + 1].max()),
+        fold=i_fold,
+        trace_q=qs[: last + 1],
     )
 
 

@@ -217,11 +217,17 @@ KINDS = {
 
 @dataclass(frozen=True)
 class Plan:
-    """A planned joint trajectory, its phases and planner-specific record fields."""
+    """A planned joint trajectory, its phases and planner-specific record fields.
+
+    ``paths`` holds, per phase, the reactionless fold path the phase plays (forwards, or
+    backwards in time when the path was traced from the phase's end) or None: what the
+    NLP planners fit their reactionless curves to.
+    """
 
     traj: Trajectory
     phases: list
     extra: dict = field(default_factory=dict)
+    paths: tuple = ()
 
 
 def _fold_path(robot, params, q0, target, duration, dt) -> ctl.FoldPath:
@@ -286,7 +292,7 @@ def plan_rns_3phase(params: PTPParams, robot, options) -> Plan:
         Phase("III: reactionless FA-2 -> q_f", t1 + t2, t1 + t2 + t3, True),
     ]
     extra = {"fa1_rad": fa1.tolist(), "fa2_rad": fa2.tolist(), **ph1.info("phase1"), **ph3.info("phase3")}
-    return Plan(traj, phases, extra)
+    return Plan(traj, phases, extra, (ph1, None, ph3))
 
 
 def plan_joint_interp(params, robot, options) -> Plan:
@@ -344,7 +350,7 @@ def plan_rns_deploy_partial(params: DeployPartialParams, robot, options) -> Plan
         Phase("conventional: stowed -> switch", 0.0, t1, False),
         Phase("reactionless: switch -> q_f", t1, t1 + t2, True),
     ]
-    return Plan(traj, phases, {"switch_configuration_rad": q_sw.tolist(), **back.info("reactionless")})
+    return Plan(traj, phases, {"switch_configuration_rad": q_sw.tolist(), **back.info("reactionless")}, (None, back))
 
 
 def _joint_limit_margin(robot, q: np.ndarray) -> float:
@@ -379,12 +385,20 @@ def _validate(problem, robot) -> None:
                 )
 
 
-def _planner(name: str, plan_fn: Callable) -> Callable:
-    """Wrap ``plan_fn(params, robot, options) -> Plan`` into a registry planner returning a record."""
+def make_plan(problem, robot, options, name: str) -> Plan:
+    """The Plan of planner ``name`` on ``problem`` (validated), without simulating it."""
+    if name not in PLANS:
+        raise PlannerError(f"unknown closed-form planner '{name}'; valid: {', '.join(sorted(PLANS))}")
+    _validate(problem, robot)
+    return PLANS[name](problem.params, robot, options)
+
+
+def _planner(name: str) -> Callable:
+    """Registry planner ``name``: its Plan, simulated, as a record."""
+    plan_fn = PLANS[name]
 
     def run(problem, robot, options):
-        _validate(problem, robot)
-        plan = plan_fn(problem.params, robot, options)
+        plan = make_plan(problem, robot, options, name)
         sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels)
         rate = np.abs(sim.qdot).max(axis=0)
         extra = {
@@ -401,16 +415,14 @@ def _planner(name: str, plan_fn: Callable) -> Callable:
     return run
 
 
-PLANNERS = {
-    name: _planner(name, fn)
-    for name, fn in (
-        ("rns-inspection", plan_rns_inspection),
-        ("wrist-inverse-jacobian", plan_wrist_inverse_jacobian),
-        ("rns-3phase", plan_rns_3phase),
-        ("joint-interp", plan_joint_interp),
-        ("inverse-jacobian", plan_inverse_jacobian),
-        ("transpose-jacobian", plan_transpose_jacobian),
-        ("rns-deploy", plan_rns_deploy),
-        ("rns-deploy-partial", plan_rns_deploy_partial),
-    )
+PLANS = {
+    "rns-inspection": plan_rns_inspection,
+    "wrist-inverse-jacobian": plan_wrist_inverse_jacobian,
+    "rns-3phase": plan_rns_3phase,
+    "joint-interp": plan_joint_interp,
+    "inverse-jacobian": plan_inverse_jacobian,
+    "transpose-jacobian": plan_transpose_jacobian,
+    "rns-deploy": plan_rns_deploy,
+    "rns-deploy-partial": plan_rns_deploy_partial,
 }
+PLANNERS = {name: _planner(name) for name in PLANS}

@@ -46,9 +46,9 @@ REFERENCE_DIR = REPO_ROOT / "results" / "reference"
 SLOW_S = 10.0
 
 # metrics whose value is noise, not a result: never regressed. max_reactionless_residual
-# is round-off (1e-15..1e-9; the planners' own tests bound it); argmin_q can jump between
-# symmetric, equal minima of a sweep on round-off.
-_SKIP_METRICS = frozenset({"max_reactionless_residual", "argmin_q"})
+# and the NLP's curve_fit_residual are round-off (1e-15..1e-9; the planners' own tests
+# bound them); argmin_q can jump between symmetric, equal minima of a sweep on round-off.
+_SKIP_METRICS = frozenset({"max_reactionless_residual", "curve_fit_residual", "argmin_q"})
 
 # absolute floors by metric name (first match): below these a difference has no physical meaning
 _FLOORS = (

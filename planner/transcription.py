@@ -1,45 +1,32 @@
-"""Multi-phase direct transcription of joint trajectories (quintic Hermite collocation).
+"""Direct transcription of joint trajectories (quintic Hermite collocation).
 
 Scheme and why
 --------------
-Each phase is split into ``N`` intervals (uniform, or graded towards rest nodes:
-``h_i = T w_i`` with fixed fractions ``w_i``; ``T`` may be a decision variable). At
-every mesh node the decision variables are the joint angles
-``q``, rates ``qdot`` and accelerations ``qddot`` (the controls) of the driven joints;
-a phase's last node is the next phase's first, so the switch configurations (FA-1,
-FA-2, the deployment switch) are ordinary node variables. Inside an interval the
-trajectory is the quintic Hermite polynomial through the two end nodes' (q, qdot,
-qddot): a C2 spline whose jerk is piecewise quadratic. This is Hermite-Simpson
-collocation of the chain ``q''' = jerk`` with the state interpolant raised from cubic
-to quintic, and it was chosen over the alternatives because:
+A phase is split into ``N`` intervals (``h_i = T w_i`` with fixed fractions ``w_i``;
+``T`` may be a decision variable). At every mesh node the decision variables are the
+angles ``q``, rates ``qdot`` and accelerations ``qddot`` (the controls) of the
+transcribed coordinates: the driven joints of a conventional phase, or the fold angle
+of a reactionless phase played along its RNS path (:mod:`planner.nlp`). Inside an
+interval the trajectory is the quintic Hermite polynomial through the two end nodes'
+(q, qdot, qddot): a C2 spline whose jerk is piecewise quadratic. This is
+Hermite-Simpson collocation of the chain ``q''' = jerk`` with the state interpolant
+raised from cubic to quintic, and it was chosen over the alternatives because:
 
-* the reactionless equality ``M~_wm(q) qdot = 0`` is a *path* constraint that must hold
-  between the nodes, not only at them. With the quintic, the constraint is imposed at
-  every node, at every interval midpoint, and its time derivative
-  ``d/dt (M~_wm qdot) = 0`` at every node (tangency of the spline to the constraint
-  manifold). The residual along an interval then has a double zero at each end and a
-  zero in the middle, so it is O(h^5) everywhere: the re-sampled trajectory is
-  reactionless, not only the nodes. (Counting: each new node adds 3m unknowns and 9
-  constraints -- r and dr/dt at the node, r at the midpoint -- so 3(m - 3) remain: the
-  position, rate and acceleration along the (m - 3)-dimensional reaction null space.
-  The constraints neither over- nor under-determine the motion on the manifold; one
-  more condition per interval makes the NLP infeasible, one fewer leaves wiggles.)
 * the same polynomial is the interpolant used to re-sample the solution at <= 0.01 s
   (:meth:`Transcription.trajectory`): what the NLP constrained is exactly what is
   simulated, with no second interpolation (trapezoidal collocation would need one, and
   multiple shooting would need an integrator inside the NLP, i.e. a much larger graph
-  for the exact Hessian).
-* the joint rates and accelerations are node variables, so rest-to-rest conditions and
-  rate and acceleration limits are simple bounds.
+  for the exact Hessian);
+* the rates and accelerations are node variables, so rest-to-rest conditions, C2
+  continuity at phase switches (also between a fold angle and the joints it drives)
+  and rate and acceleration limits are bounds or simple rows.
 
 Integrands (objectives) and the base attitude are sampled at s = 0, 1/4, 1/2, 3/4, 1
 of every interval: composite Simpson for integrals, Hermite-Simpson defects on the half
 intervals for the unit-quaternion attitude state. Two samples per interval are not
 enough there: the base rate and the wheel energy are stiff in ``M~_wm qdot`` and an
 optimiser hides motion between the samples (seen: re-simulated T_sum 30 times the
-NLP's). Near rest nodes ``|qdot| -> 0`` and the residual relative to ``|qdot|`` is
-most sensitive to interpolation error, so reactionless phases may use a mesh graded
-towards their rest ends (:func:`graded_fractions`).
+NLP's).
 """
 
 from __future__ import annotations
@@ -98,7 +85,7 @@ class PhaseSpec:
     name : label (also the record's phase name)
     duration : nominal (or fixed) duration [s]
     intervals : number of mesh intervals
-    reactionless : impose M~_wm qdot = 0 on the whole phase
+    reactionless : the phase plays a reactionless path (its coordinate is the fold angle)
     duration_bounds : (min, max) [s] to make the duration a decision variable, else None
     fractions : relative interval lengths (intervals,), normalised to sum 1; None: uniform
     """
@@ -116,22 +103,6 @@ class PhaseSpec:
             return np.full(self.intervals, 1.0 / self.intervals)
         w = np.asarray(self.fractions, dtype=float)
         return w / w.sum()
-
-
-def graded_fractions(intervals: int, left: bool, right: bool, levels: int = 3) -> tuple[float, ...]:
-    """Interval fractions halving towards a graded end: ..., 1, 1/2, 1/4 (``levels`` steps).
-
-    Used next to rest nodes of reactionless phases, where |qdot| -> 0 makes the
-    residual relative to |qdot| most sensitive to the interpolation error.
-    """
-    w = np.ones(intervals)
-    ramp = 0.5 ** np.arange(levels, 0, -1)  # 1/8, 1/4, 1/2 for levels = 3
-    k = min(levels, intervals // 2)
-    if left:
-        w[:k] = ramp[levels - k :]
-    if right:
-        w[intervals - k :] = ramp[levels - k :][::-1]
-    return tuple(float(x) for x in w / w.sum())
 
 
 class Transcription:

@@ -187,3 +187,27 @@ def test_interpreted_fallback_equals_compiled(ets7):
     for a, b in zip(compiled(Q), interp(Q), strict=True):
         assert a.shape == b.shape
         assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+
+
+def test_compiled_functions_cached_by_base(tmp_path, monkeypatch):
+    """compiled_functions: the library agrees with the SX functions; a cache hit does not rebuild the derivatives."""
+    import casadi as ca
+
+    from planner.codegen import compiled_functions
+
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    base = ca.Function("cg_test", [x], [ca.vertcat(ca.sin(x[0]) * x[1], x[0] ** 3)])
+    calls = []
+
+    def derived(f):
+        calls.append(1)
+        return [ca.Function("cg_test_jac", [x], [ca.jacobian(f(x), x)])]
+
+    first = compiled_functions(base, derived)
+    again = compiled_functions(base, derived)
+    assert len(calls) == 1 and [f.name() for f in again] == ["cg_test", "cg_test_jac"]
+    u = np.array([0.3, -1.2])
+    assert np.allclose(np.array(first[0](u)).ravel(), np.array(base(u)).ravel(), rtol=1e-14)
+    assert np.allclose(np.array(again[1](u)), np.array(ca.Function("j", [x], [ca.jacobian(base(x), x)])(u)))
+    assert any(p.suffix == ".so" for p in tmp_path.iterdir())

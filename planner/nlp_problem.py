@@ -1,0 +1,237 @@
+"""An SX NLP around one compiled robot function, with exact derivatives, and its IPOPT solve.
+
+:class:`NLPProblem` collects variables, constraints and parameters as CasADi SX; where
+the NLP needs the robot (a momentum balance, an energy) at points it gets placeholders,
+and :meth:`NLPProblem.assemble` wires the compiled :class:`PointFunctions` in: the NLP's
+gradient, constraint Jacobian and Hessian of the Lagrangian are built from the SX part
+and the compiled first and second derivatives (exact, not approximated).
+:func:`solve_nlp` runs IPOPT, optionally after a continuation in a parameter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PointFunctions:
+    """The robot at one evaluation point, compiled: u -> y with its first and second derivatives.
+
+    attitude: u = (q, qdot, omega_b) (2m + 3,), y = (M~_w omega_b + M~_wm qdot) / 100 (3,):
+        the momentum balance, zero exactly when omega_b [rad/s] is the base rate. The
+        base rate is a variable of the NLP defined by it: a few products per point
+        instead of a symbolic 3x3 solve.
+    energy: u = (q, qdot) (2m,), y = qdot^T (Lambda_m + Lambda_r) qdot / 2000 (1,) [kJ]:
+        the kinetic energy with the wheels holding the base (eq. 15).
+
+    value : u -> y; jacobian : u -> dy/du (k, nu); hessian : (u, mu (k,)) -> sum_i mu_i
+    d2 y_i / du2 (nu, nu). Compiled to C together (:func:`planner.codegen.compiled_functions`).
+    """
+
+    value: ca.Function
+    jacobian: ca.Function
+    hessian: ca.Function
+
+    @property
+    def nu(self) -> int:
+        return self.value.size1_in(0)
+
+    @property
+    def size(self) -> int:
+        return self.value.size1_out(0)
+
+
+@dataclass
+class NLPProblem:
+    """The NLP being assembled: variables with bounds, constraints with bounds, cost.
+
+    Everything is SX except the robot: where the NLP needs the point function at inputs
+    u (nu, N) it gets SX placeholders (:meth:`point_at`), and :meth:`assemble` puts the
+    compiled functions of :class:`PointFunctions` in between (see there).
+    """
+
+    pf: PointFunctions
+    calls: list = field(default_factory=list)
+    nonlinear: list = field(default_factory=list)
+    params: list = field(default_factory=list)
+    x: list = field(default_factory=list)
+    x0: list = field(default_factory=list)
+    lbx: list = field(default_factory=list)
+    ubx: list = field(default_factory=list)
+    g: list = field(default_factory=list)
+    lbg: list = field(default_factory=list)
+    ubg: list = field(default_factory=list)
+    size: int = 0
+
+    def var(self, sym, x0, lo, hi) -> slice:
+        """Add ``sym`` with initial value and bounds (broadcast to its shape); its slice of x."""
+        self.x.append(ca.vec(sym))
+        for arr, val in ((self.x0, x0), (self.lbx, lo), (self.ubx, hi)):
+            # values shaped like ``sym``, flattened column-major as ca.vec does
+            arr.append(np.broadcast_to(np.asarray(val, dtype=float), sym.shape).ravel(order="F"))
+        self.size += sym.numel()
+        return slice(self.size - sym.numel(), self.size)
+
+    def con(self, expr, lo=0.0, hi=0.0, linear: bool = False):
+        """Constraint ``lo <= expr <= hi``; bounds broadcast to expr's shape (column-major).
+
+        ``linear`` rows (linear in x, no point values) are left out of the Hessian of the
+        Lagrangian, whose symbolic derivation and evaluation they would only slow down.
+        """
+        expr = ca.SX(expr)
+        self.nonlinear.extend([not linear] * expr.numel())
+        self.g.append(ca.vec(expr))
+        for arr, val in ((self.lbg, lo), (self.ubg, hi)):
+            arr.append(np.broadcast_to(np.asarray(val, dtype=float), expr.shape).ravel(order="F"))
+
+    def param(self, name: str, value: float):
+        """A scalar NLP parameter: the solver takes its value, so that one build serves several solves."""
+        sym = ca.SX.sym(name)
+        self.params.append((sym, float(value)))
+        return sym
+
+    def point_at(self, u):
+        """SX placeholders (k, N) for the point function at the inputs u (nu, N) (SX of x)."""
+        values = ca.SX.sym(f"y{len(self.calls)}", self.pf.size, u.shape[1])
+        self.calls.append((u, values))
+        return values
+
+    def assemble(self, f) -> tuple[dict, dict, dict]:
+        """(nlp, bounds, nlpsol options): the NLP with its derivative functions.
+
+        With placeholders E for the point function's values at the inputs z = Z(x), the
+        NLP is f(x, E(Z(x))), g(x, E(Z(x))). Its exact derivatives at x come from the
+        surrogate E~(x) = F + J (Z(x) - z), which matches E's value and Jacobian at x,
+        plus, for the Hessian of the Lagrangian, 1/2 (Z(x) - z)^T W (Z(x) - z) per point
+        with W = sum_i mu_i d2 E_i / dz2 and mu = dL/dE: CasADi differentiates the SX
+        surrogate symbolically; F, J and W are evaluated by the compiled functions.
+        (Left to CasADi's AD, the same NLP as one MX graph evaluates its Hessian ~20x
+        slower, and as one SX graph with the robot inlined takes ~20 s to build.)
+        """
+        x, g = ca.vertcat(*self.x), ca.vertcat(*self.g)
+        p = ca.vertcat(*[sym for sym, _ in self.params])
+        bounds = {k: np.concatenate(getattr(self, k)) for k in ("x0", "lbx", "ubx", "lbg", "ubg")}
+        bounds["p"] = np.array([val for _, val in self.params])
+        if not self.calls:
+            return {"x": x, "p": p, "f": f, "g": g}, bounds, {}
+        pf, m, nf = self.pf, self.pf.nu, self.pf.size
+        Z = ca.horzcat(*[q for q, _ in self.calls])
+        E = ca.horzcat(*[e for _, e in self.calls])
+        npts = Z.shape[1]
+        zs, fs = ca.SX.sym("z", m, npts), ca.SX.sym("Fv", nf, npts)
+        js = ca.SX.sym("J", nf, m * npts)
+        # per-point Hessian blocks with the point function's own sparsity (the balance is
+        # bilinear: no rate-rate blocks), as the compiled function returns them
+        w_blocks = [ca.SX.sym(f"W{k}", pf.hessian.sparsity_out(0)) for k in range(npts)]
+        ws = ca.horzcat(*w_blocks)
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
+        dz = Z - zs
+        tilde = ca.horzcat(*[fs[:, k] + js[:, k * m : (k + 1) * m] @ dz[:, k] for k in range(npts)])
+        f_t, g_t = (ca.substitute(expr, E, tilde) for expr in (f, g))
+        nl = [i for i, flag in enumerate(self.nonlinear) if flag]
+        lag = lam_f * f_t + ca.dot(lam_g[nl], g_t[nl])
+        lag_e = lam_f * ca.substitute(f, E, fs) + ca.dot(lam_g[nl], ca.substitute(g[nl], E, fs))
+        points = ca.Function("points", [x, p], [Z])
+        rest = ca.Function("nlp_rest", [x, p, fs], [ca.substitute(f, E, fs), ca.substitute(g, E, fs)])
+        grad_s = ca.Function("grad_s", [x, p, zs, fs, js], [ca.gradient(f_t, x)])
+        # the Jacobian row group by row group (as added by con): half the time of one call
+        bounds_rows = np.cumsum([0, *(gi.numel() for gi in self.g)])
+        jac = ca.vertcat(*[ca.jacobian(g_t[a:b], x) for a, b in zip(bounds_rows, bounds_rows[1:])])
+        jac_s = ca.Function("jac_s", [x, p, zs, fs, js], [jac])
+        mu_s = ca.Function("mu_s", [x, p, fs, lam_f, lam_g], [ca.jacobian(lag_e, ca.vec(fs)).reshape((nf, npts))])
+        if ca.is_linear(ca.vec(Z), x):  # the points are variables: the W term is J_Z^T W J_Z, no AD needed
+            jz = ca.evalf(ca.jacobian(ca.vec(Z), x))
+            quad = ca.mtimes([jz.T, ca.diagcat(*w_blocks), jz])
+        else:
+            dzv = [dz[:, k] for k in range(npts)]
+            quad = ca.hessian(sum(ca.bilin(w_blocks[k], dzv[k], dzv[k]) for k in range(npts)) / 2, x)[0]
+        hess = ca.triu(ca.hessian(lag, x)[0] + quad)
+        hess_s = ca.Function("hess_s", [x, p, zs, fs, js, ws, lam_f, lam_g], [hess])
+
+        xm, pm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0])
+        lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+        zm = points(xm, pm)
+        fm, jm = pf.value.map(npts)(zm), pf.jacobian.map(npts)(zm)
+        f_val, g_val = rest(xm, pm, fm)
+        wm = pf.hessian.map(npts)(zm, mu_s(xm, pm, fm, lfm, lgm))
+        opts = {
+            "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, zm, fm, jm)]),
+            "jac_g": ca.Function("jac_g", [xm, pm], [g_val, jac_s(xm, pm, zm, fm, jm)]),
+            "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [hess_s(xm, pm, zm, fm, jm, wm, lfm, lgm)]),
+        }
+        return {"x": xm, "p": pm, "f": f_val, "g": g_val}, bounds, opts
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """What IPOPT returned, over every stage of a continuation (see :func:`solve_nlp`).
+
+    x, cost, status, success, inf_pr, inf_du : of the last stage run
+    iterations, ipopt_time_s : summed over the stages
+    stages : per stage, the jerk weight and IPOPT's iterations, cost and status
+    """
+
+    x: np.ndarray
+    cost: float
+    status: str
+    success: bool
+    inf_pr: float
+    inf_du: float
+    iterations: int
+    ipopt_time_s: float
+    stages: tuple[dict, ...]
+
+
+def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = ()) -> SolveResult:
+    """Solve with IPOPT (exact Hessian), after a continuation in the jerk weight.
+
+    ``built`` carries ``nlp``, ``bounds`` (with ``p``, whose first entry is the jerk
+    weight) and ``functions`` (see :meth:`NLPProblem.assemble`). Each value of
+    ``homotopy`` is solved in turn, to a loose tolerance, starting from
+    the previous stage's primal and dual solution; then the NLP's own jerk weight. The
+    derivative functions are built once (the weight is an NLP parameter). Stops at the
+    first stage IPOPT does not solve.
+    """
+    base = {"print_time": False, "record_time": True, "calc_lam_p": False, **built.functions}
+    args = dict(built.bounds)
+    final = float(args["p"][0])
+    stages, last, wall = [], None, 0.0
+    for k, weight in enumerate((*homotopy, final)):
+        opts = dict(ipopt)
+        if k < len(homotopy):  # only the basin matters here: a loose tolerance
+            opts.update(tol=1e-3, acceptable_tol=1e-2)
+        if k:
+            opts.update(warm_start_init_point="yes", mu_init=1e-5)
+        solver = ca.nlpsol("nlp", "ipopt", built.nlp, {**base, "ipopt": opts})
+        args["p"] = np.array([weight, *args["p"][1:]])
+        sol = solver(**args)
+        stats = solver.stats()
+        iters = stats.get("iterations", {})
+        last = (sol, stats, iters)
+        wall += float(stats.get("t_wall_total", float("nan")))
+        stages.append(
+            {
+                "w_jerk": weight,
+                "iterations": int(stats.get("iter_count", 0)),
+                "cost": float(sol["f"]),
+                "return_status": stats.get("return_status", "unknown"),
+            }
+        )
+        if not stats.get("success", False):
+            break
+        args.update(x0=sol["x"], lam_x0=sol["lam_x"], lam_g0=sol["lam_g"])
+    sol, stats, iters = last
+    return SolveResult(
+        x=np.array(sol["x"]).ravel(),
+        cost=float(sol["f"]),
+        status=stats.get("return_status", "unknown"),
+        success=bool(stats.get("success", False)),
+        inf_pr=float(iters["inf_pr"][-1]) if iters.get("inf_pr") else float("nan"),
+        inf_du=float(iters["inf_du"][-1]) if iters.get("inf_du") else float("nan"),
+        iterations=sum(st["iterations"] for st in stages),
+        ipopt_time_s=wall,
+        stages=tuple(stages),
+    )
