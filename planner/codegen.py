@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import inspect
 import os
 import shutil
 import subprocess
@@ -20,6 +21,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from .errors import PlannerError
 
 _LOOP = r"""
 #include <stdlib.h>
@@ -67,29 +70,46 @@ def find_compiler() -> str | None:
     return None
 
 
-def compile_library(src: str, name: str, flags: tuple[str, ...], key: str | None = None) -> Path:
+def compile_library(src, name: str, flags: tuple[str, ...], key: str | None = None) -> Path:
     """Compile C source into ``cache_dir()/name_<key>.so`` unless it is there already.
 
-    ``key`` defaults to a hash of the source and flags; ``src`` may then be a callable
-    returning the source, called only when the library has to be built.
+    Parameters
+    ----------
+    src : str, or a callable returning it (called only when the library has to be built)
+    name : library name prefix
+    flags : compiler flags, e.g. ("-O3", "-fopenmp")
+    key : cache key; default: a hash of the source and the flags (``src`` must be a str)
+
+    Returns
+    -------
+    Path of the shared library. Raises PlannerError (one line: the C file and the
+    compiler's first error line) if there is no compiler or the compilation fails.
     """
     if key is None:
         key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:16]
     lib = cache_dir() / f"{name}_{key}.so"
-    if not lib.exists():
-        src = src() if callable(src) else src
-        # per-process temporaries and an atomic rename: concurrent builders (dask workers,
-        # parallel test runs) never see a partial source or library
-        cfile = lib.with_suffix(f".{os.getpid()}.c")
-        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        cfile.write_text(src)
-        cmd = [find_compiler(), *flags, "-fPIC", "-shared", str(cfile), "-o", str(tmp_lib), "-lm"]
-        try:
-            subprocess.run(cmd, check=True, capture_output=True)
-            os.replace(tmp_lib, lib)
-        finally:
-            cfile.unlink(missing_ok=True)
-            tmp_lib.unlink(missing_ok=True)
+    if lib.exists():
+        return lib
+    compiler = find_compiler()
+    if compiler is None:
+        raise PlannerError(f"{lib.name}: no C compiler found ($CC, gcc, cc, clang)")
+    src = src() if callable(src) else src
+    # unique temporaries and an atomic rename: concurrent builders (dask workers, threads,
+    # parallel test runs) never see a partial source or library
+    fd, cname = tempfile.mkstemp(prefix=f"{name}_{key}.", suffix=".c", dir=lib.parent)
+    cfile, tmp_lib = Path(cname), Path(cname).with_suffix(".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(src)
+        cmd = [compiler, *flags, "-fPIC", "-shared", str(cfile), "-o", str(tmp_lib), "-lm"]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode:
+            first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr.strip()[:200])
+            raise PlannerError(f"{cfile.name}: {Path(compiler).name} failed (exit {done.returncode}): {first}")
+        os.replace(tmp_lib, lib)
+    finally:
+        cfile.unlink(missing_ok=True)
+        tmp_lib.unlink(missing_ok=True)
     return lib
 
 
@@ -199,7 +219,10 @@ def compiled_functions(
     momentum matrices): ``-O3`` compiles several times longer for little speed.
     """
     name = base.name()
-    key = hashlib.sha256((base.serialize() + ca.__version__ + " ".join(flags)).encode()).hexdigest()[:16]
+    # the key covers what is compiled: ``base`` and the code of ``derived`` (its source
+    # text), so a changed derivation never reuses an old library
+    text = base.serialize() + inspect.getsource(derived) + ca.__version__ + " ".join(flags)
+    key = hashlib.sha256(text.encode()).hexdigest()[:16]
     lib = cache_dir() / f"{name}_{key}.so"
     index = lib.with_suffix(".names")
     if not lib.exists() or not index.exists():
@@ -216,7 +239,8 @@ def compiled_functions(
                 return Path(tmp, f"{name}.c").read_text()
 
         compile_library(source, name, flags, key)
-        tmp_index = index.with_suffix(f".{os.getpid()}.tmp")
-        tmp_index.write_text("\n".join(f.name() for f in funs))
+        fd, tmp_index = tempfile.mkstemp(prefix=index.name, dir=index.parent)
+        with os.fdopen(fd, "w") as fh:
+            fh.write("\n".join(f.name() for f in funs))
         os.replace(tmp_index, index)
     return [ca.external(n, str(lib)) for n in index.read_text().split()]

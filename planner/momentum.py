@@ -246,3 +246,16 @@ def energy_inertia(A, n: int, nr: int):
         return b["Mm"], np.swapaxes(proj, -1, -2) @ b["Mr"] @ proj
     proj = ca.solve(b["Mwr"].T @ b["Mwr"], b["Mwr"].T @ b["Mwm"])
     return b["Mm"], proj.T @ b["Mr"] @ proj
+
+
+def held_base_inertia(A, n: int, nr: int):
+    """Inertia of the kinetic energy with the wheels holding the base: Lambda_m + Lambda_r (eq. 15).
+
+    T = qdot^T (Lambda_m + Lambda_r) qdot / 2 [J] for rates qdot [rad/s]. Without wheels
+    nothing holds the base and this is the arm's own M~_m. SX or batched numpy, as
+    :func:`energy_inertia`; (n, n) or (..., n, n).
+    """
+    if nr == 0:
+        return reduced_blocks(A, n, nr)["Mm"]
+    lam_m, lam_r = energy_inertia(A, n, nr)
+    return lam_m + lam_r

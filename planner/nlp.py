@@ -80,11 +80,11 @@ from .codegen import compiled_functions
 from .controllers import shifted
 from .errors import PlannerError, SolverError
 from .maneuvers import make_plan
-from .momentum import reduced_blocks
+from .momentum import held_base_inertia
 from .nlp_problem import NLPProblem, PointFunctions, solve_nlp
 from .record import Phase, make_record, solver_info
 from .rns_curve import Chebyshev, RNSCurve, fit_curve
-from .simulate import Trajectory, simulate
+from .simulate import Trajectory, base_rates, simulate
 from .transcription import PhaseSpec, Transcription, attitude_defects
 
 DEG = math.pi / 180.0
@@ -168,6 +168,8 @@ class NLPSettings:
     def __post_init__(self):
         if any(i < 2 for i in self.intervals or ()):
             raise PlannerError(f"[nlp].intervals: need at least 2 intervals per phase, got {list(self.intervals)}")
+        if self.peak_norm % 2:  # an odd power of a signed deviation is no norm
+            raise PlannerError(f"[nlp].peak_norm: expected 0 or an even power, got {self.peak_norm}")
         lo, hi = self.duration_range
         if not 0.0 < lo <= 1.0 <= hi:
             raise PlannerError(f"[nlp].duration_range: expected 0 < min <= 1 <= max, got {list(self.duration_range)}")
@@ -224,7 +226,15 @@ def _settings(problem, options) -> NLPSettings:
 
 # ------------------------------------------------------------ robot functions
 def point_functions(robot, driven: np.ndarray, q_hold: np.ndarray, objective: str) -> PointFunctions:
-    """The compiled point function of the objective (see PointFunctions); held joints at ``q_hold``."""
+    """The compiled point function of the objective (see PointFunctions).
+
+    Parameters
+    ----------
+    robot : Robot
+    driven : arm indices of the joints the NLP moves (m,)
+    q_hold : (n,) angles of the other joints [rad] (constants of the compiled code)
+    objective : 'attitude' or 'energy'
+    """
     m = len(driven)
     sel = [int(i) for i in driven]
     qa, va, wa = ca.SX.sym("q", m), ca.SX.sym("v", m), ca.SX.sym("w", 3)
@@ -235,12 +245,9 @@ def point_functions(robot, driven: np.ndarray, q_hold: np.ndarray, objective: st
     if objective == "attitude":
         mw, mwm = robot.f_momentum(q)
         u, y = ca.vertcat(qa, va, wa), (mw @ wa + mwm[:, sel] @ va) / _RSCALE
-    elif robot.nr:  # [kJ]: keeps the NLP rows O(1..10)
-        lam_m, lam_r = robot.f_lambda(q)
-        u, y = ca.vertcat(qa, va), 0.5e-3 * ca.dot(va, (lam_m[sel, sel] + lam_r[sel, sel]) @ va)
-    else:  # no wheels to hold the base: the arm's own kinetic energy
-        mm = reduced_blocks(robot.f_reduced(q), robot.n, robot.nr)["Mm"]
-        u, y = ca.vertcat(qa, va), 0.5e-3 * ca.dot(va, mm[sel, sel] @ va)
+    else:  # [kJ]: keeps the NLP rows O(1..10)
+        lam = held_base_inertia(robot.f_reduced(q), robot.n, robot.nr)
+        u, y = ca.vertcat(qa, va), 0.5e-3 * ca.dot(va, lam[sel, sel] @ va)
     value = ca.Function("nlp_point", [u], [y])
 
     def derivatives(f: ca.Function) -> list[ca.Function]:
@@ -257,12 +264,6 @@ def point_functions(robot, driven: np.ndarray, q_hold: np.ndarray, objective: st
 
     compiled = compiled_functions(value, derivatives)
     return PointFunctions(*compiled[:3])
-
-
-def base_rates(robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """omega_b = -M~_w^-1 M~_wm qdot (N, 3) [rad/s] at arm configurations q, rates v (N, n)."""
-    mw, mwm = robot.momentum_batch(q)
-    return -np.linalg.solve(mw, np.einsum("kij,kj->ki", mwm, v)[..., None])[..., 0]
 
 
 # scale of the momentum-balance rows [kg m^2 rad/s]: M~_w, M~_wm entries are O(100)
@@ -377,6 +378,7 @@ def _gamma(series: Chebyshev, theta):
 class Built:
     """An assembled NLP and what is needed to read its solution.
 
+    param_names : the NLP parameters, in the order of ``bounds["p"]``
     slices : per segment, the slice of x holding its transcription variables
     quat_slices : per segment, the slice of its node quaternions (4, K) or None
     """
@@ -384,6 +386,7 @@ class Built:
     nlp: dict
     bounds: dict
     functions: dict
+    param_names: tuple[str, ...]
     segments: tuple[Segment, ...]
     slices: tuple[slice, ...]
     quat_slices: tuple
@@ -512,9 +515,10 @@ class _Builder:
     def _curve_samples(self, seg: Segment):
         """theta, theta_dot (1, N) at the nodes and s = 1/4, 1/2, 3/4, with the path limits.
 
-        The limits hold at the nodes and midpoints: angles and rates at both,
-        accelerations at the nodes, the fold angle inside the fitted domain. They are evaluated on the
-        truncated series (``_LIMIT_TOL``), the trajectory itself on the full one.
+        The joint limits hold at the nodes and midpoints (angles and rates at both,
+        accelerations at the nodes), evaluated on the truncated series (``_LIMIT_TOL``);
+        the trajectory itself uses the full one. The fold angle stays inside the fitted
+        domain at every sample (beyond it the series would be extrapolated).
         """
         tr, c = seg.tr, seg.curve
         K = tr.K
@@ -526,6 +530,8 @@ class _Builder:
         for s_q in (0.0, *_INTERIOR):
             th, thd = (tr.Q, tr.V) if s_q == 0.0 else (tr.at(s_q), tr.at(s_q, 1))
             out[s_q] = (th, thd)
+            if s_q:  # the nodes are bounded as variables
+                self.nlp.con(th, c.lower, c.upper, linear=not tr.free_T)
             if s_q not in (0.0, 0.5):
                 continue
             npts = th.shape[1]
@@ -536,8 +542,6 @@ class _Builder:
             if s_q == 0.0:
                 acc = c2 * ca.repmat(thd**2, len(sel), 1) + c1 * ca.repmat(tr.Acc, len(sel), 1)
                 self.nlp.con(acc, np.repeat(-alim, K, 1), np.repeat(alim, K, 1))
-            else:
-                self.nlp.con(th, c.lower, c.upper, linear=not tr.free_T)
         return out
 
     # ------------------------------------------------------------ objective
@@ -556,9 +560,9 @@ class _Builder:
             cost += s.w_energy * self._energy()
             quat_slices = (None,) * len(self.segs)
         nlp, bounds, functions = self.nlp.assemble(cost)
-        return Built(
-            nlp, bounds, functions, tuple(self.segs), tuple(slices), tuple(quat_slices), self.driven, self.q_hold
-        )
+        names = tuple(sym.name() for sym, _ in self.nlp.params)
+        segs = tuple(self.segs)
+        return Built(nlp, bounds, functions, names, segs, tuple(slices), tuple(quat_slices), self.driven, self.q_hold)
 
     def _energy(self):
         """int T dt [kJ s]: composite Simpson on the half intervals of every phase."""
@@ -604,7 +608,8 @@ class _Builder:
             for key, (q, v, q0, v0) in {0.0: (tr.Q, tr.V, qg, vg), **smp}.items():
                 sym = ca.SX.sym(f"w{key}", 3, q.shape[1])
                 full_q, full_v = _embed_free(self.driven, self.q_hold)(q0.T, v0.T)
-                wg[key] = base_rates(self.robot, full_q, full_v).T
+                (A,) = self.robot.reduced_batch(full_q)
+                wg[key] = base_rates(A, full_v, self.robot.n, self.robot.nr)[0].T
                 # the variable is in deg/s (O(0.01..1)), not rad/s: better scaled for IPOPT
                 self.nlp.var(sym, wg[key] / DEG, -np.inf, np.inf)
                 w[key] = sym * DEG
@@ -661,7 +666,19 @@ def _attitude_guess(xi0: np.ndarray, h: np.ndarray, wg: dict) -> tuple[np.ndarra
 
 
 def build_nlp(robot, ws: WarmStart, settings: NLPSettings) -> Built:
-    """Assemble the NLP of a warm-started multi-phase plan (see the module docstring)."""
+    """Assemble the NLP of a warm-started multi-phase plan (see the module docstring).
+
+    Parameters
+    ----------
+    robot : Robot
+    ws : the warm start (phases, trajectory, RNS paths), see :func:`warm_start`
+    settings : the ``[nlp]`` table, with the objective and the mesh to use
+
+    Returns
+    -------
+    Built: the nlpsol problem, its arguments and derivative functions, and what
+    :func:`read_solution` needs.
+    """
     return _Builder(robot, ws, settings).build()
 
 
@@ -704,7 +721,12 @@ class Solution:
 
 
 def read_solution(built: Built, xopt: np.ndarray) -> Solution:
-    """The transcription's own interpolant of the optimum, phase by phase, as one Trajectory."""
+    """The optimum ``xopt`` (the NLP's x) as a plan.
+
+    Returns a Solution: the transcription's own interpolant, phase by phase, as one
+    Trajectory on [0, T] [s], the phases, the node times [s] and base quaternions
+    ([x, y, z, w]; attitude objective, None otherwise) and the switch fold angles [rad].
+    """
     parts, phases, node_t, quats, switches = [], [], [], [], []
     t0, xi = 0.0, np.array([0.0, 0.0, 0.0, 1.0])
     for seg, sl, qs in zip(built.segments, built.slices, built.quat_slices):

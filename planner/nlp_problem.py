@@ -67,7 +67,11 @@ class NLPProblem:
     size: int = 0
 
     def var(self, sym, x0, lo, hi) -> slice:
-        """Add ``sym`` with initial value and bounds (broadcast to its shape); its slice of x."""
+        """Add the decision variables ``sym`` (SX symbol, any shape).
+
+        ``x0``, ``lo``, ``hi`` are broadcast to ``sym``'s shape. Returns the slice of the
+        NLP's x that holds ``vec(sym)``.
+        """
         self.x.append(ca.vec(sym))
         for arr, val in ((self.x0, x0), (self.lbx, lo), (self.ubx, hi)):
             # values shaped like ``sym``, flattened column-major as ca.vec does
@@ -76,10 +80,12 @@ class NLPProblem:
         return slice(self.size - sym.numel(), self.size)
 
     def con(self, expr, lo=0.0, hi=0.0, linear: bool = False):
-        """Constraint ``lo <= expr <= hi``; bounds broadcast to expr's shape (column-major).
+        """Constraint ``lo <= expr <= hi`` (SX of the variables, parameters and point values).
 
-        ``linear`` rows (linear in x, no point values) are left out of the Hessian of the
-        Lagrangian, whose symbolic derivation and evaluation they would only slow down.
+        Bounds broadcast to ``expr``'s shape (column-major). ``linear`` is the caller's
+        promise that the rows are linear in x and hold no point values: they are left out
+        of the Hessian of the Lagrangian, whose symbolic derivation and evaluation they
+        would only slow down (tests/test_nlp.py checks the Hessian by finite differences).
         """
         expr = ca.SX(expr)
         self.nonlinear.extend([not linear] * expr.numel())
@@ -94,13 +100,20 @@ class NLPProblem:
         return sym
 
     def point_at(self, u):
-        """SX placeholders (k, N) for the point function at the inputs u (nu, N) (SX of x)."""
+        """SX placeholders (k, N) for the point function's values at the inputs ``u`` (nu, N).
+
+        ``u`` is an SX expression of the variables (and parameters), one column per point.
+        """
         values = ca.SX.sym(f"y{len(self.calls)}", self.pf.size, u.shape[1])
         self.calls.append((u, values))
         return values
 
     def assemble(self, f) -> tuple[dict, dict, dict]:
-        """(nlp, bounds, nlpsol options): the NLP with its derivative functions.
+        """The NLP with cost ``f`` (SX scalar) and its derivative functions.
+
+        Returns ``(nlp, bounds, functions)``: the ``nlpsol`` problem dict (MX x, p, f,
+        g), the solver arguments (x0, lbx, ubx, lbg, ubg, p) and the ``grad_f``, ``jac_g``
+        and ``hess_lag`` Functions to pass as ``nlpsol`` options.
 
         With placeholders E for the point function's values at the inputs z = Z(x), the
         NLP is f(x, E(Z(x))), g(x, E(Z(x))). Its exact derivatives at x come from the
@@ -113,7 +126,7 @@ class NLPProblem:
         """
         x, g = ca.vertcat(*self.x), ca.vertcat(*self.g)
         p = ca.vertcat(*[sym for sym, _ in self.params])
-        bounds = {k: np.concatenate(getattr(self, k)) for k in ("x0", "lbx", "ubx", "lbg", "ubg")}
+        bounds = {k: np.concatenate([*getattr(self, k), np.zeros(0)]) for k in ("x0", "lbx", "ubx", "lbg", "ubg")}
         bounds["p"] = np.array([val for _, val in self.params])
         if not self.calls:
             return {"x": x, "p": p, "f": f, "g": g}, bounds, {}
@@ -142,7 +155,8 @@ class NLPProblem:
         jac = ca.vertcat(*[ca.jacobian(g_t[a:b], x) for a, b in zip(bounds_rows, bounds_rows[1:])])
         jac_s = ca.Function("jac_s", [x, p, zs, fs, js], [jac])
         mu_s = ca.Function("mu_s", [x, p, fs, lam_f, lam_g], [ca.jacobian(lag_e, ca.vec(fs)).reshape((nf, npts))])
-        if ca.is_linear(ca.vec(Z), x):  # the points are variables: the W term is J_Z^T W J_Z, no AD needed
+        if ca.is_linear(ca.vec(Z), x) and not ca.depends_on(ca.vec(Z), p):
+            # points linear in x with constant coefficients: the W term is J_Z^T W J_Z, no AD
             jz = ca.evalf(ca.jacobian(ca.vec(Z), x))
             quad = ca.mtimes([jz.T, ca.diagcat(*w_blocks), jz])
         else:
@@ -185,28 +199,38 @@ class SolveResult:
     stages: tuple[dict, ...]
 
 
-def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = ()) -> SolveResult:
-    """Solve with IPOPT (exact Hessian), after a continuation in the jerk weight.
+def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = (), parameter: str = "w_jerk") -> SolveResult:
+    """Solve with IPOPT (exact Hessian), after a continuation in one NLP parameter.
 
-    ``built`` carries ``nlp``, ``bounds`` (with ``p``, whose first entry is the jerk
-    weight) and ``functions`` (see :meth:`NLPProblem.assemble`). Each value of
-    ``homotopy`` is solved in turn, to a loose tolerance, starting from
-    the previous stage's primal and dual solution; then the NLP's own jerk weight. The
-    derivative functions are built once (the weight is an NLP parameter). Stops at the
-    first stage IPOPT does not solve.
+    Parameters
+    ----------
+    built : an object with ``nlp``, ``bounds``, ``functions`` (see
+        :meth:`NLPProblem.assemble`) and ``param_names`` (the parameters in p's order)
+    ipopt : IPOPT options
+    homotopy : values of ``parameter`` solved first, in turn, each to a loose tolerance
+        and from the previous stage's primal and dual solution (warm-started stages
+        start at mu = 1e-5); then the problem's own value. The derivative functions are
+        built once, since the value is an input.
+    parameter : name of the continued parameter
+
+    Returns
+    -------
+    SolveResult; it stops at the first stage IPOPT does not solve (``success`` False).
     """
     base = {"print_time": False, "record_time": True, "calc_lam_p": False, **built.functions}
     args = dict(built.bounds)
-    final = float(args["p"][0])
+    index = list(built.param_names).index(parameter)
+    final = float(args["p"][index])
     stages, last, wall = [], None, 0.0
-    for k, weight in enumerate((*homotopy, final)):
+    for k, value in enumerate((*homotopy, final)):
         opts = dict(ipopt)
         if k < len(homotopy):  # only the basin matters here: a loose tolerance
             opts.update(tol=1e-3, acceptable_tol=1e-2)
-        if k:
+        if k:  # warm start: the previous stage's solution is close, keep the barrier small
             opts.update(warm_start_init_point="yes", mu_init=1e-5)
         solver = ca.nlpsol("nlp", "ipopt", built.nlp, {**base, "ipopt": opts})
-        args["p"] = np.array([weight, *args["p"][1:]])
+        args["p"] = np.array(args["p"], dtype=float)
+        args["p"][index] = value
         sol = solver(**args)
         stats = solver.stats()
         iters = stats.get("iterations", {})
@@ -214,7 +238,7 @@ def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = ()) -> SolveResu
         wall += float(stats.get("t_wall_total", float("nan")))
         stages.append(
             {
-                "w_jerk": weight,
+                parameter: value,
                 "iterations": int(stats.get("iter_count", 0)),
                 "cost": float(sol["f"]),
                 "return_status": stats.get("return_status", "unknown"),

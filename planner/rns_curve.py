@@ -25,7 +25,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from .errors import PlannerError
-from .momentum import energy_inertia
+from .momentum import held_base_inertia
 from .rns import relative_residual
 
 
@@ -151,53 +151,76 @@ class RNSCurve:
         """gamma(theta) [kJ / (rad/s)^2]: the kinetic energy with the wheels holding the base is
         gamma(theta) theta_dot^2 along the curve (eq. 15), as a Chebyshev series (1 row).
 
-        gamma = q'^T (Lambda_m + Lambda_r) q' / 2 over the ``driven`` joints, evaluated at
-        ``points`` Chebyshev points and fitted to ``tol`` relative.
+        gamma = q'^T (Lambda_m + Lambda_r) q' / 2000 over the ``driven`` joints (the NLP's
+        energy integrand, :func:`planner.momentum.held_base_inertia`), evaluated at
+        ``points`` Chebyshev points and fitted to ``tol`` relative; raises PlannerError if
+        degree 60 does not reach it.
         """
         a, b = self.domain
         theta = 0.5 * (a + b) + 0.5 * (b - a) * np.cos(np.pi * (np.arange(points) + 0.5) / points)
         q, dq = self.evaluate(theta), self.evaluate(theta, 1)[:, driven]
         (A,) = robot.reduced_batch(q)
-        lam_m, lam_r = energy_inertia(A, robot.n, robot.nr)
-        lam = (lam_m + lam_r)[:, driven][:, :, driven]
+        lam = held_base_inertia(A, robot.n, robot.nr)[:, driven][:, :, driven]
         gamma = 0.5e-3 * np.einsum("ki,kij,kj->k", dq, lam, dq)[:, None]
+        scale = np.abs(gamma).max()
         for degree in (8, 12, 18, 27, 40, 60):
             fit = fit_chebyshev(theta, gamma, degree, self.domain)
-            if np.abs(fit.evaluate(theta) - gamma).max() <= tol * np.abs(gamma).max():
+            error = np.abs(fit.evaluate(theta) - gamma).max()
+            if error <= tol * scale:
                 return fit
-        return fit
+        raise PlannerError(
+            f"reactionless path: the energy rate along it needs a Chebyshev degree > 60 "
+            f"(relative error {error / scale:.1e} > {tol:.0e})"
+        )
 
 
 def fit_curve(robot, fold: int, trace_q: np.ndarray, tol: float = 1e-9, max_degree: int = 90) -> RNSCurve:
     """Fit the reactionless path through the trace ``trace_q`` (K, n) of a fold motion.
 
-    The trace's fold angle must be strictly monotone (the pre-trace steps in it). The
-    degree grows from 12 by factors of 1.5 until the fitted tangent's relative residual
-    ``|M~_wm q'| / (|M~_wm| |q'|)`` is below ``tol`` on the trace nodes and the midpoints
-    between them; raises PlannerError if ``max_degree`` does not reach it.
+    Parameters
+    ----------
+    robot : the Robot the trace belongs to
+    fold : arm index of the fold joint; its angle in the trace must be strictly monotone
+        (the pre-trace steps in it)
+    trace_q : (K, n) configurations along the path [rad]
+    tol : relative reactionless residual the fit must meet
+    max_degree : highest Chebyshev degree tried (and at most K - 1)
+
+    Returns
+    -------
+    RNSCurve. The degree grows from 12 by factors of 1.5 until the fitted tangent's
+    relative residual ``|M~_wm q'| / (|M~_wm|_2 |q'|)`` is below ``tol`` on the trace
+    nodes and the midpoints between them; PlannerError if the highest degree does not
+    reach it.
     """
     trace_q = np.asarray(trace_q, dtype=float)
     theta = trace_q[:, fold]
-    if len(theta) < 8 or np.any(np.diff(theta) * np.sign(theta[-1] - theta[0]) <= 0):
-        raise PlannerError(f"reactionless path: need a monotone fold-angle trace of >= 8 nodes, got {len(theta)}")
+    if len(theta) < 8:
+        raise PlannerError(f"reactionless path: the fold-angle trace has {len(theta)} nodes, need >= 8")
+    if np.any(np.diff(theta) * np.sign(theta[-1] - theta[0]) <= 0):
+        raise PlannerError("reactionless path: the fold angle of the trace is not strictly monotone")
     moving = np.flatnonzero(np.ptp(trace_q, axis=0) > 1e-12)
     joints = tuple(int(j) for j in moving if j != fold)
     check = np.sort(np.r_[theta, 0.5 * (theta[:-1] + theta[1:])])
-    degree, last = 12, None
-    while degree <= min(max_degree, len(theta) - 1):
+    cap = min(max_degree, len(theta) - 1)  # least squares needs more nodes than coefficients
+    degrees = []
+    while not degrees or degrees[-1] < cap:
+        degrees.append(min(cap, 12 if not degrees else degrees[-1] * 3 // 2))
+    last = None
+    for degree in degrees:
         series = fit_chebyshev(theta, trace_q[:, joints], degree)
-        tail = np.abs(series.coef[:, -3:]).max()
-        if tail < 1e-3 * tol or degree * 3 // 2 > max_degree:  # converged enough to be worth checking
-            curve = RNSCurve(fold, joints, trace_q[0].copy(), series, 0.0, 0.0)
-            _, mwm = robot.momentum_batch(curve.evaluate(check))
-            res = float(relative_residual(mwm, curve.evaluate(check, 1)).max())
-            err = float(np.abs(curve.evaluate(theta) - trace_q).max())
-            last = RNSCurve(fold, joints, trace_q[0].copy(), series, res, err)
-            if res < tol:
-                return last
-        degree = degree * 3 // 2
-    residual = f"{last.residual:.2e}" if last else "unchecked"
+        # the residual check costs a momentum evaluation per check point: only once the
+        # series has converged far enough to pass it, and always at the last degree
+        if np.abs(series.coef[:, -3:]).max() >= 1e-3 * tol and degree < cap:
+            continue
+        curve = RNSCurve(fold, joints, trace_q[0].copy(), series, 0.0, 0.0)
+        _, mwm = robot.momentum_batch(curve.evaluate(check))
+        res = float(relative_residual(mwm, curve.evaluate(check, 1)).max())
+        err = float(np.abs(curve.evaluate(theta) - trace_q).max())
+        last = RNSCurve(fold, joints, trace_q[0].copy(), series, res, err)
+        if res < tol:
+            return last
     raise PlannerError(
-        f"reactionless path: a Chebyshev fit of degree <= {max_degree} leaves a residual of {residual} "
+        f"reactionless path: a Chebyshev fit of degree {cap} leaves a residual of {last.residual:.2e} "
         f"(> {tol:.0e}); trace it with a smaller rns.trace_step_deg"
     )

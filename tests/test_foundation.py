@@ -211,3 +211,26 @@ def test_compiled_functions_cached_by_base(tmp_path, monkeypatch):
     assert np.allclose(np.array(first[0](u)).ravel(), np.array(base(u)).ravel(), rtol=1e-14)
     assert np.allclose(np.array(again[1](u)), np.array(ca.Function("j", [x], [ca.jacobian(base(x), x)])(u)))
     assert any(p.suffix == ".so" for p in tmp_path.iterdir())
+
+
+def test_compiled_functions_key_covers_the_derivation(tmp_path, monkeypatch):
+    """A changed ``derived`` (same base) builds a new library instead of reusing the old one."""
+    import casadi as ca
+
+    from planner.codegen import compiled_functions
+
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    base = ca.Function("cg_key", [x], [ca.vertcat(x[0] * x[1], ca.cos(x[1]))])
+
+    def once(f):
+        return [ca.Function("cg_key_d", [x], [ca.jacobian(f(x), x)])]
+
+    def twice(f):
+        return [ca.Function("cg_key_d", [x], [2 * ca.jacobian(f(x), x)])]
+
+    u = np.array([0.7, 0.2])
+    a = np.array(compiled_functions(base, once)[1](u))
+    b = np.array(compiled_functions(base, twice)[1](u))
+    assert np.allclose(b, 2 * a)
+    assert len([p for p in tmp_path.iterdir() if p.suffix == ".so"]) == 2

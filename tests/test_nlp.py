@@ -76,8 +76,8 @@ def test_fitted_rns_curve_is_reactionless_between_the_trace_nodes(prob):
         f"\n{prob}: degree {curve.series.degree}, residual {res.max():.2e}, position error {curve.position_error:.1e}"
     )
     assert res.max() < 1e-8
-    assert np.allclose(q[:, path.fold], theta) and np.allclose(dq[:, path.fold], 1.0)
-    assert curve.position_error < 1e-9
+    # the fit passes through the trace (RK4 in the fold angle, independent of the fit)
+    assert np.abs(curve.evaluate(path.trace_q[:, path.fold]) - path.trace_q).max() < 1e-9
     # the symbolic series (what the NLP uses) equals the numeric one, derivatives included
     th = ca.SX.sym("theta")
     fun = ca.Function("c", [th], [curve.symbolic(th, 0), ca.jacobian(curve.symbolic(th, 0), th)])
@@ -137,17 +137,55 @@ def test_compiled_point_function_matches_robot_numerics(objective):
         assert np.allclose(hess, fd, rtol=1e-4, atol=1e-6 * max(1.0, np.abs(hess).max()))
 
 
-@pytest.mark.parametrize("objective", ["attitude", "energy"])
-def test_nlp_derivatives_match_finite_differences(objective):
-    """grad_f, jac_g and hess_lag (the surrogate construction of nlp._Problem.assemble) against finite differences."""
+VARIANTS = {
+    "attitude": {},
+    "energy": {"objective": "energy"},
+    "free-durations": {"free_durations": True},
+    "minimax": {"peak_norm": 0},
+    "moving-switches": {"rest_at_switches": False},
+    "energy-free-durations": {"objective": "energy", "free_durations": True},
+}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_nlp_derivatives_match_finite_differences(variant):
+    """grad_f, jac_g and hess_lag (nlp_problem.NLPProblem.assemble) against finite differences."""
     problem = load_problem("ptp-3phase")
     robot = problem.load_robot()
-    settings = dataclasses.replace(problem.nlp, intervals=(2, 4, 2), objective=objective)
+    settings = dataclasses.replace(problem.nlp, intervals=(2, 4, 2), **VARIANTS[variant])
     built = nlp.build_nlp(robot, nlp.warm_start(problem, robot, Options(), "rns-3phase"), settings)
-    fns, p = built.functions, built.bounds["p"]
+    _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
+
+
+def test_surrogate_derivatives_with_points_nonlinear_in_x():
+    """NLPProblem's derivatives when the point inputs are nonlinear in x (the branch the planners do not use)."""
+    from planner.nlp_problem import NLPProblem, PointFunctions
+
+    u, mu = ca.SX.sym("u", 2), ca.SX.sym("mu", 2)
+    y = ca.vertcat(ca.sin(u[0]) * u[1] ** 2, ca.exp(0.3 * u[0] * u[1]))
+    pf = PointFunctions(
+        ca.Function("v", [u], [y]),
+        ca.Function("j", [u], [ca.jacobian(y, u)]),
+        ca.Function("h", [u, mu], [ca.hessian(ca.dot(mu, y), u)[0]]),
+    )
+    prob = NLPProblem(pf)
+    x = ca.SX.sym("x", 3, 2)
+    prob.var(x, 0.5, -2.0, 2.0)
+    k = prob.param("k", 1.5)
+    vals = prob.point_at(ca.vertcat(ca.cos(x[0, :]) * x[1, :], x[2, :] ** 2 + k * x[0, :]))
+    prob.con(vals[0, :] * x[2, :] - 0.1)
+    prob.con(ca.sum2(vals[1, :]) + x[1, 0] ** 3)
+    nlp_dict, bounds, functions = prob.assemble(ca.sumsqr(vals) + ca.sum1(ca.vec(x) ** 4))
+    _check_derivatives(functions, bounds, nlp_dict["g"].numel())
+
+
+def _check_derivatives(fns, bounds, ng):
+    p = bounds["p"]
     rng = np.random.default_rng(3)
-    x = built.bounds["x0"] * (1 + 1e-3 * rng.standard_normal(len(built.bounds["x0"])))
-    lam_f, lam_g = 0.7, rng.normal(size=built.nlp["g"].numel())
+    x = bounds["x0"] * (1 + 1e-3 * rng.standard_normal(len(bounds["x0"]))) + 1e-3 * rng.standard_normal(
+        len(bounds["x0"])
+    )
+    lam_f, lam_g = 0.7, rng.normal(size=ng)
 
     def grad_lag(xx):
         grad = np.array(fns["grad_f"](xx, p)[1]).ravel()
