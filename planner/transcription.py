@@ -2,8 +2,8 @@
 
 Scheme and why
 --------------
-A phase is split into ``N`` intervals (``h_i = T w_i`` with fixed fractions ``w_i``;
-``T`` may be a decision variable). At every mesh node the decision variables are the
+A phase is split into ``N`` equal intervals (``h = T / N``; the duration ``T`` may be a
+decision variable). At every mesh node the decision variables are the
 angles ``q``, rates ``qdot`` and accelerations ``qddot`` (the controls) of the
 transcribed coordinates: the driven joints of a conventional phase, or the fold angle
 of a reactionless phase played along its RNS path (:mod:`planner.nlp`). Inside an
@@ -87,7 +87,6 @@ class PhaseSpec:
     intervals : number of mesh intervals
     reactionless : the phase plays a reactionless path (its coordinate is the fold angle)
     duration_bounds : (min, max) [s] to make the duration a decision variable, else None
-    fractions : relative interval lengths (intervals,), normalised to sum 1; None: uniform
     """
 
     name: str
@@ -95,14 +94,10 @@ class PhaseSpec:
     intervals: int
     reactionless: bool
     duration_bounds: tuple[float, float] | None = None
-    fractions: tuple[float, ...] | None = None
 
     def weights(self) -> np.ndarray:
-        """Interval lengths as fractions of the phase duration (intervals,)."""
-        if self.fractions is None:
-            return np.full(self.intervals, 1.0 / self.intervals)
-        w = np.asarray(self.fractions, dtype=float)
-        return w / w.sum()
+        """Interval lengths as fractions of the phase duration (intervals,): a uniform mesh."""
+        return np.full(self.intervals, 1.0 / self.intervals)
 
 
 class Transcription:
