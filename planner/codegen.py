@@ -209,9 +209,10 @@ def compiled_functions(
     Returns them in that order, each loaded back with ``casadi.external`` under its own
     name; a function named ``jac_<base name>`` (``base.jacobian()``) makes ``base``
     differentiable inside a CasADi graph, as CasADi looks derivatives up in the library
-    by name. The library is keyed by ``base`` (serialised), the CasADi version and the
-    flags: ``derived`` must be a deterministic function of ``base``; it is called (its
-    symbolic derivatives built) only when the library is not cached. The names of the
+    by name. The library is keyed by ``base`` (serialised), the source text of
+    ``derived``, the CasADi version and the flags: ``derived`` must be a deterministic
+    function of ``base``; it is called (its symbolic derivatives built) only when the
+    library is not cached. The names of the
     derived functions are stored next to the library. Without a C compiler the
     functions are returned as they are (interpreted by CasADi's VM).
 

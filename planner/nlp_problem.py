@@ -146,9 +146,10 @@ class NLPProblem:
         f_t, g_t = (ca.substitute(expr, E, tilde) for expr in (f, g))
         nl = [i for i, flag in enumerate(self.nonlinear) if flag]
         lag = lam_f * f_t + ca.dot(lam_g[nl], g_t[nl])
-        lag_e = lam_f * ca.substitute(f, E, fs) + ca.dot(lam_g[nl], ca.substitute(g[nl], E, fs))
+        f_e, g_e = ca.substitute(f, E, fs), ca.substitute(g, E, fs)  # the NLP at the computed values
+        lag_e = lam_f * f_e + ca.dot(lam_g[nl], g_e[nl])
         points = ca.Function("points", [x, p], [Z])
-        rest = ca.Function("nlp_rest", [x, p, fs], [ca.substitute(f, E, fs), ca.substitute(g, E, fs)])
+        rest = ca.Function("nlp_rest", [x, p, fs], [f_e, g_e])
         grad_s = ca.Function("grad_s", [x, p, zs, fs, js], [ca.gradient(f_t, x)])
         # the Jacobian row group by row group (as added by con): half the time of one call
         bounds_rows = np.cumsum([0, *(gi.numel() for gi in self.g)])

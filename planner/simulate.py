@@ -20,7 +20,7 @@ import numpy as np
 
 from .attitude import cumulative_product, dexpinv_body, quat_exp
 from .errors import PlannerError
-from .momentum import energy_inertia, reduced_blocks
+from .momentum import held_base_inertia, reduced_blocks
 
 
 @dataclass(frozen=True)
@@ -150,12 +150,6 @@ def _solve(a, b):
     return np.linalg.solve(a, b[..., None])[..., 0]
 
 
-def energy_inertia_batch(A: np.ndarray, n: int, nr: int) -> np.ndarray:
-    """Lambda = Lambda_m + Lambda_r (eq. 15) from reduced inertias A (N, 3+n+nr, 3+n+nr)."""
-    lam_m, lam_r = energy_inertia(A, n, nr)
-    return lam_m + lam_r
-
-
 def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):
     """Base angular velocity and wheel rates from zero angular momentum.
 
@@ -232,7 +226,7 @@ def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, qu
     big_omega = h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     quat = cumulative_product(np.asarray(quat0, dtype=float), quat_exp(big_omega))
     b = reduced_blocks(A, n, nr)
-    lam = energy_inertia_batch(A, n, nr) if nr else b["Mm"]
+    lam = held_base_inertia(A, n, nr)
     energy = 0.5 * np.einsum("ki,kij,kj->k", qd, lam, qd)
     return Simulation(
         t=t,

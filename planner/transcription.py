@@ -119,13 +119,11 @@ class Transcription:
         K = sum(intervals) + 1 nodes, shared at phase boundaries
     T : list of phase durations (symbols only where free)
     h : (1, K - 1) interval lengths [s]
-    first : list of int, index of each phase's first node
     """
 
     def __init__(self, phases: list[PhaseSpec], m: int, sym=ca.MX):
         self.phases = list(phases)
         self.m = m
-        self.first = [int(x) for x in np.r_[0, np.cumsum([p.intervals for p in phases])[:-1]]]
         self.K = sum(p.intervals for p in phases) + 1
         self.Q = sym.sym("q", m, self.K)
         self.V = sym.sym("v", m, self.K)
@@ -161,14 +159,6 @@ class Transcription:
         lo = [p.duration_bounds[0] for p in self.phases if p.duration_bounds is not None]
         hi = [p.duration_bounds[1] for p in self.phases if p.duration_bounds is not None]
         return lo, hi
-
-    def nodes(self, k: int) -> range:
-        """Global node indices of phase ``k`` (both ends included)."""
-        return range(self.first[k], self.first[k] + self.phases[k].intervals + 1)
-
-    def intervals(self, k: int) -> range:
-        """Global interval indices of phase ``k``."""
-        return range(self.first[k], self.first[k] + self.phases[k].intervals)
 
     # ---------------------------------------------------------- interpolant
     def at(self, s: float, deriv: int = 0):
