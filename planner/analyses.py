@@ -31,6 +31,7 @@ from .errors import PlannerError
 from .record import relative_path, solver_info
 from .robot import ROBOTS_DIR, load_robot
 from .sweep import CerrTask, Grid, axis_values, run_sweep, sweep_cerr
+from .validity import check
 
 POS = {"min": 1e-9}
 
@@ -491,7 +492,9 @@ def _run_variant(base, planner: str, overrides: dict, options):
     variant = dataclasses.replace(base, params=params)
     robot = variant.load_robot()
     run_opts = Options(wheels=True, dt=options.dt, progress=False)
-    return get_planner(planner)(variant, robot, run_opts), robot
+    record = get_planner(planner)(variant, robot, run_opts)
+    record["validity"] = check(record, robot, variant.resolved_limits(robot))
+    return record, robot
 
 
 def compare_condition(task: str, base, planners: tuple[str, str], name: str, overrides: dict, options) -> dict:
@@ -510,6 +513,8 @@ def compare_condition(task: str, base, planners: tuple[str, str], name: str, ove
         row[f"{tag}_max_rw_torque"] = m["max_rw_torque"]
         row[f"{tag}_max_reactionless_residual"] = m["max_reactionless_residual"]
         row[f"{tag}_max_dev_deg"] = m["max_dev_deg"]
+        row[f"{tag}_valid"] = rec["validity"]["valid"]
+        row[f"{tag}_violations"] = rec["validity"]["violations"]
         row[f"{tag}_extra"] = {k: v for k, v in m.items() if k.startswith(("camera_", "final_", "wrist_", "phase"))}
     for key in ("T_sum", "T_max"):
         row[f"{key}_ratio"] = row[f"rw_{key}"] / max(row[f"rl_{key}"], 1e-300)
@@ -548,7 +553,20 @@ def run_energy_compare(problem, robot, options) -> dict:
     metrics = {"conditions": rows}
     metrics.update(_aggregate(rows, "inspection", "ratio"))
     metrics.update(_aggregate(rows, "ptp", "reduction"))
-    return analysis_record(problem, "energy-compare", relative_path(robot.urdf), robot, metrics)
+    record = analysis_record(problem, "energy-compare", relative_path(robot.urdf), robot, metrics)
+    record["validity"] = _conditions_validity(rows)
+    return record
+
+
+def _conditions_validity(rows: list[dict]) -> dict:
+    """Validity of the energy comparison: every condition's plans, each checked on its own samples."""
+    violations = [
+        f"{r['name']} {r[f'{tag}_planner']}: {line}"
+        for r in rows
+        for tag in ("rl", "rw")
+        for line in r[f"{tag}_violations"]
+    ]
+    return {"valid": not violations, "plans_checked": 2 * len(rows), "violations": violations}
 
 
 PLANNERS = {

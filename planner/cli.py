@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PlannerError
+from .validity import clearance_text, verdict
 
 
 def _ipopt_pair(text: str):
@@ -109,7 +110,20 @@ def cmd_solve(args) -> int:
     _print_table([record])
     if args.out:
         print(f"wrote {args.out}")
-    return 0
+    return _validity_status([record], args.strict)
+
+
+def _validity_status(records, strict: bool) -> int:
+    """One stderr line per physically invalid plan; exit status 3 under ``--strict``, else 0."""
+    invalid = [r for r in records if r.get("validity", {}).get("valid") is False]
+    for r in invalid:
+        lines = r["validity"]["violations"]
+        print(
+            f"planner: warning: {r['planner']} on {r['problem']} is not physically valid "
+            f"({len(lines)} violation(s)): {'; '.join(lines)}",
+            file=sys.stderr,
+        )
+    return 3 if strict and invalid else 0
 
 
 def _fmt(v, spec=".4g"):
@@ -147,6 +161,8 @@ def _print_table(records) -> None:
         "RL resid",
         "time [s]",
         "status",
+        "valid",
+        "clearance",
     ]
     rows = []
     for r in records:
@@ -163,6 +179,8 @@ def _print_table(records) -> None:
                 _fmt(m.get("max_reactionless_residual"), ".2e"),
                 _fmt(s.get("solve_time_s"), ".3f"),
                 s.get("status", "-"),
+                verdict(r.get("validity")),
+                clearance_text(r.get("validity")),
             ]
         )
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
@@ -184,7 +202,7 @@ def cmd_compare(args) -> int:
 
         for path in plot_compare(records, prob, args.plot):
             print(f"wrote {path}")
-    return 0
+    return _validity_status(records, args.strict)
 
 
 def cmd_report(args) -> int:
@@ -224,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--ipopt", type=_ipopt_pair, action="append", help="IPOPT option KEY=VALUE (repeatable)")
         s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
         s.add_argument("--quiet", action="store_true", help="no progress output")
+        s.add_argument("--strict", action="store_true", help="exit with status 3 when a plan is not physically valid")
 
     s = sub.add_parser("solve", help="solve a named problem with one planner")
     s.add_argument("problem", help="problem name or TOML path")

@@ -417,21 +417,3 @@ def arm_points(robot, qs: np.ndarray) -> np.ndarray:
     f = ca.Function("arm_points", [sym.q], [ca.horzcat(*pts)]).map(len(qs))
     out = np.array(f(np.asarray(qs, dtype=float).T))  # (3, K * m)
     return out.reshape(3, len(qs), len(pts)).transpose(1, 2, 0)
-
-
-def base_clearance(robot, qs: np.ndarray, per_segment: int = 8) -> float:
-    """Smallest signed distance [m] of the arm polyline to the base box (negative: the arm enters the box).
-
-    The first segment (the shoulder mounted on the box face) is skipped; the other
-    segments are sampled at ``per_segment`` points each.
-    """
-    half = base_box(robot.urdf) / 2
-    if not np.any(half):
-        return float("inf")
-    pts = arm_points(robot, qs)
-    s = np.linspace(0.0, 1.0, per_segment)[None, None, :, None]
-    seg = pts[:, 1:-1, None, :] + s * (pts[:, 2:, None, :] - pts[:, 1:-1, None, :])
-    d = np.abs(seg) - half
-    outside = np.linalg.norm(np.maximum(d, 0.0), axis=-1)
-    inside = np.minimum(d.max(axis=-1), 0.0)
-    return float((outside + inside).min())

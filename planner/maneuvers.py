@@ -22,9 +22,11 @@ import numpy as np
 
 from . import controllers as ctl
 from .attitude import deviation_deg
+from .collision import CollisionModel
 from .errors import PlannerError
 from .record import Phase, make_record, solver_info
 from .simulate import Trajectory, integrate_law, simulate
+from .validity import check_configuration
 
 _POS = {"min": 0.0}
 
@@ -353,20 +355,16 @@ def plan_rns_deploy_partial(params: DeployPartialParams, robot, options) -> Plan
     return Plan(traj, phases, {"switch_configuration_rad": q_sw.tolist(), **back.info("reactionless")}, (None, back))
 
 
-def _joint_limit_margin(robot, q: np.ndarray) -> float:
-    """Smallest distance to a URDF joint limit along the motion [rad] (negative: violated)."""
-    lo, hi = robot.lower, robot.upper
-    return float(np.min(np.minimum(q - lo, hi - q)))
-
-
 def _validate(problem, robot) -> None:
     """Check the params against the robot: configuration lengths, frame and fold-joint names (file and key named)."""
     where = f"{problem.path}.params"
     params = problem.params
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
     for f in fields(params):
         value = getattr(params, f.name)
         if f.name.startswith("q") and isinstance(value, tuple):
-            robot.check_q(value, f"{where}.{f.name}")
+            check_configuration(robot, limits, robot.check_q(value, f"{where}.{f.name}"), f"{where}.{f.name}", cmodel)
         if f.name.endswith("_frame") and value not in robot.frames:
             raise PlannerError(f"{where}.{f.name}: frame '{value}' not in the robot; frames: {', '.join(robot.frames)}")
     rns = getattr(params, "rns", None)
@@ -375,7 +373,7 @@ def _validate(problem, robot) -> None:
             i_fold, _ = ctl.fold_index(robot, rns.fold_joint)
         except PlannerError as exc:
             raise PlannerError(f"{where}.rns.fold_joint: {exc}") from None
-        lo, hi = robot.lower[i_fold], robot.upper[i_fold]
+        lo, hi = limits.lower[i_fold], limits.upper[i_fold]
         for key in ("fold_angle", "fold_target"):
             value = getattr(params, key, None)
             if value is not None and not lo - 1e-9 <= value <= hi + 1e-9:
@@ -400,14 +398,7 @@ def _planner(name: str) -> Callable:
     def run(problem, robot, options):
         plan = make_plan(problem, robot, options, name)
         sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels)
-        rate = np.abs(sim.qdot).max(axis=0)
-        extra = {
-            **problem.params.extras(robot, sim),
-            **plan.extra,
-            "joint_limit_margin_rad": _joint_limit_margin(robot, sim.q),
-            "max_rate_ratio": float((rate / robot.velocity_limit).max()),
-            "base_clearance_m": ctl.base_clearance(robot, sim.q[:: max(1, len(sim.t) // 1000)]),
-        }
+        extra = {**problem.params.extras(robot, sim), **plan.extra}
         return make_record(problem.name, name, robot, sim, plan.phases, solver_info(), extra)
 
     run.__name__ = name.replace("-", "_")

@@ -79,6 +79,7 @@ from .attitude import cumulative_product, quat_exp
 from .codegen import compiled_functions
 from .controllers import shifted
 from .errors import PlannerError, SolverError
+from .limits import Limits
 from .maneuvers import make_plan
 from .momentum import held_base_inertia
 from .nlp_problem import NLPProblem, PointFunctions, solve_nlp
@@ -138,10 +139,6 @@ class NLPSettings:
         is the finest one's, and the record keeps every level's cost (``mesh_history``)
         and the relative change of the last doubling (``mesh_change``)
     duration_range : bounds of a free duration as fractions of the nominal one
-    velocity_limit : joint rate limit [rad/s] (every driven joint); None: the URDF's
-    acceleration_limit : joint acceleration limit [rad/s^2]; None: unlimited
-    lower, upper : joint angle limits (n,) [rad] (``lower_deg`` etc. in degrees);
-        None: the URDF's
     ipopt : IPOPT options (``options.ipopt`` pairs override them)
     """
 
@@ -159,10 +156,6 @@ class NLPSettings:
     jerk_homotopy: tuple[float, ...] = (100.0, 3.0)
     refine: int = field(default=0, metadata={"min": 0, "max": 4})
     duration_range: tuple[float, float] = (0.5, 2.0)
-    velocity_limit: float | None = field(default=None, metadata={"min": 0.0})
-    acceleration_limit: float | None = field(default=None, metadata={"min": 0.0})
-    lower: tuple[float, ...] | None = None
-    upper: tuple[float, ...] | None = None
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
@@ -337,17 +330,12 @@ def _curve_function(curve: RNSCurve, series: Chebyshev | None = None) -> ca.Func
     return ca.Function("curve", [th], [c0, c1, ca.jacobian(c1, th)])
 
 
-def _limits(robot, settings: NLPSettings, driven):
-    lower = np.asarray(settings.lower if settings.lower is not None else robot.lower, dtype=float)
-    upper = np.asarray(settings.upper if settings.upper is not None else robot.upper, dtype=float)
-    for name, arr in (("lower", lower), ("upper", upper)):
-        if arr.shape != (robot.n,):
-            raise PlannerError(f"[nlp].{name}: expected {robot.n} values (one per arm joint), got {arr.size}")
-    vmax = settings.velocity_limit
-    vlim = robot.velocity_limit[driven] if vmax is None else np.full(len(driven), vmax)
-    amax = settings.acceleration_limit
-    alim = np.full(len(driven), np.inf if amax is None else amax)
-    return lower[driven, None], upper[driven, None], vlim[:, None], alim[:, None]
+def _limits(limits: Limits, driven):
+    """Angle, rate and acceleration limits of the driven joints, as (m, 1) columns."""
+    return tuple(
+        np.asarray(x, dtype=float)[driven, None]
+        for x in (limits.lower, limits.upper, limits.velocity, limits.acceleration)
+    )
 
 
 def _sample_guess(ws: WarmStart, t: np.ndarray, cols):
@@ -397,7 +385,7 @@ class Built:
 class _Builder:
     """Assembles the NLP of one warm-started plan (see the module docstring); used once."""
 
-    def __init__(self, robot, ws: WarmStart, settings: NLPSettings):
+    def __init__(self, robot, ws: WarmStart, settings: NLPSettings, limits: Limits):
         self.robot, self.ws, self.s = robot, ws, settings
         self.driven = _driven_joints(ws, robot.n)
         self.q_start = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
@@ -409,7 +397,7 @@ class _Builder:
             if seg.curve is not None:
                 self._check_curve(seg)
         self.pf = point_functions(robot, self.driven, self.q_hold, settings.objective)
-        self.lo, self.hi, self.vlim, self.alim = _limits(robot, settings, self.driven)
+        self.lo, self.hi, self.vlim, self.alim = _limits(limits, self.driven)
         self.nlp = NLPProblem(self.pf)
         self.total_T = sum(seg.duration for seg in self.segs)
 
@@ -665,7 +653,7 @@ def _attitude_guess(xi0: np.ndarray, h: np.ndarray, wg: dict) -> tuple[np.ndarra
     return quats[0::2].T, quats[1::2].T
 
 
-def build_nlp(robot, ws: WarmStart, settings: NLPSettings) -> Built:
+def build_nlp(robot, ws: WarmStart, settings: NLPSettings, limits: Limits) -> Built:
     """Assemble the NLP of a warm-started multi-phase plan (see the module docstring).
 
     Parameters
@@ -673,13 +661,14 @@ def build_nlp(robot, ws: WarmStart, settings: NLPSettings) -> Built:
     robot : Robot
     ws : the warm start (phases, trajectory, RNS paths), see :func:`warm_start`
     settings : the ``[nlp]`` table, with the objective and the mesh to use
+    limits : the problem's joint limits (:func:`planner.limits.resolve`)
 
     Returns
     -------
     Built: the nlpsol problem, its arguments and derivative functions, and what
     :func:`read_solution` needs.
     """
-    return _Builder(robot, ws, settings).build()
+    return _Builder(robot, ws, settings, limits).build()
 
 
 def _ipopt_options(settings: NLPSettings, options) -> dict:
@@ -771,7 +760,7 @@ def plan(problem, robot, options, *, name: str, warm: str) -> dict:
         # continuation: the cost change then measures the mesh alone (started from the
         # coarse optimum instead, a refined ptp-3phase solve walks off to another minimum)
         mesh = tuple(n * 2**level for n in intervals)
-        built = build_nlp(robot, ws, dataclasses.replace(settings, intervals=mesh))
+        built = build_nlp(robot, ws, dataclasses.replace(settings, intervals=mesh), problem.resolved_limits(robot))
         res = solve_nlp(built, _ipopt_options(settings, options), settings.jerk_homotopy)
         if not res.success:
             stage = res.stages[-1]

@@ -90,7 +90,7 @@ class PaperValue:
 
 
 def metric_value(record: dict | None, path: str) -> float | None:
-    """A scalar from a record: ``metrics.<path>`` (or ``solver.<...>``), ``name[i]`` for a vector element.
+    """A scalar from a record: ``metrics.<path>`` (or ``solver.<...>``, ``validity.<...>``), ``name[i]`` for a vector element.
 
     Returns None when the record, the key or the element is missing or not a finite number.
     """
@@ -100,7 +100,7 @@ def metric_value(record: dict | None, path: str) -> float | None:
     if m is None:
         raise ValueError(f"bad metric path '{path}'")
     parts = m["key"].split(".")
-    node = record if parts[0] in ("metrics", "solver") else record.get("metrics", {})
+    node = record if parts[0] in ("metrics", "solver", "validity") else record.get("metrics", {})
     for part in parts:
         if not isinstance(node, dict) or part not in node:
             return None

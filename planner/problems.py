@@ -14,6 +14,7 @@ by ``kind``::
     [params]
     ...
     [nlp]                        # optional: transcription settings (planner.nlp.NLPSettings)
+    [limits]                     # optional: tighten the URDF's limits (planner.limits.LimitsTable)
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import Any
 
 from .config import build, read_toml
 from .errors import PlannerError
+from .limits import Limits, LimitsTable, resolve
 from .robot import REPO_ROOT, load_robot
 
 PROBLEMS_DIR = REPO_ROOT / "problems"
@@ -64,11 +66,16 @@ class Problem:
     params: Any
     path: Path
     nlp: Any = None
+    limits: LimitsTable = field(default_factory=LimitsTable)
 
     def load_robot(self):
         """The problem's robot, with its joint mapping applied."""
         j = self.joints
         return load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
+
+    def resolved_limits(self, robot) -> Limits:
+        """The robot's URDF limits tightened by this problem's ``[limits]`` table."""
+        return resolve(robot, self.limits, f"{self.path}.limits")
 
     def robot_path(self) -> Path | str:
         cand = (self.path.parent / self.robot) if self.robot.endswith(".urdf") else None
@@ -104,6 +111,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
     if params_raw is None:
         raise PlannerError(f"{where}: missing table [params]")
     nlp_raw = data.pop("nlp", None)
+    limits = build(LimitsTable, data.pop("limits", {}), f"{where}.limits")
     header = build(Header, data, where)
     kinds = problem_kinds()
     if header.kind not in kinds:
@@ -131,4 +139,5 @@ def load_problem(name_or_path: str | Path) -> Problem:
         params=params,
         path=path,
         nlp=nlp,
+        limits=limits,
     )

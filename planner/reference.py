@@ -50,6 +50,17 @@ SLOW_S = 10.0
 # bound them); argmin_q can jump between symmetric, equal minima of a sweep on round-off.
 _SKIP_METRICS = frozenset({"max_reactionless_residual", "curve_fit_residual", "argmin_q"})
 
+# the validity block's numbers that are regressed (the violations follow from them)
+_VALIDITY_VALUES = (
+    "min_clearance_m",
+    "joint_limit_margin_rad",
+    "max_rate_ratio",
+    "max_accel_ratio",
+    "max_torque_ratio",
+    "max_rw_torque_ratio",
+    "max_rw_speed_ratio",
+)
+
 # absolute floors by metric name (first match): below these a difference has no physical meaning
 _FLOORS = (
     (r"_deg$", 1e-6, "deg", "attitudes below 1e-6 deg are round-off of a reactionless motion"),
@@ -58,6 +69,7 @@ _FLOORS = (
     (r"torque", 1e-9, "N m", "torques below 1e-9 N m are round-off (zero in free-floating mode)"),
     (r"_rad$", 1e-9, "rad", "angles below 1e-9 rad are round-off"),
     (r"_mm$", 1e-6, "mm", "lengths below 1e-6 mm are round-off"),
+    (r"clearance_m$", 1e-5, "m", "coal's GJK stops at a 1e-6 m tolerance (and warm-starts between calls)"),
     (r"", 1e-9, "", "values below 1e-9 are round-off"),
 )
 
@@ -230,8 +242,9 @@ def _floor(path: str) -> tuple[float, str, str]:
 def values_of(record: dict) -> list[RefValue]:
     """The regressed values of a record, with tolerances and reasons.
 
-    The optimal cost (``solver.cost``), the deviations, energies and RW torque, and every
-    scalar extra metric of the problem (C_err means, energy ratios, ...).
+    The optimal cost (``solver.cost``), the deviations, energies and RW torque, every
+    scalar extra metric of the problem (C_err means, energy ratios, ...) and the validity
+    block's clearance, margin and ratios.
     """
     paths = []
     if metric_value(record, "solver.cost") is not None:
@@ -243,6 +256,7 @@ def values_of(record: dict) -> list[RefValue]:
             paths += [f"metrics.{key}[{i}]" for i in range(len(val))]
         elif isinstance(val, (int, float)) and not isinstance(val, bool):
             paths.append(f"metrics.{key}")
+    paths += [f"validity.{key}" for key in _VALIDITY_VALUES if key in (record.get("validity") or {})]
     out = []
     for path in paths:
         value = metric_value(record, path)

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .errors import PlannerError
+from .validity import ANALYSIS_MODE, check, not_applicable
 
 # modules that contribute planners and problem kinds, in registry order
 _MODULES = ("planner.maneuvers", "planner.analyses", "planner.nlp")
@@ -79,7 +80,8 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     """Run one planner on a problem and return its record.
 
     ``solver.solve_time_s`` is the wall time of the whole planner call (planning and
-    re-simulation), the same span for every planner.
+    re-simulation), the same span for every planner. The record's ``validity`` block is
+    computed afterwards from its samples alone (:func:`planner.validity.check`).
     """
     from .problems import load_problem
 
@@ -95,5 +97,9 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     start = time.perf_counter()
     record = fn(prob, robot, options)
     record["solver"]["solve_time_s"] = time.perf_counter() - start
+    if record.get("mode") == ANALYSIS_MODE:
+        record.setdefault("validity", not_applicable())
+    else:
+        record["validity"] = check(record, robot, prob.resolved_limits(robot))
     record.setdefault("options", {"wheels": options.wheels, "objective": options.objective, "grid": options.grid})
     return record

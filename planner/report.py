@@ -34,6 +34,7 @@ from pathlib import Path
 from .errors import PlannerError
 from .paper import PaperValue, paper_values
 from .record import read_record, relative_path, write_record
+from .validity import clearance_text, verdict
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -374,6 +375,9 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
         "cost",
         "solve time [s]",
         "status",
+        "valid",
+        "clearance",
+        "violations",
         "other metrics",
         "paper",
     ]
@@ -381,8 +385,9 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     for run in section.runs:
         paper = paper_column(section.problem, run.planner)
         if run.record is None:
-            rows.append([run.planner] + ["-"] * 9 + [_status(run), "", paper])
+            rows.append([run.planner] + ["-"] * 9 + [_status(run), "-", "-", "", "", paper])
             continue
+        v = run.record.get("validity")
         m, s = run.record.get("metrics", {}), run.record.get("solver", {})
         rows.append(
             [
@@ -397,7 +402,10 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
                 _num(s.get("cost")),
                 _num(s.get("solve_time_s"), ".3f") + (" (cached)" if run.cached else ""),
                 _status(run),
-                ", ".join(f"{k} {_num(v)}" for k, v in _extras(run.record)),
+                verdict(v),
+                clearance_text(v),
+                "; ".join((v or {}).get("violations", [])),
+                ", ".join(f"{k} {_num(x)}" for k, x in _extras(run.record)),
                 paper,
             ]
         )
@@ -406,15 +414,45 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
 
 def claim_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     """Head and rows of the paper-vs-ours table of a problem."""
-    head = ["paper's statement", "source", "paper", "ours", "agrees"]
+    head = ["paper's statement", "source", "paper", "ours", "agrees", "our plans valid"]
     rows = []
     recs = section.records()
     for v in paper_values(section.problem.name):
         ours = v.ours(recs, section.problem.default_planner)
-        verdict = {True: "yes", False: "no", None: "-"}[v.holds(ours)]
+        agrees = {True: "yes", False: "no", None: "-"}[v.holds(ours)]
         unit = f" {v.unit}" if v.unit and ours is not None else ""
-        rows.append([v.label, v.source, v.display(), _num(ours) + unit, verdict])
+        planners = (v.planner or section.problem.default_planner, *v.versus)
+        rows.append([v.label, v.source, v.display(), _num(ours) + unit, agrees, _plans_valid(recs, planners)])
     return head, rows
+
+
+def _plans_valid(recs: dict[str, dict], planners) -> str:
+    """Validity of the plans behind one number: ``yes``, or each invalid plan with its first violation."""
+    bad = []
+    for name in planners:
+        block = (recs.get(name) or {}).get("validity") or {}
+        if block.get("valid") is False:
+            bad.append(f"{name} NOT VALID: {block['violations'][0]}" + _more(block["violations"]))
+    if bad:
+        return "; ".join(bad)
+    known = [(recs.get(n) or {}).get("validity", {}).get("valid") for n in planners]
+    return "yes" if all(k is True for k in known) else "-"
+
+
+def _more(lines: list[str]) -> str:
+    return f" (+{len(lines) - 1} more)" if len(lines) > 1 else ""
+
+
+def figure_caption(section: Section, fig: Path) -> str:
+    """A figure's caption: its file name and the validity of every plan drawn in it."""
+    plans = []
+    for run in section.runs:
+        block = (run.record or {}).get("validity") or {}
+        if block.get("valid") is True:
+            plans.append(f"{run.planner} valid")
+        elif block.get("valid") is False:
+            plans.append(f"{run.planner} NOT VALID ({block['violations'][0]}{_more(block['violations'])})")
+    return fig.name + (f"; plans: {'; '.join(plans)}" if plans else "")
 
 
 def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
@@ -432,6 +470,7 @@ def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
             "T_max",
             "solve time",
             "status",
+            "valid",
             "other metrics",
             "paper",
         )
@@ -521,7 +560,7 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
             rel = fig.resolve().relative_to(out.resolve()).as_posix()
             parts.append(
                 f"<figure><img src='{html.escape(rel)}' alt='{html.escape(fig.stem)}'>"
-                f"<figcaption>{html.escape(fig.name)}</figcaption></figure>"
+                f"<figcaption>{html.escape(figure_caption(s, fig))}</figcaption></figure>"
             )
         parts.append("</section>")
     parts.append("</body></html>")
@@ -539,6 +578,11 @@ def write_summary(sections: list[Section], out: Path, header: list[str], full: b
             lines += [s.problem.description, ""]
         lines += [f"*{n}*" for n in section_notes(s, full)]
         lines += ["", _md_table(*summary_rows(s)), ""]
+        for run in s.runs:
+            block = (run.record or {}).get("validity") or {}
+            if block.get("valid") is False:
+                lines += [f"{run.planner} is NOT physically valid:", ""]
+                lines += [f"- {line}" for line in block["violations"]] + [""]
         head, rows = claim_rows(s)
         if rows:
             lines += ["Paper vs ours:", "", _md_table(head, rows), ""]

@@ -17,6 +17,7 @@ import pinocchio as pin
 from .codegen import BatchFunction
 from .errors import PlannerError
 from .momentum import build_symbolic, energy_inertia, reduced_blocks
+from .urdf_check import check_urdf_physics
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ROBOTS_DIR = REPO_ROOT / "problems" / "robots"
@@ -68,9 +69,10 @@ class Robot:
     def __init__(self, urdf: Path, arm_joints=None, wheel_joints=None, positioning_joints=None, wrist_joints=None):
         self.urdf = Path(urdf)
         try:  # parse first: urdfdom would print its own multi-line XML error on stderr
-            ET.parse(self.urdf)
+            tree = ET.parse(self.urdf)
         except ET.ParseError as exc:
             raise PlannerError(f"{self.urdf}: malformed URDF XML: {exc}") from None
+        check_urdf_physics(self.urdf, tree.getroot())
         try:
             self.model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:
@@ -129,6 +131,39 @@ class Robot:
     def velocity_limit(self) -> np.ndarray:
         """Arm joint rate limits (n,) [rad/s] from the URDF."""
         return np.array([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Arm joint torque limits (n,) [N m] from the URDF ``<limit effort>``."""
+        return np.array([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
+
+    @property
+    def acceleration_limit(self) -> np.ndarray:
+        """Arm joint acceleration limits (n,) [rad/s^2]: the URDF ``<limit acceleration>`` attribute.
+
+        URDF has no acceleration limit; this project reads an ``acceleration`` attribute
+        on ``<limit>`` (Pinocchio and urdfdom ignore it). +inf where a joint has none.
+        """
+        return np.array([self._urdf_acceleration.get(j, np.inf) for j in self.arm_joints])
+
+    @property
+    def wheel_effort_limit(self) -> np.ndarray:
+        """Wheel torque limits (nr,) [N m] from the URDF ``<limit effort>`` of the wheel joints."""
+        return np.array([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
+
+    @property
+    def wheel_velocity_limit(self) -> np.ndarray:
+        """Wheel speed limits (nr,) [rad/s] from the URDF ``<limit velocity>`` of the wheel joints."""
+        return np.array([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
+
+    @cached_property
+    def _urdf_acceleration(self) -> dict[str, float]:
+        out = {}
+        for joint in ET.parse(self.urdf).getroot().iter("joint"):
+            limit = joint.find("limit")
+            if limit is not None and limit.get("acceleration") is not None:
+                out[joint.get("name")] = float(limit.get("acceleration"))
+        return out
 
     def _limit(self, jid: int, upper: bool) -> float:
         jm = self.model.joints[jid]

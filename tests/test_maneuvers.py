@@ -287,25 +287,3 @@ def test_wrist_singularity_needs_the_damping(problems):
     undamped = dataclasses.replace(prob, params=dataclasses.replace(prob.params, q0=tuple(q0), dls=dls))
     with pytest.raises(PlannerError, match="non-finite"):
         solve(undamped, "wrist-inverse-jacobian")
-
-
-def test_base_clearance_metric(run, robot):
-    """Clearance of the arm polyline to the base box: straight up it is the shoulder height above the top face;
-    a record with negative clearance really has arm points inside the box."""
-    from planner.controllers import arm_points, base_box, base_clearance
-
-    half = base_box(robot.urdf) / 2
-    up = arm_points(robot, np.zeros((1, robot.n)))[0]
-    assert base_clearance(robot, np.zeros((1, robot.n))) == pytest.approx(up[1, 2] - half[2], abs=1e-9)
-    for problem, planner in [
-        ("ptp-3phase", "rns-3phase"),
-        ("ptp-3phase", "joint-interp"),
-        ("deploy-full", "rns-deploy"),
-    ]:
-        rec = run(problem, planner)
-        q = np.asarray(rec["q"])
-        pts = arm_points(robot, q)
-        s = np.linspace(0, 1, 8)[None, None, :, None]
-        seg = pts[:, 1:-1, None, :] + s * (pts[:, 2:, None, :] - pts[:, 1:-1, None, :])
-        inside = np.all(np.abs(seg) < half, axis=-1).any()
-        assert inside == (rec["metrics"]["base_clearance_m"] < 0)

@@ -153,7 +153,8 @@ def test_nlp_derivatives_match_finite_differences(variant):
     problem = load_problem("ptp-3phase")
     robot = problem.load_robot()
     settings = dataclasses.replace(problem.nlp, intervals=(2, 4, 2), **VARIANTS[variant])
-    built = nlp.build_nlp(robot, nlp.warm_start(problem, robot, Options(), "rns-3phase"), settings)
+    ws = nlp.warm_start(problem, robot, Options(), "rns-3phase")
+    built = nlp.build_nlp(robot, ws, settings, problem.resolved_limits(robot))
     _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
 
 
@@ -211,7 +212,12 @@ def test_continuation_finds_the_same_optimum_after_round_off():
     """A 1e-10 change of the initial guess leaves the optimum of nlp-deploy where it was."""
     problem = load_problem("deploy-partial")
     robot = problem.load_robot()
-    built = nlp.build_nlp(robot, nlp.warm_start(problem, robot, Options(), "rns-deploy-partial"), problem.nlp)
+    built = nlp.build_nlp(
+        robot,
+        nlp.warm_start(problem, robot, Options(), "rns-deploy-partial"),
+        problem.nlp,
+        problem.resolved_limits(robot),
+    )
     opts = {**problem.nlp.ipopt.options(), "sb": "yes"}
     costs = []
     for seed in (None, 4, 5):
@@ -243,7 +249,8 @@ def test_ipopt_succeeds_and_reports(plans, prob, objective):
     assert np.allclose(rec["qdot"][0], 0.0, atol=1e-9) and np.allclose(rec["qdot"][-1], 0.0, atol=1e-9)
     # the rate limit holds at the nodes and midpoints; between them the quartic rate of the
     # quintic may bulge slightly beyond it
-    assert np.abs(rec["qdot"]).max() <= problem.nlp.velocity_limit * 1.02
+    vlim = problem.resolved_limits(problem.load_robot()).velocity
+    assert np.all(np.abs(rec["qdot"]).max(axis=0) <= vlim * 1.02)
 
 
 @pytest.mark.parametrize("prob", CASES)
@@ -349,13 +356,12 @@ def test_mesh_doubling_changes_cost_below_one_percent(prob):
 
 
 def test_infeasible_limit_fails_with_ipopt_status(tmp_path, capsys):
-    """A joint limit that excludes q_f: SolverError with IPOPT's status, exit 2, no record."""
+    """A rate limit too low to reach q_f in time: SolverError with IPOPT's status, exit 2, no record."""
     src = load_problem("ptp-3phase").path.read_text()
     head = src.split("\n[nlp]")[0]
     problem_file = tmp_path / "ptp-infeasible.toml"
     problem_file.write_text(
-        head + "\n[nlp]\nintervals = [4, 8, 4]\nvelocity_limit = 1.0\nacceleration_limit = 1.5\n"
-        "lower_deg = [-100, -90, -360, -315, -360, -360, -360]\n[nlp.ipopt]\nmax_iter = 200\n"
+        head + "\n[nlp]\nintervals = [4, 8, 4]\n[nlp.ipopt]\nmax_iter = 200\n[limits]\nvelocity = 0.02\n"
     )
     out = tmp_path / "rec.json"
     code = cli.main(["solve", str(problem_file), "--planner", "nlp-3phase", "--out", str(out), "--quiet"])

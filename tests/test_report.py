@@ -5,6 +5,7 @@ times), one with a trajectory and, where one exists, one analysis, so the test s
 well under a minute while every part of the pipeline runs for real.
 """
 
+import html
 import os
 import re
 import shutil
@@ -17,7 +18,9 @@ import pytest
 
 from planner import paper, report
 from planner.problems import list_problems, load_problem
+from planner.record import read_record
 from planner.reference import load_entries
+from planner.validity import verdict
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -159,6 +162,25 @@ def test_report_files(built, copied):
         assert f"id='{s.problem.name}'" in html_text
     srcs = [img["src"] for img in images_of(html_text)]
     assert len(srcs) == sum(len(s.figures) for s in sections)
+
+
+def test_every_record_has_validity_shown_in_tables_and_captions(built):
+    """Each record of the report carries a validity block; the tables and every caption say it."""
+    out, sections, _ = built
+    html_text = (out / "index.html").read_text()
+    for s in sections:
+        for run in s.runs:
+            block = read_record(out / "records" / f"{s.problem.name}__{run.planner}.json")["validity"]
+            assert "valid" in block and "violations" in block
+            if block["valid"] is not None:
+                assert {"min_clearance_m", "clearance_pair", "max_torque_ratio"} <= set(block)
+        head, rows = report.main_rows(s)
+        col = head.index("valid")
+        assert [r[col] for r in rows] == [verdict(run.record["validity"]) for run in s.runs]
+        for fig in s.figures:
+            caption = report.figure_caption(s, fig)
+            if any(run.record["validity"]["valid"] is not None for run in s.runs):
+                assert "plans:" in caption and html.escape(caption) in html_text
 
 
 def test_summary_columns(built):

@@ -25,7 +25,7 @@
     <parent link="bus"/><child link="c1"/><origin xyz="0.4 0.1 0.6" rpy="0.3 0 0.2"/><axis xyz="0 0.6 0.8"/>
   </joint>
   <link name="c1"><inertial><origin xyz="0 0 0.2" rpy="0 0.4 0"/><mass value="12"/>
-    <inertia ixx="0.4" ixy="0.01" ixz="0" iyy="0.5" iyz="0" izz="0.1"/></inertial></link>
+    <inertia ixx="0.4" ixy="0.01" ixz="0" iyy="0.5" iyz="0" izz="0.2"/></inertial></link>
   <joint name="mount" type="fixed">
     <parent link="c1"/><child link="c1b"/><origin xyz="0 0 0.4" rpy="0 0.5 0"/>
   </joint>

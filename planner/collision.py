@@ -1,0 +1,167 @@
+"""Collision geometry of a robot: the URDF's ``<collision>`` elements, coal distances.
+
+The checked pairs are defined here, once (SPEC "Physical validity"): every arm body
+against the base, except the bodies mounted on the base, and every pair of arm bodies
+that are not parent and child. A problem may exclude pairs (``[limits] exclude_pairs``).
+Wheels sit inside the base and are not checked. Distances depend on the arm angles only
+(the base is the reference body), so the base pose is left at identity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import PlannerError
+
+ROOT_JOINT = 1  # Pinocchio joint id of the free-flyer: the base body
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One checked pair of bodies (link names) and the geometry pairs that make it up."""
+
+    a: str
+    b: str
+    geometry_pairs: tuple[int, ...]
+
+
+def configurations(robot, Q: np.ndarray, Phi: np.ndarray | None = None) -> np.ndarray:
+    """Pinocchio configurations (N, nq) for arm angles Q (N, n) and wheel angles Phi (N, nr).
+
+    The base at the origin with identity attitude; continuous joints as (cos, sin).
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    out = np.tile(pin.neutral(robot.model), (len(Q), 1))
+    cols = [(robot.arm_ids, Q)]
+    if Phi is not None and robot.nr:
+        cols.append((robot.wheel_ids, np.atleast_2d(Phi)))
+    for ids, vals in cols:
+        for k, jid in enumerate(ids):
+            jm = robot.model.joints[jid]
+            if jm.nq == 2:
+                out[:, jm.idx_q] = np.cos(vals[:, k])
+                out[:, jm.idx_q + 1] = np.sin(vals[:, k])
+            else:
+                out[:, jm.idx_q] = vals[:, k]
+    return out
+
+
+class CollisionModel:
+    """The robot's collision geometry, checked pairs and per-pair Lipschitz bounds in q.
+
+    Parameters
+    ----------
+    robot : planner.robot.Robot
+    exclude_pairs : sequence of (str, str)
+        Link pairs left out (either order).
+    """
+
+    def __init__(self, robot, exclude_pairs=()):
+        self.robot = robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        try:
+            self.geom = pin.buildGeomFromUrdf(self.model, str(robot.urdf), pin.GeometryType.COLLISION)
+        except (RuntimeError, ValueError) as exc:
+            raise PlannerError(f"{robot.urdf}: cannot read collision geometry: {str(exc).strip()[:200]}") from None
+        self.body_name = {j: self._link_of_joint(j) for j in range(1, self.model.njoints)}
+        arm = set(robot.arm_ids)
+        by_body: dict[int, list[int]] = {}
+        for gi, go in enumerate(self.geom.geometryObjects):
+            if go.parentJoint == ROOT_JOINT or go.parentJoint in arm:
+                by_body.setdefault(go.parentJoint, []).append(gi)
+        excluded = {frozenset(p) for p in exclude_pairs}
+        self.pairs: list[Pair] = []
+        for ja, jb in self._body_pairs(sorted(by_body), arm):
+            names = (self.body_name[ja], self.body_name[jb])
+            if frozenset(names) in excluded:
+                continue
+            gps = []
+            for ga in by_body[ja]:
+                for gb in by_body[jb]:
+                    self.geom.addCollisionPair(pin.CollisionPair(ga, gb))
+                    gps.append(len(self.geom.collisionPairs) - 1)
+            self.pairs.append(Pair(*names, tuple(gps)))
+        self.gdata = pin.GeometryData(self.geom)
+        reach = {jid: self._reach(gis) for jid, gis in by_body.items()}
+        ids = {self.body_name[j]: j for j in by_body}
+        self.pair_lipschitz = np.array([self._pair_lipschitz(reach, ids[p.a], ids[p.b]) for p in self.pairs])
+        self.pair_lipschitz = self.pair_lipschitz.reshape(len(self.pairs), robot.n)
+
+    def _link_of_joint(self, jid: int) -> str:
+        for f in self.model.frames:
+            if f.parentJoint == jid and f.type == pin.FrameType.BODY:
+                return f.name
+        return self.model.names[jid]
+
+    def _body_pairs(self, bodies, arm):
+        parents = self.model.parents
+        for i, ja in enumerate(bodies):
+            for jb in bodies[i + 1 :]:
+                if ja == ROOT_JOINT and parents[jb] == ROOT_JOINT:
+                    continue  # the link mounted on the base
+                if parents[jb] == ja or parents[ja] == jb:
+                    continue  # adjacent arm links share a joint housing
+                if ja == ROOT_JOINT or (ja in arm and jb in arm):
+                    yield ja, jb
+
+    def _chain(self, jid: int) -> list[int]:
+        """Joint ids from ``jid`` up to (not including) the root body's joint."""
+        out = []
+        while jid > ROOT_JOINT:
+            out.append(jid)
+            jid = self.model.parents[jid]
+        return out
+
+    def _reach(self, gis) -> dict[int, float]:
+        """Per ancestor joint k of a body: a bound on the distance from k's origin to the body's geometry.
+
+        Configuration independent: the geometry's offset and bounding radius plus the
+        joint offsets down the chain from k to the body.
+        """
+        r = 0.0
+        for gi in gis:
+            go = self.geom.geometryObjects[gi]
+            go.geometry.computeLocalAABB()
+            local = go.placement.act(np.asarray(go.geometry.aabb_center, dtype=float))
+            r = max(r, float(np.linalg.norm(local)) + go.geometry.aabb_radius)
+        out = {}
+        for j in self._chain(self.geom.geometryObjects[gis[0]].parentJoint):
+            out[j] = r
+            r += float(np.linalg.norm(self.model.jointPlacements[j].translation))
+        return out
+
+    def _pair_lipschitz(self, reach, ja: int, jb: int) -> np.ndarray:
+        """L (n,): |d(q) - d(q')| <= sum_k L_k |q_k - q'_k| for the pair's distance.
+
+        Only the joints between the two bodies move one relative to the other; a rotation
+        by dq about joint k moves a point at distance r from k's origin by at most r |dq|.
+        """
+        common = set(self._chain(ja)) & set(self._chain(jb))
+        L = np.zeros(self.robot.n)
+        col = {jid: k for k, jid in enumerate(self.robot.arm_ids)}
+        for body in (ja, jb):
+            for j, r in reach.get(body, {}).items():
+                if j not in common and j in col:
+                    L[col[j]] += r
+        return L
+
+    def pair_distances(self, Q: np.ndarray) -> np.ndarray:
+        """Smallest distance of each checked pair (N, npairs) [m] at arm angles Q (N, n)."""
+        out = np.empty((len(Q), len(self.pairs)))
+        groups = [list(p.geometry_pairs) for p in self.pairs]
+        for i, x in enumerate(configurations(self.robot, Q)):
+            pin.computeDistances(self.model, self.data, self.geom, self.gdata, x)
+            d = np.array([r.min_distance for r in self.gdata.distanceResults])
+            out[i] = [d[g].min() for g in groups]
+        return out
+
+    def clearance(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per sample (N,) the smallest clearance [m] and the index of its pair in ``pairs``."""
+        if not self.pairs:
+            return np.full(len(Q), np.inf), np.zeros(len(Q), dtype=int)
+        dist = self.pair_distances(np.atleast_2d(Q))
+        return dist.min(axis=1), dist.argmin(axis=1)

@@ -1,0 +1,122 @@
+"""Physical limits of a plan: one source, the URDF, optionally tightened by a problem.
+
+The URDF gives joint position, velocity and effort limits (and, as this project's
+extension, an ``acceleration`` attribute on ``<limit>``), and the wheels' effort and
+velocity limits. A problem's optional ``[limits]`` table may only tighten them, and
+sets the collision margin and pairs excluded from the collision check. Every planner
+and the validity check read :class:`Limits`; nothing else holds a limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import PlannerError
+
+DEFAULT_CLEARANCE_M = 0.02  # SPEC "Physical validity": default collision margin [m]
+LIMIT_SLACK = 1e-9  # a tightened limit equal to the URDF's up to round-off is accepted
+
+
+@dataclass(frozen=True)
+class LimitsTable:
+    """Schema of a problem's optional ``[limits]`` table (each entry tightens the URDF's).
+
+    lower, upper : joint angle limits, one per arm joint [rad] (``lower_deg`` in degrees)
+    velocity, acceleration, effort : per arm joint [rad/s, rad/s^2, N m]: one number for
+        every joint or one per joint
+    wheel_effort, wheel_velocity : per wheel [N m, rad/s], one number or one per wheel
+    clearance_m : smallest allowed distance between checked collision pairs [m]
+    exclude_pairs : link pairs left out of the collision check, e.g. [["link4", "link7"]]
+    """
+
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+    velocity: float | tuple[float, ...] | None = None
+    acceleration: float | tuple[float, ...] | None = None
+    effort: float | tuple[float, ...] | None = None
+    wheel_effort: float | tuple[float, ...] | None = None
+    wheel_velocity: float | tuple[float, ...] | None = None
+    clearance_m: float = DEFAULT_CLEARANCE_M
+    exclude_pairs: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resolved limits of one robot for one problem; arrays in arm-joint (n,) or wheel (nr,) order.
+
+    Angles in rad, rates in rad/s, accelerations in rad/s^2, torques in N m, distances in m.
+    ``inf`` means unlimited (continuous joints, a URDF without an acceleration attribute).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    effort: np.ndarray
+    wheel_effort: np.ndarray
+    wheel_velocity: np.ndarray
+    clearance_m: float = DEFAULT_CLEARANCE_M
+    exclude_pairs: tuple[tuple[str, str], ...] = ()
+
+
+def _tightened(urdf: np.ndarray, value, names, key: str, where: str, upper: bool = True) -> np.ndarray:
+    """The table's value for ``key`` checked against the URDF's (it may only tighten them)."""
+    if value is None:
+        return urdf
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(urdf.shape, float(arr))
+    elif arr.shape != urdf.shape:
+        raise PlannerError(f"{where}.{key}: expected one number or {len(names)} (one per {', '.join(names)})")
+    looser = arr > urdf + LIMIT_SLACK if upper else arr < urdf - LIMIT_SLACK
+    if np.any(looser):
+        i = int(np.flatnonzero(looser)[0])
+        raise PlannerError(
+            f"{where}.{key}: {names[i]} {arr[i]:g} is looser than the URDF's {urdf[i]:g}; [limits] may only tighten"
+        )
+    if not upper:
+        return arr
+    if np.any(arr <= 0):
+        i = int(np.flatnonzero(arr <= 0)[0])
+        raise PlannerError(f"{where}.{key}: {names[i]} {arr[i]:g}: expected a limit > 0")
+    return arr
+
+
+def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits:
+    """The robot's URDF limits tightened by a problem's ``[limits]`` table.
+
+    Parameters
+    ----------
+    robot : planner.robot.Robot
+    table : LimitsTable or None
+        The problem's table; None: the URDF's limits and the default margin.
+    where : str
+        Prefix of error messages (file and table).
+    """
+    t = table or LimitsTable()
+    arm, wheels = robot.arm_joints, robot.wheel_joints
+    lower = _tightened(robot.lower, t.lower, arm, "lower", where, upper=False)
+    upper = _tightened(robot.upper, t.upper, arm, "upper", where)
+    bad = np.flatnonzero(lower > upper)
+    if bad.size:
+        raise PlannerError(f"{where}: joint {arm[bad[0]]} has lower {lower[bad[0]]:g} > upper {upper[bad[0]]:g} rad")
+    links = set(robot.model.names) | {f.name for f in robot.model.frames}
+    for pair in t.exclude_pairs:
+        unknown = [n for n in pair if n not in links]
+        if unknown:
+            raise PlannerError(f"{where}.exclude_pairs: unknown link '{unknown[0]}'")
+    if t.clearance_m < 0:
+        raise PlannerError(f"{where}.clearance_m: expected a margin >= 0 m, got {t.clearance_m:g}")
+    return Limits(
+        lower=lower,
+        upper=upper,
+        velocity=_tightened(robot.velocity_limit, t.velocity, arm, "velocity", where),
+        acceleration=_tightened(robot.acceleration_limit, t.acceleration, arm, "acceleration", where),
+        effort=_tightened(robot.effort_limit, t.effort, arm, "effort", where),
+        wheel_effort=_tightened(robot.wheel_effort_limit, t.wheel_effort, wheels, "wheel_effort", where),
+        wheel_velocity=_tightened(robot.wheel_velocity_limit, t.wheel_velocity, wheels, "wheel_velocity", where),
+        clearance_m=t.clearance_m,
+        exclude_pairs=tuple(tuple(p) for p in t.exclude_pairs),
+    )

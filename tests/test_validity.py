@@ -1,0 +1,278 @@
+"""Physical validity (SPEC "Physical validity"): clearance, limits, torques, checked by hand.
+
+Clearance is compared with box/cylinder formulas written here (not coal); torques with
+Pinocchio's ABA run forward from a zero-momentum state (base twist from the centroidal
+map, not from the mass matrix the checker uses); limits with records built by hand.
+"""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import planner
+from planner import cli, limits, validity
+from planner.collision import CollisionModel
+from planner.errors import PlannerError
+from planner.problems import load_problem
+
+# a base box 2 x 2 x 2 m; joint 1 (yaw) on its top face at x = -0.8; link 1 a sphere;
+# joint 2 (pitch about y) 0.3 m above the face; link 2 a cylinder along its x
+PIVOT_Z, LENGTH, RADIUS, BOX_TOP = 1.3, 1.2, 0.05, 1.0
+_LIMIT = 'lower="-1.0" upper="1.0" velocity="0.5" effort="50" acceleration="2.0"'
+PROBE_URDF = f"""<?xml version="1.0"?>
+<robot name="probe">
+  <link name="base_link">
+    <inertial><mass value="1000"/><inertia ixx="600" ixy="0" ixz="0" iyy="600" iyz="0" izz="600"/></inertial>
+    <collision><geometry><box size="2 2 2"/></geometry></collision>
+  </link>
+  <joint name="joint1" type="revolute">
+    <parent link="base_link"/><child link="link1"/>
+    <origin xyz="-0.8 0 {BOX_TOP}"/><axis xyz="0 0 1"/><limit {_LIMIT}/>
+  </joint>
+  <link name="link1">
+    <inertial><mass value="5"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
+    <collision><geometry><sphere radius="0.1"/></geometry></collision>
+  </link>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/><child link="link2"/>
+    <origin xyz="0 0 {PIVOT_Z - BOX_TOP}"/><axis xyz="0 1 0"/><limit {_LIMIT.replace('"-1.0"', '"-2.0"')}/>
+  </joint>
+  <link name="link2">
+    <inertial><origin xyz="{LENGTH / 2} 0 0"/><mass value="10"/>
+      <inertia ixx="0.02" ixy="0" ixz="0" iyy="1.2" iyz="0" izz="1.2"/></inertial>
+    <collision><origin xyz="{LENGTH / 2} 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="{RADIUS}" length="{LENGTH}"/></geometry></collision>
+  </link>
+</robot>
+"""
+
+
+def hand_clearance(theta: np.ndarray) -> np.ndarray:
+    """Cylinder (pitched down by theta about y) to the box top: lowest rim point minus the face."""
+    return PIVOT_Z - LENGTH * np.sin(theta) - RADIUS * np.cos(theta) - BOX_TOP
+
+
+@pytest.fixture(scope="module")
+def probe(tmp_path_factory):
+    path = tmp_path_factory.mktemp("probe") / "probe.urdf"
+    path.write_text(PROBE_URDF)
+    return planner.load_robot(path)
+
+
+def record_of(t, q, qdot, mode="free-floating"):
+    return {"t": t.tolist(), "q": q.tolist(), "qdot": qdot.tolist(), "mode": mode}
+
+
+def pitch_down(t_end=10.0, peak_deg=20.0, n=1001):
+    """Joint 2 pitches down to ``peak_deg`` at t_end / 2 and back: the cylinder dips into the base."""
+    t = np.linspace(0.0, t_end, n)
+    w = math.pi / t_end
+    amp = math.radians(peak_deg)
+    q = np.zeros((n, 2))
+    qdot = np.zeros((n, 2))
+    q[:, 1] = amp * np.sin(w * t)
+    qdot[:, 1] = amp * w * np.cos(w * t)
+    return t, q, qdot
+
+
+def test_link_through_base_is_flagged_with_pair_time_and_hand_distance(probe):
+    t, q, qdot = pitch_down()
+    lim = limits.resolve(probe, None)
+    block = validity.check(record_of(t, q, qdot), probe, lim)
+    assert block["valid"] is False
+    assert set(block["clearance_pair"]) == {"base_link", "link2"}
+    assert block["clearance_t"] == pytest.approx(5.0, abs=0.011)
+    expected = hand_clearance(np.radians(20.0))
+    assert expected < -0.1  # the cylinder is well inside the box
+    assert block["min_clearance_m"] == pytest.approx(expected, abs=1e-3)
+    assert any(line.startswith("clearance base_link-link2") and "t = 5.000 s" in line for line in block["violations"])
+    # every sample the checker evaluated agrees with the hand formula
+    _, _, _, d = validity.clearance(CollisionModel(probe), t, q)
+    seen = ~np.isnan(d)
+    assert seen.sum() > 10
+    np.testing.assert_allclose(d[seen], hand_clearance(q[seen, 1]), atol=1e-3)
+
+
+def test_clear_motion_is_valid_and_its_clearance_is_the_hand_value(probe):
+    t, q, qdot = pitch_down(peak_deg=5.0)
+    block = validity.check(record_of(t, q, qdot), probe, limits.resolve(probe, None))
+    assert block["valid"] is True, block["violations"]
+    assert block["min_clearance_m"] == pytest.approx(hand_clearance(np.radians(5.0)), abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("problem", "planner_name"), [("ptp-3phase", "rns-3phase"), ("deploy-partial", "joint-interp")]
+)
+def test_windowed_clearance_equals_dense_evaluation(ets7, problem, planner_name):
+    """The Lipschitz windows skip samples but never the minimum (real plans of ets7-7dof)."""
+    from planner import registry
+
+    rec = registry.solve(problem, planner_name)
+    t, q = np.asarray(rec["t"]), np.asarray(rec["q"])
+    cm = CollisionModel(ets7)
+    dmin, pidx, imin, d = validity.clearance(cm, t, q)
+    dense, pairs = cm.clearance(q)
+    assert np.isnan(d).sum() > len(t) // 2  # the bound did save work
+    # coal's GJK stops at a 1e-6 tolerance (and warm-starts from the previous call), so one
+    # distance differs by up to ~5e-7 m between evaluation orders
+    assert dmin == pytest.approx(dense.min(), abs=1e-6)
+    assert dense[imin] == pytest.approx(dmin, abs=1e-6) and pidx == int(pairs[imin])
+
+
+def test_lipschitz_bound_holds(ets7):
+    rng = np.random.default_rng(3)
+    cm = CollisionModel(ets7)
+    q0 = rng.uniform(ets7.lower, ets7.upper, (200, ets7.n))
+    q1 = q0 + rng.normal(0.0, 0.05, q0.shape)
+    d0, d1 = cm.pair_distances(q0), cm.pair_distances(q1)
+    bound = np.abs(q1 - q0) @ cm.pair_lipschitz.T
+    assert np.all(np.abs(d1 - d0) <= bound + 1e-12)
+    # the bound is per pair: the folded hand (link5-link7) moves with joints 6 and 7 only
+    k = next(i for i, p in enumerate(cm.pairs) if {p.a, p.b} == {"link5", "link7"})
+    assert np.flatnonzero(cm.pair_lipschitz[k]).tolist() == [5, 6]
+
+
+def test_position_and_rate_violations_name_joint_time_and_limit(probe):
+    t = np.linspace(0.0, 10.0, 1001)
+    q = np.zeros((len(t), 2))
+    qdot = np.zeros_like(q)
+    q[:, 0] = 1.2 * np.sin(math.pi * t / 10)  # joint 1 limit +-1.0 rad, peak 1.2 rad at t = 5
+    qdot[:, 0] = 1.2 * math.pi / 10 * np.cos(math.pi * t / 10)
+    block = validity.check(record_of(t, q, qdot), probe, limits.resolve(probe, None))
+    assert block["joint_limit_margin_rad"] == pytest.approx(-0.2, abs=1e-9)
+    line = next(v for v in block["violations"] if v.startswith("position joint1"))
+    assert "t = 5.000 s" in line and "upper limit 1.0000" in line
+    assert block["max_rate_ratio"] == pytest.approx(1.2 * math.pi / 10 / 0.5, rel=1e-9)
+    assert not any(v.startswith("rate") for v in block["violations"])
+
+    fast = 0.9 * math.pi / 2  # joint 1 at 0.9 sin(pi t / 2): 1.41 rad/s against 0.5 rad/s
+    q[:, 0] = 0.9 * np.sin(math.pi * t / 2)
+    qdot[:, 0] = 0.9 * math.pi / 2 * np.cos(math.pi * t / 2)
+    block = validity.check(record_of(t, q, qdot), probe, limits.resolve(probe, None))
+    assert block["valid"] is False
+    assert block["max_rate_ratio"] == pytest.approx(fast / 0.5, rel=1e-9)
+    line = next(v for v in block["violations"] if v.startswith("rate joint1"))
+    assert f"{fast:.4g} rad/s" in line and "limit 0.5 rad/s" in line
+    # the acceleration of a sine, differenced from the recorded rates
+    assert block["max_accel_ratio"] == pytest.approx(0.9 * (math.pi / 2) ** 2 / 2.0, rel=1e-3)
+    assert any(v.startswith("acceleration joint1") for v in block["violations"])
+
+
+def test_torques_equal_forward_dynamics(ets7):
+    """Inverse dynamics of the checker against Pinocchio's ABA from a zero-momentum state."""
+    rng = np.random.default_rng(7)
+    model = ets7.model.copy()
+    model.gravity = pin.Motion.Zero()
+    data = model.createData()
+    idx = ets7.velocity_index()[6:]
+    n, nr = ets7.n, ets7.nr
+    for _ in range(5):
+        q = rng.uniform(-2, 2, n)
+        rates = rng.normal(0, 0.5, n + nr)
+        tau = rng.normal(0, 20, n + nr)
+        qp = ets7.pin_configuration(q)
+        ag = pin.computeCentroidalMap(model, data, qp)  # zero centroidal momentum fixes the base twist
+        v = np.zeros(model.nv)
+        v[idx] = rates
+        v[:6] = -np.linalg.solve(ag[:, :6], ag[:, idx] @ rates)
+        u = np.zeros(model.nv)
+        u[idx] = tau
+        acc = pin.aba(model, data, qp, v, u)
+        got = validity.inverse_dynamics(
+            ets7, q[None], rates[None, :n], acc[idx][None, :n], rates[None, n:], acc[idx][None, n:]
+        )
+        np.testing.assert_allclose(got[0], tau, rtol=1e-8, atol=1e-8)
+
+
+def test_wheel_mode_ratios(ets7):
+    """RW mode: wheel speed and torque ratios against the URDF's wheel limits (0.2 N m, 628.3 rad/s)."""
+    from planner import registry
+    from planner.registry import Options
+
+    rec = registry.solve("ptp-3phase", "joint-interp", Options(wheels=True))
+    v = rec["validity"]
+    speed = np.abs(np.asarray(rec["wheel_rate"])).max()
+    assert v["max_rw_speed_ratio"] == pytest.approx(speed / 628.3, rel=1e-9)
+    assert v["max_rw_torque_ratio"] > 1.0  # eq. 26 asks far more than a 0.2 N m wheel gives
+    assert any(line.startswith("wheel torque") for line in v["violations"])
+
+
+def test_every_planner_record_carries_validity():
+    from planner import registry
+
+    rec = registry.solve("inspection", "rns-inspection")
+    v = rec["validity"]
+    for key in ("valid", "min_clearance_m", "clearance_pair", "clearance_t", "joint_limit_margin_rad"):
+        assert key in v
+    for key in ("max_rate_ratio", "max_accel_ratio", "max_torque_ratio", "violations"):
+        assert key in v
+    assert v["valid"] is True and 0 < v["max_torque_ratio"] < 1
+
+
+def test_limits_table_tightens_and_refuses_loosening(ets7):
+    lim = limits.resolve(ets7, limits.LimitsTable(velocity=0.5, clearance_m=0.05))
+    assert np.all(lim.velocity == 0.5) and lim.clearance_m == 0.05
+    with pytest.raises(PlannerError, match="looser than the URDF"):
+        limits.resolve(ets7, limits.LimitsTable(velocity=2.0), "p.toml.limits")
+    with pytest.raises(PlannerError, match="p.toml.limits.effort: expected one number or 7"):
+        limits.resolve(ets7, limits.LimitsTable(effort=(1.0, 2.0)), "p.toml.limits")
+
+
+def _ptp_variant(tmp_path, q_i_deg, extra=""):
+    src = load_problem("ptp-3phase").path.read_text()
+    old = "q_i_deg = [-20, -40, 0, -60, 180, 180, 0]"
+    assert old in src
+    path = tmp_path / "ptp-variant.toml"
+    path.write_text(src.replace(old, f"q_i_deg = {q_i_deg}") + extra)
+    return path
+
+
+@pytest.mark.parametrize("planner_name", ["rns-3phase", "joint-interp"])
+def test_configuration_outside_limits_is_refused(tmp_path, capsys, planner_name):
+    path = _ptp_variant(tmp_path, "[-20, -400, 0, -60, 180, 180, 0]")
+    out = tmp_path / "rec.json"
+    code = cli.main(["solve", str(path), "--planner", planner_name, "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and not out.exists()
+    assert len(err) == 1
+    assert str(path) in err[0] and "params.q_i" in err[0] and "joint2 = -400.00 deg" in err[0]
+    assert "[-90.00, 90.00] deg" in err[0]
+
+
+def test_colliding_configuration_is_refused(tmp_path, capsys, ets7):
+    # shoulder pitched flat, elbow bent 90 deg down: the forearm and hand enter the base box
+    q = [0, 90, 0, -90, 180, 180, 0]
+    cm = CollisionModel(ets7)
+    d, _ = cm.clearance(np.radians([q]))
+    assert d[0] < 0
+    path = _ptp_variant(tmp_path, str(q))
+    code = cli.main(["solve", str(path), "--planner", "joint-interp", "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "params.q_i: the configuration is in collision: base_link and link6 overlap by 0.530 m" in err[0]
+
+
+def test_strict_exits_3_on_an_invalid_plan(tmp_path, capsys):
+    out = tmp_path / "rec.json"
+    code = cli.main(["solve", "ptp-3phase", "--planner", "inverse-jacobian", "--out", str(out), "--quiet", "--strict"])
+    captured = capsys.readouterr()
+    assert code == 3 and out.exists()  # the plan is written; the exit status says it is not valid
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "not physically valid" in err[0] and "position joint2" in err[0]
+    assert "NO (1)" in captured.out
+    code = cli.main(["solve", "ptp-3phase", "--planner", "inverse-jacobian", "--quiet"])
+    assert code == 0  # without --strict an invalid baseline is reported, not an error
+
+
+def test_compare_shows_validity_for_every_planner(capsys):
+    code = cli.main(["compare", "ptp-3phase", "--quiet"])
+    out = capsys.readouterr().out
+    assert code == 0
+    rows = [
+        line for line in out.splitlines() if line.split() and line.split()[0] in load_problem("ptp-3phase").planners
+    ]
+    assert len(rows) == len(load_problem("ptp-3phase").planners)
+    for row in rows:
+        assert " yes " in row or " NO (" in row
