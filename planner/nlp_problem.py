@@ -48,12 +48,14 @@ class PointFunctions:
 class NLPProblem:
     """The NLP being assembled: variables with bounds, constraints with bounds, cost.
 
-    Everything is SX except the robot: where the NLP needs the point function at inputs
+    Everything is SX except the robot: where the NLP needs a point function at inputs
     u (nu, N) it gets SX placeholders (:meth:`point_at`), and :meth:`assemble` puts the
-    compiled functions of :class:`PointFunctions` in between (see there).
+    compiled functions of each :class:`PointFunctions` in between (see there).
+
+    pfs : the point functions by name (one, or a dict when the NLP needs several)
     """
 
-    pf: PointFunctions
+    pfs: dict
     calls: list = field(default_factory=list)
     nonlinear: list = field(default_factory=list)
     params: list = field(default_factory=list)
@@ -65,6 +67,10 @@ class NLPProblem:
     lbg: list = field(default_factory=list)
     ubg: list = field(default_factory=list)
     size: int = 0
+
+    def __post_init__(self):
+        if isinstance(self.pfs, PointFunctions):
+            self.pfs = {"point": self.pfs}
 
     def var(self, sym, x0, lo, hi) -> slice:
         """Add the decision variables ``sym`` (SX symbol, any shape).
@@ -99,13 +105,15 @@ class NLPProblem:
         self.params.append((sym, float(value)))
         return sym
 
-    def point_at(self, u):
-        """SX placeholders (k, N) for the point function's values at the inputs ``u`` (nu, N).
+    def point_at(self, u, kind: str | None = None):
+        """SX placeholders (k, N) for point function ``kind``'s values at the inputs ``u`` (nu, N).
 
-        ``u`` is an SX expression of the variables (and parameters), one column per point.
+        ``u`` is an SX expression of the variables (and parameters), one column per point;
+        ``kind`` may be left out when the NLP has one point function.
         """
-        values = ca.SX.sym(f"y{len(self.calls)}", self.pf.size, u.shape[1])
-        self.calls.append((u, values))
+        kind = kind if kind is not None else next(iter(self.pfs))
+        values = ca.SX.sym(f"y{len(self.calls)}", self.pfs[kind].size, u.shape[1])
+        self.calls.append((kind, u, values))
         return values
 
     def assemble(self, f) -> tuple[dict, dict, dict]:
@@ -130,54 +138,106 @@ class NLPProblem:
         bounds["p"] = np.array([val for _, val in self.params])
         if not self.calls:
             return {"x": x, "p": p, "f": f, "g": g}, bounds, {}
-        pf, m, nf = self.pf, self.pf.nu, self.pf.size
-        Z = ca.horzcat(*[q for q, _ in self.calls])
-        E = ca.horzcat(*[e for _, e in self.calls])
-        npts = Z.shape[1]
-        zs, fs = ca.SX.sym("z", m, npts), ca.SX.sym("Fv", nf, npts)
-        js = ca.SX.sym("J", nf, m * npts)
-        # per-point Hessian blocks with the point function's own sparsity (the balance is
-        # bilinear: no rate-rate blocks), as the compiled function returns them
-        w_blocks = [ca.SX.sym(f"W{k}", pf.hessian.sparsity_out(0)) for k in range(npts)]
-        ws = ca.horzcat(*w_blocks)
-        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
-        dz = Z - zs
-        tilde = ca.horzcat(*[fs[:, k] + js[:, k * m : (k + 1) * m] @ dz[:, k] for k in range(npts)])
+        groups = [_Group.of(kind, self.pfs[kind], [c for c in self.calls if c[0] == kind]) for kind in self.pfs]
+        groups = [gr for gr in groups if gr is not None]
+        E = ca.vertcat(*[ca.vec(gr.E) for gr in groups])
+        tilde = ca.vertcat(*[ca.vec(gr.tilde()) for gr in groups])
+        fs_all = ca.vertcat(*[ca.vec(gr.fs) for gr in groups])
         f_t, g_t = (ca.substitute(expr, E, tilde) for expr in (f, g))
         nl = [i for i, flag in enumerate(self.nonlinear) if flag]
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
         lag = lam_f * f_t + ca.dot(lam_g[nl], g_t[nl])
-        f_e, g_e = ca.substitute(f, E, fs), ca.substitute(g, E, fs)  # the NLP at the computed values
+        f_e, g_e = ca.substitute(f, E, fs_all), ca.substitute(g, E, fs_all)  # the NLP at the computed values
         lag_e = lam_f * f_e + ca.dot(lam_g[nl], g_e[nl])
-        points = ca.Function("points", [x, p], [Z])
-        rest = ca.Function("nlp_rest", [x, p, fs], [f_e, g_e])
-        grad_s = ca.Function("grad_s", [x, p, zs, fs, js], [ca.gradient(f_t, x)])
-        # the Jacobian row group by row group (as added by con): half the time of one call
-        bounds_rows = np.cumsum([0, *(gi.numel() for gi in self.g)])
-        jac = ca.vertcat(*[ca.jacobian(g_t[a:b], x) for a, b in zip(bounds_rows, bounds_rows[1:])])
-        jac_s = ca.Function("jac_s", [x, p, zs, fs, js], [jac])
-        mu_s = ca.Function("mu_s", [x, p, fs, lam_f, lam_g], [ca.jacobian(lag_e, ca.vec(fs)).reshape((nf, npts))])
-        if ca.is_linear(ca.vec(Z), x) and not ca.depends_on(ca.vec(Z), p):
-            # points linear in x with constant coefficients: the W term is J_Z^T W J_Z, no AD
-            jz = ca.evalf(ca.jacobian(ca.vec(Z), x))
-            quad = ca.mtimes([jz.T, ca.diagcat(*w_blocks), jz])
-        else:
-            dzv = [dz[:, k] for k in range(npts)]
-            quad = ca.hessian(sum(ca.bilin(w_blocks[k], dzv[k], dzv[k]) for k in range(npts)) / 2, x)[0]
+        quad = sum((gr.quadratic(x, p) for gr in groups), ca.SX(x.shape[0], x.shape[0]))
         hess = ca.triu(ca.hessian(lag, x)[0] + quad)
-        hess_s = ca.Function("hess_s", [x, p, zs, fs, js, ws, lam_f, lam_g], [hess])
+        fsyms = [gr.fs for gr in groups]
+        dsyms = [s for gr in groups for s in (gr.zs, gr.fs, gr.js)]
+        wsyms = [gr.ws for gr in groups]
+        points = ca.Function("points", [x, p], [gr.Z for gr in groups])
+        rest = ca.Function("nlp_rest", [x, p, *fsyms], [f_e, g_e])
+        grad_s = ca.Function("grad_s", [x, p, *dsyms], [ca.gradient(f_t, x)])
+        # the Jacobian row group by row group (as added by con): half the time of one call
+        rows = np.cumsum([0, *(gi.numel() for gi in self.g)])
+        jac = ca.vertcat(*[ca.jacobian(g_t[a:b], x) for a, b in zip(rows, rows[1:])])
+        jac_s = ca.Function("jac_s", [x, p, *dsyms], [jac])
+        mus = [ca.jacobian(lag_e, ca.vec(gr.fs)).reshape(gr.fs.shape) for gr in groups]
+        mu_s = ca.Function("mu_s", [x, p, *fsyms, lam_f, lam_g], mus)
+        hess_s = ca.Function("hess_s", [x, p, *dsyms, *wsyms, lam_f, lam_g], [hess])
 
         xm, pm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0])
         lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
-        zm = points(xm, pm)
-        fm, jm = pf.value.map(npts)(zm), pf.jacobian.map(npts)(zm)
-        f_val, g_val = rest(xm, pm, fm)
-        wm = pf.hessian.map(npts)(zm, mu_s(xm, pm, fm, lfm, lgm))
+        zms = points(xm, pm)
+        zms = zms if isinstance(zms, (list, tuple)) else [zms]
+        fms = [gr.pf.value.map(gr.npts)(z) for gr, z in zip(groups, zms)]
+        jms = [gr.pf.jacobian.map(gr.npts)(z) for gr, z in zip(groups, zms)]
+        dm = [v for z, fv, jv in zip(zms, fms, jms) for v in (z, fv, jv)]
+        f_val, g_val = rest(xm, pm, *fms)
+        mu_m = mu_s(xm, pm, *fms, lfm, lgm)
+        mu_m = mu_m if isinstance(mu_m, (list, tuple)) else [mu_m]
+        wms = [gr.pf.hessian.map(gr.npts)(z, mu) for gr, z, mu in zip(groups, zms, mu_m)]
         opts = {
-            "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, zm, fm, jm)]),
-            "jac_g": ca.Function("jac_g", [xm, pm], [g_val, jac_s(xm, pm, zm, fm, jm)]),
-            "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [hess_s(xm, pm, zm, fm, jm, wm, lfm, lgm)]),
+            "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, *dm)]),
+            "jac_g": ca.Function("jac_g", [xm, pm], [g_val, jac_s(xm, pm, *dm)]),
+            "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [hess_s(xm, pm, *dm, *wms, lfm, lgm)]),
         }
         return {"x": xm, "p": pm, "f": f_val, "g": g_val}, bounds, opts
+
+
+@dataclass(frozen=True)
+class _Group:
+    """The calls of one point function: inputs Z (nu, N), placeholders E (k, N) and the
+    symbols the compiled values stand in for (z, F, J, W per point)."""
+
+    pf: PointFunctions
+    Z: ca.SX
+    E: ca.SX
+    zs: ca.SX
+    fs: ca.SX
+    js: ca.SX
+    w_blocks: tuple
+
+    @classmethod
+    def of(cls, kind: str, pf: PointFunctions, calls: list):
+        if not calls:
+            return None
+        Z = ca.horzcat(*[u for _, u, _ in calls])
+        E = ca.horzcat(*[e for _, _, e in calls])
+        m, nf, npts = pf.nu, pf.size, Z.shape[1]
+        # per-point Hessian blocks with the point function's own sparsity (the balance is
+        # bilinear: no rate-rate blocks), as the compiled function returns them
+        w_blocks = tuple(ca.SX.sym(f"W{kind}{k}", pf.hessian.sparsity_out(0)) for k in range(npts))
+        return cls(
+            pf,
+            Z,
+            E,
+            ca.SX.sym(f"z{kind}", m, npts),
+            ca.SX.sym(f"F{kind}", nf, npts),
+            ca.SX.sym(f"J{kind}", nf, m * npts),
+            w_blocks,
+        )
+
+    @property
+    def npts(self) -> int:
+        return self.Z.shape[1]
+
+    @property
+    def ws(self):
+        return ca.horzcat(*self.w_blocks)
+
+    def tilde(self):
+        """The surrogate F + J (Z(x) - z) of the values, column per point."""
+        m, dz = self.pf.nu, self.Z - self.zs
+        return ca.horzcat(*[self.fs[:, k] + self.js[:, k * m : (k + 1) * m] @ dz[:, k] for k in range(self.npts)])
+
+    def quadratic(self, x, p):
+        """The W term of the Hessian: d2/dx2 of sum_k (Z_k - z_k)^T W_k (Z_k - z_k) / 2."""
+        if ca.is_linear(ca.vec(self.Z), x) and not ca.depends_on(ca.vec(self.Z), p):
+            # points linear in x with constant coefficients: the W term is J_Z^T W J_Z, no AD
+            jz = ca.evalf(ca.jacobian(ca.vec(self.Z), x))
+            return ca.mtimes([jz.T, ca.diagcat(*self.w_blocks), jz])
+        dz = self.Z - self.zs
+        return ca.hessian(sum(ca.bilin(self.w_blocks[k], dz[:, k], dz[:, k]) for k in range(self.npts)) / 2, x)[0]
 
 
 @dataclass(frozen=True)
