@@ -1,4 +1,5 @@
-"""Energy analyses of paper section 5 as named problems: C_err maps and energy comparison.
+"""Energy analyses of paper section 5 as named problems: C_err maps (the energy comparison of 5.5
+is :mod:`planner.energy_compare`).
 
 Planners (``PLANNERS``):
 
@@ -8,8 +9,9 @@ Planners (``PLANNERS``):
   robot with the wrist frozen (grid of eqs. 20-21).
 * ``cerr-param-variation``: mean C_err of the planar model over the mass and length
   scales of eqs. (18)-(19).
-* ``energy-compare``: T_sum and T_max (eqs. 24-25) of the reactionless planners
-  against RW-compensated conventional planners (5.5).
+
+A sweep's grid (the problem's ``grid`` or ``--grid``) is checked against the schema's
+bounds and its size against :data:`planner.sweep.MAX_SWEEP_POINTS` before it runs.
 
 An analysis record has the SPEC layout with an empty trajectory; its numbers and
 figure data are in ``metrics``.
@@ -26,12 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .energy import record_energy
 from .errors import PlannerError
 from .record import relative_path, solver_info
 from .robot import ROBOTS_DIR, load_robot
-from .sweep import CerrTask, Grid, axis_values, run_sweep, sweep_cerr
-from .validity import check
+from .sweep import CerrTask, Grid, axis_values, check_points, check_scheduler, run_sweep, sweep_cerr
 
 POS = {"min": 1e-9}
 
@@ -84,6 +84,12 @@ class ParamVariationParams:
     scale_inertia: bool = True
     grid: int = field(default=100, metadata={"min": 2, "max": 4000})
 
+    def __post_init__(self):
+        for name in ("alpha", "beta"):
+            lo, hi = getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
+            if hi < lo:
+                raise ValueError(f"{name}_max {hi:g} is below {name}_min {lo:g}")
+
 
 @dataclass(frozen=True)
 class SpatialParams:
@@ -106,9 +112,9 @@ class SpatialParams:
 
     def __post_init__(self):
         if not len(self.lower) == len(self.upper) == len(self.periodic):
-            raise PlannerError("lower, upper and periodic need one entry per positioning joint")
+            raise ValueError("lower, upper and periodic need one entry per positioning joint")
         if any(lo >= hi for lo, hi in zip(self.lower, self.upper)):
-            raise PlannerError("every lower bound must be below its upper bound")
+            raise ValueError("every lower bound must be below its upper bound")
 
 
 # ------------------------------------------------------------------ the planar URDF
@@ -280,6 +286,39 @@ def _cerr_metrics(res: dict, grid: Grid, low: float) -> dict:
 
 
 # ------------------------------------------------------------------ planners
+def sweep_grid(problem, options, dims: int, per_point: int = 1) -> int:
+    """Points per joint of a sweep: ``--grid`` (checked against the schema's bounds) or ``params.grid``.
+
+    Parameters
+    ----------
+    problem : Problem
+        The sweep problem; its ``params.grid`` field carries the bounds.
+    options : Options
+        The run options (``grid``, ``scheduler``).
+    dims : int
+        Swept joints.
+    per_point : int
+        Models evaluated at each grid point (the parameter variation's alpha x beta).
+
+    Returns
+    -------
+    int
+        The points per joint; PlannerError when out of bounds or when the sweep would
+        exceed :data:`planner.sweep.MAX_SWEEP_POINTS`.
+    """
+    check_scheduler(options.scheduler)
+    meta = next(f.metadata for f in dataclasses.fields(problem.params) if f.name == "grid")
+    key = f"{problem.path}.params.grid"
+    n = problem.params.grid
+    if options.grid is not None:
+        n, key = options.grid, "--grid"
+        lo, hi = meta.get("min"), meta.get("max")
+        if (lo is not None and n < lo) or (hi is not None and n > hi):
+            raise PlannerError(f"--grid: {n} is out of range [{lo}, {hi}] (the bounds of {problem.path}.params.grid)")
+    check_points(per_point * n**dims, key, f"{n} per joint over {dims} joint(s) x {per_point} model(s)")
+    return n
+
+
 def planar_grid(points: int) -> Grid:
     """The ``points`` x ``points`` lattice of [-pi, pi)^2 (5.3.1: step 2 pi / 100 = 6.28e-2 rad)."""
     ax = axis_values(-math.pi, math.pi, points, periodic=True)
@@ -301,7 +340,7 @@ def planar_task(model: PlanarModel, alpha=1.0, beta=1.0, scale_inertia=True, com
 def run_planar(problem, robot, options) -> dict:
     """``cerr-map`` on the planar model: C_err over [-pi, pi)^2 (Figs. 14, 17)."""
     p = problem.params
-    n = options.grid or p.grid
+    n = sweep_grid(problem, options, 2)
     task, grid = planar_task(p.model), planar_grid(n)
     res = sweep_cerr(task, grid, p.chunk, options.scheduler, options.progress, "planar C_err")
     planar = robot_from_text(task.urdf_text, "planar-2dof")
@@ -332,7 +371,7 @@ def variation_chunk(tasks: tuple[CerrTask, ...], grid: Grid, start: int, stop: i
 def run_param_variation(problem, robot, options) -> dict:
     """``cerr-param-variation``: mean C_err over alpha x beta (eqs. 18-19, Fig. 15)."""
     p = problem.params
-    n = options.grid or p.grid
+    n = sweep_grid(problem, options, 2, p.alpha_points * p.beta_points)
     alpha = np.round(np.linspace(p.alpha_min, p.alpha_max, p.alpha_points), 12)  # 0.3, not 0.30000000000000004
     beta = np.round(np.linspace(p.beta_min, p.beta_max, p.beta_points), 12)
     # the interpreter, not C: one small grid per model does not repay a compilation
@@ -389,7 +428,8 @@ def _mean_projection(values: np.ndarray, keep: tuple[int, int]) -> np.ndarray:
 def run_spatial(problem, robot, options) -> dict:
     """``cerr-map`` on the positioning subchain: grid of eqs. (20)-(21), maps of Figs. 16-17."""
     p = problem.params
-    n = options.grid or p.grid
+    n = sweep_grid(problem, options, len(p.lower))
+    check_points(len(p.slices) * p.slice_grid**2, f"{problem.path}.params.slice_grid", "the Fig. 16 slices")
     axes = tuple(axis_values(lo, hi, n, per) for lo, hi, per in zip(p.lower, p.upper, p.periodic))
     task, grid = spatial_task(robot, p), Grid(axes)
     res = sweep_cerr(task, grid, p.chunk, options.scheduler, options.progress, "spatial C_err")
@@ -442,141 +482,12 @@ def run_cerr_map(problem, robot, options) -> dict:
     return runners[problem.kind](problem, robot, options)
 
 
-# ------------------------------------------------------------------ energy comparison (5.5)
-@dataclass(frozen=True)
-class InspectionCondition:
-    """One inspection condition: initial configuration and camera rotation (overrides of the inspection params)."""
-
-    name: str
-    q0: tuple[float, ...]
-    angle: float = math.pi
-    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class PTPCondition:
-    """One PTP condition: initial and final configurations (overrides of the ptp params)."""
-
-    name: str
-    q_i: tuple[float, ...]
-    q_f: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class CompareParams:
-    """``energy-compare``: reactionless vs RW-compensated conventional planners (5.5).
-
-    Each condition is a variant of ``inspection_problem`` / ``ptp_problem`` with the
-    condition's fields replaced; every run is in RW mode (eq. 26 holds the base), so T
-    of eq. (15) is the energy actually spent. ``*_planners`` = (reactionless,
-    conventional). ``ptp_durations``: phases I, II, III [s] (the paper runs PTP over 100 s).
-    """
-
-    inspection: tuple[InspectionCondition, ...]
-    ptp: tuple[PTPCondition, ...]
-    inspection_problem: str = "inspection"
-    ptp_problem: str = "ptp-3phase"
-    inspection_planners: tuple[str, str] = ("rns-inspection", "wrist-inverse-jacobian")
-    ptp_planners: tuple[str, str] = ("rns-3phase", "joint-interp")
-    ptp_durations: tuple[float, float, float] = field(default=(20.0, 60.0, 20.0), metadata={"min": 1e-3})
-
-
-def _run_variant(base, planner: str, overrides: dict, options):
-    """Run ``planner`` on ``base`` with params fields replaced; returns (record, robot)."""
-    from .registry import Options, get_planner
-
-    try:
-        params = dataclasses.replace(base.params, **overrides)
-    except TypeError as exc:
-        raise PlannerError(f"{base.path}: a condition sets a key the problem does not have: {exc}") from None
-    variant = dataclasses.replace(base, params=params)
-    robot = variant.load_robot()
-    run_opts = Options(wheels=True, dt=options.dt, progress=False)
-    record = get_planner(planner)(variant, robot, run_opts)
-    record["validity"] = check(record, robot, variant.resolved_limits(robot))
-    return record, robot
-
-
-def compare_condition(task: str, base, planners: tuple[str, str], name: str, overrides: dict, options) -> dict:
-    """T_sum and T_max (eqs. 24-25, recomputed from each record's q, qdot) of one condition.
-
-    Ratios are conventional (RW-based) over reactionless; reductions 1 - reactionless / conventional.
-    """
-    row = {"task": task, "name": name, "rl_planner": planners[0], "rw_planner": planners[1]}
-    row["conditions"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in overrides.items()}
-    for tag, planner in zip(("rl", "rw"), planners):
-        rec, robot = _run_variant(base, planner, overrides, options)
-        costs = record_energy(rec, robot)
-        m = rec["metrics"]
-        row[f"{tag}_T_sum"] = costs["T_sum"]
-        row[f"{tag}_T_max"] = costs["T_max"]
-        row[f"{tag}_max_rw_torque"] = m["max_rw_torque"]
-        row[f"{tag}_max_reactionless_residual"] = m["max_reactionless_residual"]
-        row[f"{tag}_max_dev_deg"] = m["max_dev_deg"]
-        row[f"{tag}_valid"] = rec["validity"]["valid"]
-        row[f"{tag}_violations"] = rec["validity"]["violations"]
-        row[f"{tag}_extra"] = {k: v for k, v in m.items() if k.startswith(("camera_", "final_", "wrist_", "phase"))}
-    for key in ("T_sum", "T_max"):
-        row[f"{key}_ratio"] = row[f"rw_{key}"] / max(row[f"rl_{key}"], 1e-300)
-        row[f"{key}_reduction"] = 1.0 - row[f"rl_{key}"] / max(row[f"rw_{key}"], 1e-300)
-    return row
-
-
-def _aggregate(rows: list[dict], task: str, kind: str) -> dict:
-    """``{task}_{T_sum,T_max}_{kind}``: the worst case (minimum) over the task's conditions, and the mean."""
-    sel = [r for r in rows if r["task"] == task]
-    out = {}
-    for key in ("T_sum", "T_max"):
-        vals = np.array([r[f"{key}_{kind}"] for r in sel]) if sel else np.array([np.nan])
-        out[f"{task}_{key}_{kind}"] = float(vals.min())
-        out[f"{task}_{key}_{kind}_mean"] = float(vals.mean())
-    return out
-
-
-def run_energy_compare(problem, robot, options) -> dict:
-    """``energy-compare``: Figs. 18-19, inspection and PTP, reactionless vs RW-based, per condition."""
-    from .problems import load_problem
-
-    p = problem.params
-    ins = load_problem(p.inspection_problem)
-    ptp = load_problem(p.ptp_problem)
-    jobs = [
-        ("inspection", ins, p.inspection_planners, c.name, {"q0": c.q0, "angle": c.angle, "axis": c.axis})
-        for c in p.inspection
-    ]
-    jobs += [
-        ("ptp", ptp, p.ptp_planners, c.name, {"q_i": c.q_i, "q_f": c.q_f, "durations": p.ptp_durations}) for c in p.ptp
-    ]
-    from tqdm import tqdm
-
-    rows = [compare_condition(*job, options) for job in tqdm(jobs, desc="energy-compare", disable=not options.progress)]
-    metrics = {"conditions": rows}
-    metrics.update(_aggregate(rows, "inspection", "ratio"))
-    metrics.update(_aggregate(rows, "ptp", "reduction"))
-    record = analysis_record(problem, "energy-compare", relative_path(robot.urdf), robot, metrics)
-    record["validity"] = _conditions_validity(rows)
-    return record
-
-
-def _conditions_validity(rows: list[dict]) -> dict:
-    """Validity of the energy comparison: every condition's plans, each checked on its own samples."""
-    violations = [
-        f"{r['name']} {r[f'{tag}_planner']}: {line}"
-        for r in rows
-        for tag in ("rl", "rw")
-        for line in r[f"{tag}_violations"]
-    ]
-    return {"valid": not violations, "plans_checked": 2 * len(rows), "violations": violations}
-
-
 PLANNERS = {
     "cerr-map": run_cerr_map,
     "cerr-param-variation": run_param_variation,
-    "energy-compare": run_energy_compare,
 }
 KINDS = {
     "energy-planar": PlanarParams,
     "energy-param-variation": ParamVariationParams,
     "energy-spatial": SpatialParams,
-    "energy-compare": CompareParams,
 }

@@ -1,4 +1,4 @@
-"""Command line: ``planner info|list|solve|compare|report|reference``.
+"""Command line: ``planner info|list|solve|compare|report|animate|reference``.
 
 Errors caused by input or by a failed solve print one line on stderr and exit with
 status 2; no output file is left behind.
@@ -17,19 +17,8 @@ from .errors import PlannerError
 from .validity import clearance_text, verdict
 
 
-def _ipopt_pair(text: str):
-    if "=" not in text:
-        raise argparse.ArgumentTypeError(f"--ipopt expects KEY=VALUE, got '{text}'")
-    key, val = text.split("=", 1)
-    for cast in (int, float):
-        try:
-            return key, cast(val)
-        except ValueError:
-            pass
-    return key, val
-
-
 def _options(args):
+    from .ipopt_options import parse_pair
     from .registry import Options
 
     return Options(
@@ -37,9 +26,23 @@ def _options(args):
         objective=getattr(args, "objective", None),
         grid=getattr(args, "grid", None),
         scheduler=getattr(args, "scheduler", None),
-        ipopt=tuple(getattr(args, "ipopt", None) or ()),
-        progress=not getattr(args, "quiet", False),
+        ipopt=tuple(parse_pair(text) for text in getattr(args, "ipopt", None) or ()),
+        progress=not getattr(args, "quiet", False) and sys.stderr.isatty(),  # progress bars: on a terminal only
     )
+
+
+def _check_plot_dir(path) -> None:
+    """Refuse a ``--plot`` directory that is an existing non-directory (before any work)."""
+    if path and (Path(path).is_symlink() or (Path(path).exists() and not Path(path).is_dir())):
+        raise PlannerError(f"--plot {path}: exists and is not a directory")
+
+
+def _plot(fn, path, *args) -> list:
+    """Figures by ``fn(*args, path)``; an OS error (an unwritable place) is one PlannerError line."""
+    try:
+        return fn(*args, path)
+    except OSError as exc:
+        raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
 def cmd_info(args) -> int:
@@ -95,17 +98,27 @@ def cmd_list(args) -> int:
 
 def cmd_solve(args) -> int:
     from .problems import load_problem
-    from .record import write_record
+    from .record import check_output_file, write_record
     from .registry import solve
 
     prob = load_problem(args.problem)
-    record = solve(prob, args.planner, _options(args))
+    options = _options(args)
+    if args.out:
+        check_output_file(args.out)
+    _check_plot_dir(args.plot)
+    record = solve(prob, args.planner, options)
     if args.out:
         write_record(record, args.out)
     if args.plot:
         from .plots import plot_record
 
-        for path in plot_record(record, prob, args.plot):
+        try:
+            paths = _plot(plot_record, args.plot, record, prob)
+        except BaseException:
+            if args.out:  # no record without its figures
+                Path(args.out).unlink(missing_ok=True)
+            raise
+        for path in paths:
             print(f"wrote {path}")
     _print_table([record])
     if args.out:
@@ -191,24 +204,55 @@ def _print_table(records) -> None:
 
 def cmd_compare(args) -> int:
     from .problems import load_problem
-    from .registry import solve
+    from .registry import APPLICABLE, FLAGS, given_options, restrict, solve, takers
 
     prob = load_problem(args.problem)
-    records = [solve(prob, name, _options(args)) for name in prob.planners]
+    options = _options(args)
+    _check_plot_dir(args.plot)
+    for name in given_options(options):  # an option none of the planners takes is refused
+        if not any(name in APPLICABLE[p] for p in prob.planners):
+            raise PlannerError(
+                f"{FLAGS[name]} applies to none of {prob.name}'s planners ({', '.join(prob.planners)}); "
+                f"it applies to: {', '.join(takers(name)) or 'none'}"
+            )
+    records, failed = [], {}
+    for name in prob.planners:
+        try:
+            records.append(solve(prob, name, restrict(options, name)))
+        except PlannerError as exc:  # the other planners' rows are still shown
+            failed[name] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            records.append(_failed_row(name, failed[name]))
     print(f"problem {prob.name}")
     _print_table(records)
-    if args.plot:
+    records = [r for r in records if r["planner"] not in failed]
+    if args.plot and records:
         from .plots import plot_compare
 
-        for path in plot_compare(records, prob, args.plot):
+        for path in _plot(plot_compare, args.plot, records, prob):
             print(f"wrote {path}")
-    return _validity_status(records, args.strict)
+    status = _validity_status(records, args.strict)
+    if failed:
+        raise PlannerError(f"compare {prob.name}: {len(failed)} planner(s) failed: {', '.join(failed)}")
+    return status
+
+
+def _failed_row(planner: str, error: str) -> dict:
+    """A table row of a planner that failed: its name and its one-line error."""
+    return {"planner": planner, "mode": "-", "metrics": {}, "solver": {"status": f"error: {error}"}}
 
 
 def cmd_report(args) -> int:
     from .report import run_report
 
     run_report(Path(args.out), full=args.full, progress=not args.quiet)
+    return 0
+
+
+def cmd_animate(args) -> int:
+    from .viewer import animate
+
+    path = animate(args.problem, args.planner, args.out, wheels=args.wheels, progress=not args.quiet)
+    print(f"wrote {path}")
     return 0
 
 
@@ -239,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--objective", choices=["attitude", "energy"], help="NLP objective")
         s.add_argument("--grid", type=int, help="sweep points per joint (small runs)")
         s.add_argument("--scheduler", help="dask.distributed scheduler address for sweeps")
-        s.add_argument("--ipopt", type=_ipopt_pair, action="append", help="IPOPT option KEY=VALUE (repeatable)")
+        s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
         s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
         s.add_argument("--quiet", action="store_true", help="no progress output")
         s.add_argument("--strict", action="store_true", help="exit with status 3 when a plan is not physically valid")
@@ -261,6 +305,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--full", action="store_true", help="full-size sweeps (6.25e6 configurations)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_report)
+
+    s = sub.add_parser("animate", help="solve planners of a problem; write an interactive 3D view (one HTML file)")
+    s.add_argument("problem", help="problem name or TOML path")
+    s.add_argument(
+        "--planner", action="append", help="planner name (repeatable: side by side; default: the default planner)"
+    )
+    s.add_argument("--out", required=True, metavar="FILE.html", help="the view to write")
+    s.add_argument("--wheels", action="store_true", help="RW mode: wheels hold the base (eq. 26)")
+    s.add_argument("--quiet", action="store_true", help="no progress output")
+    s.set_defaults(func=cmd_animate)
 
     s = sub.add_parser("reference", help="regression reference data")
     rs = s.add_subparsers(dest="action", required=True)

@@ -33,6 +33,16 @@ def _map(ax, x, y, z, title: str, label: str, norm=None, cmap="viridis"):
     return mesh
 
 
+def det_unit(rows: int) -> str:
+    """Unit of ``sqrt(det(M M^T))`` for ``rows`` coupled rows of M~_wm [kg m^2 each]: (kg m^2)^rows.
+
+    The swept subchain of k joints has k - 1 coupled rows (a 1-D reaction null space), and
+    the determinant is the norm of their cofactor vector (``planner.energy``), a product
+    of ``rows`` entries: ``kg m^2`` for one row, ``kg^3 m^6`` for the 4-DoF positioning chain.
+    """
+    return "kg m^2" if rows == 1 else f"kg^{rows} m^{2 * rows}"
+
+
 def _one_minus(c) -> np.ndarray:
     """1 - C_err, floored for a log colour scale."""
     return np.maximum(1.0 - np.asarray(c, dtype=float), 1e-12)
@@ -62,7 +72,7 @@ def plot_planar(record: dict, problem, outdir: Path) -> list[Path]:
     fig = Figure(layout="constrained", figsize=(15, 4.2))
     ax1, ax2, ax3 = fig.subplots(1, 3)
     _map(ax1, th1, th2, _one_minus(cerr), f"1 - C_err; C_err < {m['low_cerr']} marked", "1 - C_err", norm=LogNorm())
-    _map(ax2, th1, th2, det, "|M~_wm| (z row) [kg m^2]", "|M~_wm|", norm=LogNorm(), cmap="magma")
+    _map(ax2, th1, th2, det, "|M~_wm| (z row) [kg m^2]", f"|M~_wm| [{det_unit(1)}]", norm=LogNorm(), cmap="magma")
     for ax in (ax1, ax2):
         ax.plot(g1[low], g2[low], "o", mfc="none", mec="red", ms=5)
         ax.set_xlabel("theta1 [rad]")
@@ -140,7 +150,7 @@ def plot_spatial(record: dict, problem, outdir: Path) -> list[Path]:
             yj,
             np.maximum(proj["det_min"], 1e-12),
             "min sqrt(det(M~_wm,P M~_wm,P^T))",
-            "det",
+            f"sqrt(det(M M^T)) [{det_unit(len(m['axes']) - 1)}]",
             norm=LogNorm(),
             cmap="magma",
         )
@@ -150,7 +160,7 @@ def plot_spatial(record: dict, problem, outdir: Path) -> list[Path]:
             yj,
             np.maximum(proj["sv_min"], 1e-12),
             "min sigma_min(M~_wm,P) [kg m^2]",
-            "sigma_min",
+            "sigma_min [kg m^2]",
             norm=LogNorm(),
             cmap="magma",
         )

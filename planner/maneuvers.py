@@ -355,7 +355,7 @@ def plan_rns_deploy_partial(params: DeployPartialParams, robot, options) -> Plan
     return Plan(traj, phases, {"switch_configuration_rad": q_sw.tolist(), **back.info("reactionless")}, (None, back))
 
 
-def _validate(problem, robot) -> None:
+def validate_params(problem, robot) -> None:
     """Check the params against the robot: configuration lengths, frame and fold-joint names (file and key named)."""
     where = f"{problem.path}.params"
     params = problem.params
@@ -387,7 +387,7 @@ def make_plan(problem, robot, options, name: str) -> Plan:
     """The Plan of planner ``name`` on ``problem`` (validated), without simulating it."""
     if name not in PLANS:
         raise PlannerError(f"unknown closed-form planner '{name}'; valid: {', '.join(sorted(PLANS))}")
-    _validate(problem, robot)
+    validate_params(problem, robot)
     return PLANS[name](problem.params, robot, options)
 
 

@@ -32,12 +32,37 @@ def _arrays(record: dict):
     )
 
 
+SHADE = {"color": "0.88", "zorder": 0}  # the reactionless phases' background
+BOUNDARY = {"color": "0.6", "lw": 0.6, "ls": ":"}  # phase boundaries
+RL_LABEL = "reactionless phase"
+
+
 def _shade_phases(ax, record: dict) -> None:
-    """Grey background over the reactionless phases; dotted lines at phase boundaries."""
+    """Grey background over the reactionless phases; dotted lines at phase boundaries.
+
+    The first shaded span is labelled ``"reactionless phase"`` and the first boundary
+    ``"phase boundary"``, so that the axes' legend explains them.
+    """
+    shaded = bounded = False
     for ph in record.get("phases", []):
         if ph["reactionless"]:
-            ax.axvspan(ph["t0"], ph["t1"], color="0.92", zorder=0)
-        ax.axvline(ph["t1"], color="0.6", lw=0.6, ls=":")
+            ax.axvspan(ph["t0"], ph["t1"], **SHADE, label=None if shaded else RL_LABEL)
+            shaded = True
+        ax.axvline(ph["t1"], **BOUNDARY, label=None if bounded else "phase boundary")
+        bounded = True
+
+
+def _phase_handles(records: list[dict]) -> list:
+    """Legend entries of the shading and of the boundary lines (the shading only if a record has it)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = []
+    if any(ph["reactionless"] for r in records for ph in r.get("phases", [])):
+        handles.append(Patch(facecolor=SHADE["color"], edgecolor="0.6", label=RL_LABEL))
+    if any(r.get("phases") for r in records):
+        handles.append(Line2D([], [], **BOUNDARY, label="phase boundary"))
+    return handles
 
 
 def _save(fig, path: Path) -> Path:
@@ -62,9 +87,9 @@ def plot_joints(record: dict, outdir: Path) -> Path:
     axs[0].set_ylabel("joint angle [deg]")
     axs[1].set_ylabel("joint rate [deg/s]")
     axs[1].set_xlabel("t [s]")
-    axs[0].legend(ncol=4, fontsize=7)
     for ax in axs:
         _shade_phases(ax, record)
+    axs[0].legend(ncol=4, fontsize=7)
     axs[0].set_title(f"{record['problem']} / {record['planner']}: joints (grey: reactionless)")
     return _save(fig, outdir / f"{_stem(record)}_joints.png")
 
@@ -141,7 +166,7 @@ def _snapshot_axes(axs, record: dict, robot, count: int) -> None:
 
 def plot_snapshots(record: dict, robot, outdir: Path, count: int = 7) -> Path:
     """Arm snapshots over the base box, side and top views (Figs. 10-12)."""
-    fig, axs = plt.subplots(1, 2, figsize=(11, 5))
+    fig, axs = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
     _snapshot_axes(axs, record, robot, count)
     return _save(fig, outdir / f"{_stem(record)}_snapshots.png")
 
@@ -175,15 +200,20 @@ def plot_compare(records: list[dict], problem, outdir) -> list[Path]:
     """Deviation of every planner side by side (Figs. 5, 9) and their snapshots (Figs. 11, 12)."""
     outdir = Path(outdir)
     robot = problem.load_robot()
-    fig, axs = plt.subplots(len(records), 1, figsize=(8, 2.6 * len(records)), sharex=True, squeeze=False)
+    fig, axs = plt.subplots(
+        len(records), 1, figsize=(8, 0.9 + 2.6 * len(records)), sharex=True, squeeze=False, layout="constrained"
+    )
     lim = max(float(np.abs(deviation_deg(np.asarray(r["base_quat"]))).max()) for r in records)
     for ax, rec in zip(axs[:, 0], records):
         _deviation_axes(ax, rec)
         ax.set_ylim(-1.1 * lim - 1e-9, 1.1 * lim + 1e-9)  # common scale: the planners compare at a glance
-    axs[0, 0].legend(fontsize=7, ncol=3)
     axs[-1, 0].set_xlabel("t [s]")
+    # one legend for every panel, below them all: the three angles and what the shading means
+    lines = [h for h in axs[0, 0].get_lines() if h.get_label() in _AXES]
+    fig.legend(handles=lines + _phase_handles(records), loc="outside lower center", ncol=5, fontsize=9)
+    fig.suptitle(f"{problem.name}: base-attitude deviation, ZYX angles of R(0)^T R(t), common scale", fontsize=10)
     paths = [_save(fig, outdir / f"{problem.name}_compare_deviation.png")]
-    fig, axs = plt.subplots(len(records), 2, figsize=(11, 4.5 * len(records)), squeeze=False)
+    fig, axs = plt.subplots(len(records), 2, figsize=(11, 4.5 * len(records)), squeeze=False, layout="constrained")
     for row, rec in zip(axs, records):
         _snapshot_axes(row, rec, robot, 5)
     paths.append(_save(fig, outdir / f"{problem.name}_compare_snapshots.png"))

@@ -19,16 +19,22 @@ by ``kind``::
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .config import build, read_toml
 from .errors import PlannerError
+from .ipopt_options import check_options
 from .limits import Limits, LimitsTable, resolve
 from .robot import REPO_ROOT, load_robot
 
 PROBLEMS_DIR = REPO_ROOT / "problems"
+
+# a problem name becomes part of file names (records, figures): one path component
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
 @dataclass(frozen=True)
@@ -39,6 +45,19 @@ class JointMap:
     wheels: tuple[str, ...] | None = None
     positioning: tuple[str, ...] | None = None
     wrist: tuple[str, ...] | None = None
+
+    def check(self, where: str) -> None:
+        """Refuse a joint named twice in a group, or in both the arm and the wheels
+        (or in both the positioning and the wrist subchain); ``where`` names the table."""
+        for group in ("arm", "wheels", "positioning", "wrist"):
+            names = getattr(self, group) or ()
+            twice = sorted({j for j in names if names.count(j) > 1})
+            if twice:
+                raise PlannerError(f"{where}.{group}: joint(s) {', '.join(twice)} listed more than once")
+        for a, b in (("arm", "wheels"), ("positioning", "wrist")):
+            both = [j for j in getattr(self, a) or () if j in (getattr(self, b) or ())]
+            if both:
+                raise PlannerError(f"{where}.{b}: joint(s) {', '.join(both)} also in {a}; the groups must not overlap")
 
 
 @dataclass(frozen=True)
@@ -113,6 +132,12 @@ def load_problem(name_or_path: str | Path) -> Problem:
     nlp_raw = data.pop("nlp", None)
     limits = build(LimitsTable, data.pop("limits", {}), f"{where}.limits")
     header = build(Header, data, where)
+    if not NAME_PATTERN.match(header.name):
+        raise PlannerError(
+            f"{where}.name: {header.name!r} is not a valid problem name (letters, digits, '.', '_', '-'; "
+            "not starting with '.', '_' or '-'): it names output files"
+        )
+    header.joints.check(f"{where}.joints")
     kinds = problem_kinds()
     if header.kind not in kinds:
         raise PlannerError(f"{where}.kind: unknown kind '{header.kind}'; known kinds: {', '.join(sorted(kinds))}")
@@ -128,6 +153,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
         from .nlp import NLPSettings
 
         nlp = build(NLPSettings, nlp_raw, f"{where}.nlp")
+        check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
     return Problem(
         name=header.name,
         kind=header.kind,

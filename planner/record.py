@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .attitude import deviation_deg
+from .errors import PlannerError
 from .rns import relative_residual
 from .robot import REPO_ROOT
 
@@ -117,21 +118,54 @@ def _clean(obj):
     return obj
 
 
-def write_record(record: dict, path: str | Path) -> Path:
-    """Write a record as JSON atomically: a failed write leaves no partial file."""
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def check_output_file(path: str | Path, what: str = "--out") -> Path:
+    """Refuse an output file path before any work: an existing directory, symlink, FIFO or
+    device node (never replaced), a parent that is not a directory, an unwritable place."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(_clean(record), fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        kind = "a symlink" if path.is_symlink() else ("a directory" if path.is_dir() else "not a regular file")
+        raise PlannerError(f"{what} {path}: is {kind}; expected a regular file to write (it is not replaced)")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise PlannerError(f"{what} {path}: {parent} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise PlannerError(f"{what} {path}: {parent} is not writable")
     return path
 
 
+def write_text_atomic(path: str | Path, text: str, what: str = "--out") -> Path:
+    """Write ``text`` to ``path`` atomically, with the permissions of a plain file under the
+    umask (0644 under umask 022); a failed write leaves no partial file and is a PlannerError."""
+    path = check_output_file(path, what)
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp creates 0600
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise PlannerError(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if tmp is not None and Path(tmp).exists():
+            Path(tmp).unlink(missing_ok=True)
+    return path
+
+
+def write_record(record: dict, path: str | Path, what: str = "--out") -> Path:
+    """Write a record as JSON atomically: a failed write leaves no partial file (see :func:`write_text_atomic`)."""
+    return write_text_atomic(path, json.dumps(_clean(record)), what)
+
+
 def read_record(path: str | Path) -> dict:
-    """Load a record written by :func:`write_record`."""
+    """Load a record written by :func:`write_record` (any JSON value: callers check it is an object)."""
     return json.loads(Path(path).read_text())

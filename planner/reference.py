@@ -26,18 +26,18 @@ the value and both numbers.
 from __future__ import annotations
 
 import math
-import os
 import re
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from . import registry
 from .config import read_toml
 from .errors import PlannerError
 from .paper import metric_value
+from .record import write_text_atomic
 from .robot import REPO_ROOT
 
 REFERENCE_DIR = REPO_ROOT / "results" / "reference"
@@ -353,22 +353,23 @@ def load_entries(directory: Path | None = None) -> list[Entry]:
     return sorted((read_entry(p) for p in directory.glob("*.toml")), key=lambda e: e.id)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def make_entry(problem: str, planner: str, variant: str, options: dict, record: dict) -> Entry:
     """An entry from a fresh record."""
     solve_time = float(record["solver"]["solve_time_s"])
     return Entry(problem, planner, variant, options, solve_time > SLOW_S, solve_time, tuple(values_of(record)))
+
+
+def warm_solve(problem: str, planner: str, options) -> dict:
+    """A solve whose ``solver.solve_time_s`` is a warm one: decides whether the entry is slow.
+
+    The first solve on an empty compile cache also compiles the robot functions (tens of
+    seconds for the NLP planners); when it took longer than ``SLOW_S``, the run is
+    repeated, now warm, and the second record (same values, warm time) is returned.
+    """
+    record = registry.solve(problem, planner, options)
+    if float(record["solver"]["solve_time_s"]) > SLOW_S:
+        record = registry.solve(problem, planner, options)
+    return record
 
 
 def _selected(run, only) -> bool:
@@ -398,8 +399,6 @@ def update_reference(only: list[str] | None = None, progress: bool = True, direc
         The files written.
     """
     directory = Path(directory or REFERENCE_DIR)
-    from .registry import solve
-
     runs = [r for r in planned_runs() if _selected(r, only)]
     if only and not runs:
         raise PlannerError(f"reference update --only {' '.join(only)}: matches no (problem, planner) run")
@@ -409,10 +408,10 @@ def update_reference(only: list[str] | None = None, progress: bool = True, direc
         label = f"{problem}/{planner}" + (f"[{variant}]" if variant else "")
         if progress:
             print(f"[{i}/{len(runs)}] {label} ...", file=sys.stderr, flush=True)
-        record = solve(problem, planner, entry_options(options, progress))
+        record = warm_solve(problem, planner, entry_options(options, progress))
         entry = make_entry(problem, planner, variant, options, record)
         path = directory / _file_name(problem, planner, variant)
-        _write_atomic(path, entry_toml(entry))
+        write_text_atomic(path, entry_toml(entry), "reference entry")
         written.append(path)
         if progress:
             flag = " (slow)" if entry.slow else ""

@@ -3,24 +3,59 @@
 A planner is ``fn(problem, robot, options) -> record`` (see :mod:`planner.record`).
 Each module that contributes planners exports ``PLANNERS`` (name -> function) and
 ``KINDS`` (problem kind -> params dataclass); they are merged here, once.
+``APPLICABLE`` says which run options (``--wheels``, ``--objective``, ``--grid``,
+``--scheduler``, ``--ipopt``) each planner takes; :func:`solve` refuses any other.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .errors import PlannerError
+from .ipopt_options import check_pairs
+from .simulate import MAX_SIM_STEPS
 from .validity import ANALYSIS_MODE, check, not_applicable
 
 # modules that contribute planners and problem kinds, in registry order
-_MODULES = ("planner.maneuvers", "planner.analyses", "planner.nlp")
+_MODULES = ("planner.maneuvers", "planner.analyses", "planner.energy_compare", "planner.nlp")
+
+# run options (Options fields set by CLI flags) and their flags
+FLAGS = {
+    "wheels": "--wheels",
+    "objective": "--objective",
+    "grid": "--grid",
+    "scheduler": "--scheduler",
+    "ipopt": "--ipopt",
+}
+_NLP = frozenset({"objective", "ipopt"})
+_SWEEP = frozenset({"grid", "scheduler"})
+_RW = frozenset({"wheels"})  # RW mode: the closed-form trajectory planners of planner.maneuvers
+# the run options each planner takes; any other one given is refused (not ignored)
+APPLICABLE: dict[str, frozenset] = {
+    "rns-inspection": _RW,
+    "wrist-inverse-jacobian": _RW,
+    "rns-3phase": _RW,
+    "joint-interp": _RW,
+    "inverse-jacobian": _RW,
+    "transpose-jacobian": _RW,
+    "rns-deploy": _RW,
+    "rns-deploy-partial": _RW,
+    "cerr-map": _SWEEP,
+    "cerr-param-variation": _SWEEP,
+    "energy-compare": frozenset(),
+    "nlp-3phase": _NLP,
+    "nlp-deploy": _NLP,
+}
 
 
 @dataclass(frozen=True)
 class Options:
-    """Run options shared by every planner (CLI flags).
+    """Run options (CLI flags); a planner takes only those of ``APPLICABLE[planner]`` (plus
+    ``dt`` and ``progress``): :func:`solve` refuses the others, and a non-positive ``dt``.
 
     wheels : RW mode for conventional planners (eq. 26 holds the base)
     objective : NLP objective override ('attitude' or 'energy')
@@ -39,6 +74,41 @@ class Options:
     ipopt: tuple = field(default_factory=tuple)
     progress: bool = False
 
+    def __post_init__(self):
+        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not math.isfinite(self.dt):
+            raise PlannerError(f"Options.dt: expected a finite step [s], got {self.dt!r}")
+        if self.dt <= 0:
+            raise PlannerError(f"Options.dt: expected a positive step [s], got {self.dt!r}")
+        if self.grid is not None and (isinstance(self.grid, bool) or not isinstance(self.grid, int)):
+            raise PlannerError(f"--grid: expected an integer, got {self.grid!r}")
+
+
+def given_options(options: Options) -> list[str]:
+    """The run options of ``options`` that differ from their defaults (the flags given)."""
+    default = Options()
+    return [name for name in FLAGS if getattr(options, name) != getattr(default, name)]
+
+
+def takers(option: str) -> list[str]:
+    """The planners that take run option ``option``."""
+    return sorted(name for name, opts in APPLICABLE.items() if option in opts)
+
+
+def check_applicable(planner: str, options: Options) -> None:
+    """Refuse a run option given to a planner it does not apply to (one line naming both)."""
+    for name in given_options(options):
+        if name not in APPLICABLE.get(planner, ()):
+            raise PlannerError(
+                f"planner '{planner}' does not take {FLAGS[name]} (it applies to: {', '.join(takers(name)) or 'none'})"
+            )
+
+
+def restrict(options: Options, planner: str) -> Options:
+    """``options`` with every run option that does not apply to ``planner`` reset to its default."""
+    default = Options()
+    keep = APPLICABLE.get(planner, frozenset())
+    return dataclasses.replace(options, **{n: getattr(default, n) for n in FLAGS if n not in keep})
+
 
 def _collect() -> tuple[dict, dict]:
     import importlib
@@ -52,6 +122,8 @@ def _collect() -> tuple[dict, dict]:
             if dup:
                 raise RuntimeError(f"{modname} redefines {', '.join(sorted(dup))}")
             dst.update(src)
+    if set(planners) != set(APPLICABLE):
+        raise RuntimeError(f"registry.APPLICABLE and the planners differ: {sorted(set(planners) ^ set(APPLICABLE))}")
     return planners, kinds
 
 
@@ -76,6 +148,18 @@ def get_planner(name: str) -> Callable:
     return table[name]
 
 
+def check_steps(problem, options: Options) -> None:
+    """Refuse a motion whose simulation would exceed ``MAX_SIM_STEPS`` steps of ``options.dt``."""
+    total = getattr(problem.params, "total_time", None)
+    if total is None or total / options.dt <= MAX_SIM_STEPS:
+        return
+    key = "durations" if hasattr(problem.params, "durations") else "duration"
+    raise PlannerError(
+        f"{problem.path}.params.{key}: {total:g} s at a {options.dt:g} s step is {total / options.dt:.3g} "
+        f"simulation steps, over the limit of {MAX_SIM_STEPS:.0e} (planner.simulate.MAX_SIM_STEPS)"
+    )
+
+
 def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:
     """Run one planner on a problem and return its record.
 
@@ -93,6 +177,9 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
         raise PlannerError(
             f"planner '{name}' does not apply to problem '{prob.name}'; applicable: {', '.join(prob.planners)}"
         )
+    check_applicable(name, options)
+    options = dataclasses.replace(options, ipopt=check_pairs(options.ipopt))
+    check_steps(prob, options)
     robot = prob.load_robot()
     start = time.perf_counter()
     record = fn(prob, robot, options)

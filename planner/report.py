@@ -6,6 +6,7 @@ Output (``DIR``, default ``results/report/``)::
     summary.md          per problem: planners x (max/final deviation, T_sum, T_max, solve time) + paper
     records/*.json      one record per (problem, planner), with the cache key under "report"
     figures/PROBLEM/    PNG figures
+    views/PROBLEM.html  3D view of every planner with a trajectory (planner.report_views), one file each
 
 A record is reused when its cache key is unchanged: problem name, planner, options, the
 bytes of the problem's input files (its TOML, its robot URDF and any problem or robot its
@@ -24,6 +25,8 @@ import hashlib
 import html
 import json
 import math
+import os
+import re
 import sys
 import time
 import traceback
@@ -33,7 +36,10 @@ from pathlib import Path
 
 from .errors import PlannerError
 from .paper import PaperValue, paper_values
-from .record import read_record, relative_path, write_record
+from .record import read_record, relative_path, write_record, write_text_atomic
+from .registry import restrict
+from .report_views import FAILED_NOTE as VIEW_FAILED
+from .report_views import section_view, summary_links, view_html
 from .validity import clearance_text, verdict
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -47,6 +53,12 @@ REDUCED_GRID = 20
 # and its swept joints (one lower bound per joint): the schema of planner.analyses
 _GRID_FIELD = "grid"
 _AXES_FIELD = "lower"
+
+# the report's list of the records it wrote (DIR/records/RECORDS_MANIFEST): only those are
+# ever pruned, never a file someone else put there
+RECORDS_MANIFEST = ".report-written"
+# a temporary file of an interrupted write (record.write_text_atomic) older than this is stale
+STALE_TMP_S = 600.0
 
 _STANDARD = ("max_dev_deg", "final_dev_deg", "T_sum", "T_max", "max_rw_torque", "max_reactionless_residual")
 _AXIS = ("roll", "pitch", "yaw")
@@ -81,7 +93,7 @@ def run_options(problem, full: bool, progress: bool):
     from .registry import Options
 
     grid = None if full else reduced_grid(problem)
-    return Options(grid=grid, progress=progress)
+    return Options(grid=grid, progress=progress and sys.stderr.isatty())  # progress bars: on a terminal only
 
 
 def _sha256(*chunks: bytes) -> str:
@@ -164,6 +176,8 @@ class Section:
     runs: list[Run] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    written: list[Path] = field(default_factory=list)
+    view: Path | None = None  # DIR/views/PROBLEM.html (planner.report_views)
 
     def records(self) -> dict[str, dict]:
         return {r.planner: r.record for r in self.runs if r.record is not None}
@@ -180,7 +194,9 @@ def _cached(path: Path, key: str) -> dict | None:
         rec = read_record(path)
     except (OSError, ValueError):
         return None
-    return rec if rec.get("report", {}).get("cache_key") == key else None
+    if not isinstance(rec, dict) or not isinstance(rec.get("report"), dict):  # [] or null: not a record
+        return None
+    return rec if rec["report"].get("cache_key") == key else None
 
 
 def _log(progress: bool, text: str) -> None:
@@ -211,7 +227,7 @@ def _run(run: Run, options, key: str, out: Path, progress: bool) -> None:
                 traceback.print_exc(file=sys.stderr)
         else:
             rec["report"] = {"cache_key": key, "options": dataclasses.asdict(options) | {"progress": None}}
-            write_record(rec, path)
+            write_record(rec, path, "report record")
             run.record = read_record(path)  # the JSON form (NaN -> None), as a cached run sees it
     run.wall_s = time.perf_counter() - start
 
@@ -255,7 +271,9 @@ def _figures(section: Section, out: Path, progress: bool) -> None:
             old = json.loads(manifest.read_text())
         except ValueError:
             old = {}
-        files = [outdir / f for f in old.get("files", [])]
+        old = old if isinstance(old, dict) else {}
+        files = [outdir / f for f in old.get("files", []) if isinstance(f, str)]
+        section.written = files  # figures an earlier report wrote: the only ones _prune may delete
         if old.get("key") == key and files and all(f.is_file() for f in files):
             section.figures = files
             return
@@ -471,19 +489,17 @@ def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
             "solve time",
             "status",
             "valid",
-            "other metrics",
             "paper",
         )
     ]
-    other = head.index("other metrics")
-    rows = [[_first(c, 4) if i == other else c for i, c in enumerate(r)] for r in rows]
     return [head[i] for i in keep], [[r[i] for i in keep] for r in rows]
 
 
-def _first(cell: str, count: int) -> str:
-    """The first ``count`` items of a comma-separated cell (the HTML table has them all)."""
-    items = [c for c in cell.split(", ") if c]
-    return ", ".join(items[:count]) + (", ..." if len(items) > count else "")
+def other_metrics(section: Section) -> list[str]:
+    """Markdown list of every planner's metrics beyond the summary table's (all of them, uncut)."""
+    items = [(run.planner, _extras(run.record)) for run in section.runs if run.record is not None]
+    lines = [f"- {name}: " + ", ".join(f"{k} {_num(x)}" for k, x in extra) for name, extra in items if extra]
+    return ["Other metrics:", "", *lines, ""] if lines else []
 
 
 def _md_table(head, rows) -> str:
@@ -495,9 +511,14 @@ def _md_table(head, rows) -> str:
     return "\n".join(lines)
 
 
+def inline_html(text: str) -> str:
+    """Escaped text with Markdown code spans (`like this`) as ``<code>``."""
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(str(text), quote=False))
+
+
 def _html_table(head, rows, cls: str) -> str:
     th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
+    body = "".join("<tr>" + "".join(f"<td>{inline_html(c)}</td>" for c in r) + "</tr>" for r in rows)
     return f'<table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>'
 
 
@@ -534,7 +555,7 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
         f"<style>{_CSS}</style></head><body>",
         "<h1>Reactionless motion planning: planner comparison</h1>",
     ]
-    parts += [f"<p>{html.escape(h)}</p>" for h in header]
+    parts += [f"<p>{inline_html(h)}</p>" for h in header]
     parts.append(
         "<ul>"
         + "".join(
@@ -546,10 +567,10 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
         p = s.problem
         parts.append(f"<section id='{html.escape(p.name)}'><h2>{html.escape(p.name)}</h2>")
         parts.append(
-            f"<p>{html.escape(p.description)}<br><small>{html.escape(relative_path(p.path))}; robot {html.escape(str(p.robot))}; "
+            f"<p>{inline_html(p.description)}<br><small>{html.escape(relative_path(p.path))}; robot {html.escape(str(p.robot))}; "
             f"default planner {html.escape(p.default_planner)}</small></p>"
         )
-        parts += [f"<p class='note'>{html.escape(n)}</p>" for n in section_notes(s, full)]
+        parts += [f"<p class='note'>{inline_html(n)}</p>" for n in section_notes(s, full)]
         parts.append(_html_table(*main_rows(s), "compare"))
         head, rows = claim_rows(s)
         if rows:
@@ -562,6 +583,7 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
                 f"<figure><img src='{html.escape(rel)}' alt='{html.escape(fig.stem)}'>"
                 f"<figcaption>{html.escape(figure_caption(s, fig))}</figcaption></figure>"
             )
+        parts.append(view_html(s, out))
         parts.append("</section>")
     parts.append("</body></html>")
     path = out / "index.html"
@@ -578,6 +600,8 @@ def write_summary(sections: list[Section], out: Path, header: list[str], full: b
             lines += [s.problem.description, ""]
         lines += [f"*{n}*" for n in section_notes(s, full)]
         lines += ["", _md_table(*summary_rows(s)), ""]
+        lines += other_metrics(s)
+        lines += summary_links(s, out)
         for run in s.runs:
             block = (run.record or {}).get("validity") or {}
             if block.get("valid") is False:
@@ -623,35 +647,37 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     """
     from .problems import list_problems, load_problem
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_dir(Path(out))
     start = time.perf_counter()
     code = source_hash()
     names = list(problems) if problems is not None else list_problems()
     if not names:
         raise PlannerError("no problems to report: problems/ holds no *.toml")
     loaded = [load_problem(n) for n in names]
+    _remove_stale_tmp(out)
     sections = [Section(p, [Run(p, name) for name in p.planners]) for p in loaded]
     total = sum(len(s.runs) for s in sections)
     i = 0
     for s in sections:
-        options = run_options(s.problem, full, progress)
         for run in s.runs:
             i += 1
+            options = restrict(run_options(s.problem, full, progress), run.planner)
             _log(progress, f"[{i}/{total}] {s.problem.name} / {run.planner} ...")
             _run(run, options, cache_key(s.problem, run.planner, options, code), out, progress)
             what = "cached" if run.cached else (f"FAILED: {run.error}" if run.error else "solved")
             _log(progress, f"[{i}/{total}] {s.problem.name} / {run.planner}: {what} ({run.wall_s:.2f} s)")
         _figures(s, out, progress)
+        s.view = section_view(s, out, progress)
     _prune(out, sections)
     wall = time.perf_counter() - start
     solved = sum(1 for s in sections for r in s.runs if r.record is not None and not r.cached)
     cached = sum(1 for s in sections for r in s.runs if r.cached)
     failed = [f"{s.problem.name}/{r.planner}" for s in sections for r in s.runs if r.error]
     failed += [f"{s.problem.name} (figures)" for s in sections if any(n.startswith("figures failed") for n in s.notes)]
+    failed += [f"{s.problem.name} (3D view)" for s in sections if any(n.startswith(VIEW_FAILED) for n in s.notes)]
     header = [
         f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} in {wall:.1f} s: "
-        f"{total} runs ({solved} solved, {cached} reused from the cache, {len(failed)} failed: {', '.join(failed) or 'none'}).",
+        f"{total} runs ({solved} solved, {cached} reused from the cache, {len(failed)} failed{': ' + ', '.join(failed) if failed else ''}).",
         "Sweeps: "
         + (
             "full grids (--full)."
@@ -668,16 +694,64 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     return sections
 
 
+def _output_dir(out: Path) -> Path:
+    """The report directory, created; one PlannerError line when it cannot be."""
+    if (out.is_symlink() or out.exists()) and not out.is_dir():
+        raise PlannerError(f"report --out {out}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PlannerError(f"report --out {out}: cannot create the directory: {exc.strerror or exc}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise PlannerError(f"report --out {out}: the directory is not writable")
+    return out
+
+
+def _remove_stale_tmp(out: Path) -> None:
+    """Remove temporary files of the report's own record writes that an interrupted run left
+    in ``DIR/records/`` (``.NAME.json.XXXX.tmp`` of :func:`planner.record.write_text_atomic`,
+    and the manifest's), once older than ``STALE_TMP_S``."""
+    records = out / "records"
+    if not records.is_dir():
+        return
+    now = time.time()
+    for pattern in (".*.json.*.tmp", f".{RECORDS_MANIFEST}.*.tmp"):
+        for tmp in records.glob(pattern):
+            try:
+                if tmp.is_file() and not tmp.is_symlink() and now - tmp.stat().st_mtime > STALE_TMP_S:
+                    tmp.unlink()
+            except OSError:
+                pass  # removed meanwhile
+
+
+def _read_manifest(path: Path) -> list[str]:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    names = data.get("records") if isinstance(data, dict) else None
+    return [n for n in names if isinstance(n, str) and "/" not in n] if isinstance(names, list) else []
+
+
 def _prune(out: Path, sections: list[Section]) -> None:
-    """Remove records and figure folders of runs that are no longer part of the report."""
+    """Remove records and figures the report wrote earlier that are no longer part of it.
+
+    Only files the report itself wrote are removed: records listed in
+    ``records/RECORDS_MANIFEST`` and figures listed in a problem's figure manifest.
+    """
+    records = out / "records"
+    manifest = records / RECORDS_MANIFEST
     keep = {_record_path(out, s.problem.name, r.planner).name for s in sections for r in s.runs}
-    for p in (out / "records").glob("*.json"):
-        if p.name not in keep:
-            p.unlink()
+    listed = _read_manifest(manifest)
+    for name in set(listed) - keep:
+        path = records / name
+        if path.is_file() and not path.is_symlink():
+            path.unlink()
+    ours = sorted(n for n in keep if (records / n).is_file())
+    if records.is_dir() and ours != sorted(listed):
+        write_text_atomic(manifest, json.dumps({"records": ours}), "report manifest")
     for s in sections:
-        outdir = out / "figures" / s.problem.name
-        if outdir.is_dir():
-            figs = {f.resolve() for f in s.figures}
-            for png in outdir.rglob("*.png"):
-                if png.resolve() not in figs:
-                    png.unlink()
+        figs = {f.resolve() for f in s.figures}
+        for png in s.written:
+            if png.is_file() and not png.is_symlink() and png.resolve() not in figs:
+                png.unlink()

@@ -60,6 +60,20 @@ def load_robot(
     return Robot(resolve_urdf(name_or_path), arm_joints, wheel_joints, positioning_joints, wrist_joints)
 
 
+def _check_groups(urdf: Path, arm, wheels, positioning, wrist) -> None:
+    """Refuse a joint listed twice in a group or in two groups that must be disjoint."""
+    groups = {"arm": arm, "wheel": wheels, "positioning": positioning, "wrist": wrist}
+    for group, names in groups.items():
+        names = list(names or ())
+        twice = sorted({j for j in names if names.count(j) > 1})
+        if twice:
+            raise PlannerError(f"{urdf}: {group} joint(s) {', '.join(twice)} listed more than once")
+    for a, b in (("arm", "wheel"), ("positioning", "wrist")):
+        both = [j for j in groups[a] or () if j in (groups[b] or ())]
+        if both:
+            raise PlannerError(f"{urdf}: joint(s) {', '.join(both)} are both {a} and {b} joints")
+
+
 class Robot:
     """A free-floating robot: Pinocchio model, joint groups and compiled momentum maps.
 
@@ -92,6 +106,7 @@ class Robot:
                 )
         if not arm_joints:
             raise PlannerError(f"{self.urdf}: no arm joints")
+        _check_groups(self.urdf, arm_joints, wheel_joints, positioning_joints, wrist_joints)
         self.arm_joints = tuple(arm_joints)
         self.wheel_joints = tuple(wheel_joints)
         self.positioning_joints = tuple(positioning_joints if positioning_joints is not None else arm_joints[:4])

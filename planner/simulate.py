@@ -22,6 +22,24 @@ from .attitude import cumulative_product, dexpinv_body, quat_exp
 from .errors import PlannerError
 from .momentum import held_base_inertia, reduced_blocks
 
+# the most steps one simulation or law integration may take: 1000 s at the default 1 ms
+# step. The batch matrices take about 3 kB per step (3 GB at the cap); beyond it a run
+# would exhaust the memory instead of failing with a message.
+MAX_SIM_STEPS = 1_000_000
+
+
+def _steps(t0: float, t1: float, dt: float) -> int:
+    """Steps of at most ``dt`` covering [t0, t1]; PlannerError beyond ``MAX_SIM_STEPS`` or for dt <= 0."""
+    if not (np.isfinite(dt) and dt > 0):
+        raise PlannerError(f"simulation step dt must be a positive number of seconds, got {dt!r}")
+    span = (t1 - t0) / dt
+    if not np.isfinite(span) or span > MAX_SIM_STEPS:
+        raise PlannerError(
+            f"a {t1 - t0:g} s motion at a {dt:g} s step needs {span:.3g} steps, over the limit of "
+            f"{MAX_SIM_STEPS:.0e} (planner.simulate.MAX_SIM_STEPS)"
+        )
+    return max(1, int(np.ceil(span - 1e-9)))
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -98,7 +116,7 @@ def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) 
     Returns a Trajectory through the RK4 nodes, with qdot = law(t_k, q_k).
     """
     q0 = np.asarray(q0, dtype=float)
-    nsteps = max(1, int(np.ceil((t1 - t0) / dt - 1e-9)))
+    nsteps = _steps(t0, t1, dt)
     h = (t1 - t0) / nsteps
     n = q0.size
     t = ca.SX.sym("t")
@@ -197,7 +215,7 @@ def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, qu
     """
     if wheels and robot.nr == 0:
         raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
-    nsteps = max(1, int(np.ceil((traj.t1 - traj.t0) / dt - 1e-9)))
+    nsteps = _steps(traj.t0, traj.t1, dt)
     h = (traj.t1 - traj.t0) / nsteps
     t = traj.t0 + h * np.arange(nsteps + 1)
     tm = t[:-1] + h / 2

@@ -12,6 +12,7 @@ text, not a path, so remote workers need no shared file system.
 from __future__ import annotations
 
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Callable
@@ -23,6 +24,31 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PlannerError
+
+# the most configurations one sweep may evaluate: 4x the paper's 6.25e6-point 4-DoF grid.
+# A sweep keeps about 40 bytes per point in memory (C_err and its diagnostics, then the
+# maps cut from them): 1 GB at the cap; beyond it a run would exhaust the memory.
+MAX_SWEEP_POINTS = 25_000_000
+
+# a dask.distributed scheduler address: [protocol://]host:port
+_SCHEDULER = re.compile(r"^(?:(?:tcp|tls|ucx|ws|wss|inproc)://)?[A-Za-z0-9_.\-\[\]:]+:\d{1,5}$")
+
+
+def check_points(points: int, where: str, what: str) -> None:
+    """Refuse a sweep of more than ``MAX_SWEEP_POINTS`` configurations (``where``: the key, ``what``: how)."""
+    if points > MAX_SWEEP_POINTS:
+        raise PlannerError(
+            f"{where}: {what} is {float(points):.3g} sweep points, over the limit of {MAX_SWEEP_POINTS:.3g} "
+            "(planner.sweep.MAX_SWEEP_POINTS)"
+        )
+
+
+def check_scheduler(address) -> None:
+    """Refuse a scheduler address that is not ``[protocol://]host:port`` (or a ``distributed.Client``)."""
+    if address is None or not isinstance(address, str):
+        return
+    if not _SCHEDULER.match(address):
+        raise PlannerError(f"--scheduler: expected a dask scheduler address [tcp://]HOST:PORT, got {address!r}")
 
 
 @dataclass(frozen=True)
@@ -110,7 +136,15 @@ def chunks(total: int, chunk: int) -> list[tuple[int, int]]:
 def _progress(total: int, desc: str, enabled: bool):
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="pt", unit_scale=True, file=sys.stderr, disable=not enabled)
+    # a bar only on a terminal: in a log its carriage-return redraws pile up (and the final one repeats)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="pt",
+        unit_scale=True,
+        file=sys.stderr,
+        disable=not enabled or not sys.stderr.isatty(),
+    )
 
 
 def run_sweep(
@@ -159,7 +193,7 @@ def _run_dask(fn, spans, scheduler, results, bar) -> None:
     if own:
         try:
             client = Client(scheduler, timeout="5s")
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:
             raise PlannerError(f"cannot connect to dask scheduler '{scheduler}': {exc}") from None
     try:
         starts = [s for s, _ in spans]

@@ -21,3 +21,27 @@ def test_ci_runs_the_readme_test_command_verbatim():
     _, tests = readme_commands()
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert tests in [line.strip() for line in ci if not line.lstrip().startswith("#")]
+
+
+def readme_python_blocks() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    return [part.split("```", 1)[0] for part in text.split("```python\n")[1:]]
+
+
+def test_readme_python_runs_as_written():
+    """The "Python API" snippet runs as written, and its names mean what its comments say."""
+    blocks = readme_python_blocks()
+    assert blocks, "README.md has no python block"
+    for block in blocks:
+        scope: dict = {}
+        exec(compile(block, "README.md", "exec"), scope)  # noqa: S102 - the README's own code
+    robot, traj, sim, record = scope["robot"], scope["traj"], scope["sim"], scope["record"]
+    assert scope["Mwm_b"].shape == (len(scope["Q"]), 3, robot.n)
+    assert scope["B"].shape == (len(robot.positioning_index), len(robot.wrist_index))
+    assert sim.t[-1] == traj.t1 and record["planner"] == "rns-3phase"
+
+
+def test_readme_says_where_solve_writes_its_record():
+    text = (ROOT / "README.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| `planner solve"))
+    assert "only with `--out`" in row

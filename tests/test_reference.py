@@ -5,6 +5,7 @@ marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` 
 the data (the only writer).
 """
 
+import dataclasses
 import re
 import shutil
 import xml.etree.ElementTree as ET
@@ -22,9 +23,81 @@ def _param(entry):
     return pytest.param(entry, id=entry.id, marks=[pytest.mark.slow] if entry.slow else [])
 
 
+def policy_mismatches(entry, record) -> list[str]:
+    """How ``entry`` departs from the reference policy for a fresh ``record`` of its run: every
+    value :func:`planner.reference.values_of` regresses is stored, nothing else is, and each
+    carries exactly the (rtol, atol, reason) of :func:`planner.reference.tolerance`."""
+    fresh = {v.path for v in ref.values_of(record)}
+    stored = {v.path: v for v in entry.values}
+    out = [f"{entry.id} {p}: regressed by values_of but missing from the entry" for p in sorted(fresh - set(stored))]
+    out += [f"{entry.id} {p}: stored but not a regressed value of the record" for p in sorted(set(stored) - fresh)]
+    for path in sorted(fresh & set(stored)):
+        v, want = stored[path], ref.tolerance(record, path)
+        if (v.rtol, v.atol, v.reason) != want:
+            out.append(f"{entry.id} {path}: tolerance {(v.rtol, v.atol, v.reason)} is not the policy's {want}")
+    return out
+
+
 @pytest.mark.parametrize("entry", [_param(e) for e in ENTRIES])
 def test_reference(entry):
-    ref.assert_matches(entry, ref.solve_entry(entry))
+    record = ref.solve_entry(entry)
+    ref.assert_matches(entry, record)
+    bad = policy_mismatches(entry, record)
+    assert not bad, "\n".join(bad) + "\nrun `planner reference update` (the only writer)"
+
+
+def _stub(path: str, value, iterations: int, status: str) -> dict:
+    """The smallest record ``tolerance`` reads for ``path``: the value there and the solver block."""
+    rec = {"solver": {"iterations": iterations, "return_status": status}}
+    keys = path.split("[")[0].split(".")
+    node = rec
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+    node[keys[-1]] = [value] * (int(path.split("[")[1][:-1]) + 1) if "[" in path else value
+    return rec
+
+
+_STATUS = re.compile(r"^(?:iterative optimum \((?P<it>[^)]+)\)|deterministic (?P<det>\S+) computation)")
+
+
+def _possible_tolerances(entry, path: str) -> set:
+    """Every (rtol, atol, reason) the policy can give ``path`` in a run like the entry's (its
+    solver's return status is read off the stored reasons; counts and iterations either way)."""
+    statuses = {m["it"] or m["det"] for v in entry.values if (m := _STATUS.match(v.reason))} or {"closed_form"}
+    return {
+        ref.tolerance(_stub(path, value, iterations, status), path)
+        for status in statuses
+        for value in (1, 1.5)
+        for iterations in (0, 1)
+    }
+
+
+def off_policy(entry) -> list[str]:
+    """Values of ``entry`` whose (rtol, atol, reason) the policy could not have given (no solve)."""
+    return [
+        f"{entry.id} {v.path}: {(v.rtol, v.atol, v.reason)}"
+        for v in entry.values
+        if (v.rtol, v.atol, v.reason) not in _possible_tolerances(entry, v.path)
+    ]
+
+
+def test_every_entry_has_the_policy_tolerances():
+    """No solve: each stored tolerance is one the policy gives its path (a hand-loosened rtol fails),
+    slow entries included; test_reference checks the exact one against a fresh record."""
+    bad = [line for entry in ENTRIES for line in off_policy(entry)]
+    assert not bad, "\n".join(bad)
+
+
+def test_policy_check_catches_a_loosened_or_deleted_value():
+    entry = _cheapest_simulated_entry()
+    record = ref.solve_entry(entry)
+    assert not policy_mismatches(entry, record)
+    first, *rest = entry.values
+    loose = dataclasses.replace(entry, values=(dataclasses.replace(first, rtol=1.0), *rest))
+    assert [m for m in policy_mismatches(loose, record) if first.path in m and "tolerance" in m]
+    assert off_policy(loose) and not off_policy(entry)
+    fewer = dataclasses.replace(entry, values=tuple(rest))
+    assert [m for m in policy_mismatches(fewer, record) if first.path in m and "missing" in m]
 
 
 def test_reference_covers_every_run():
