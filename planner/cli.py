@@ -45,19 +45,48 @@ def _plot(fn, path, *args) -> list:
         raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
+SINGULAR_RTOL = 1e-6  # sigma_min / sigma_max below this: M~_wm is singular (rank < 3)
+INFO_SEED = 0
+INFO_TRIES = 100
+
+
+def _singular(sv: np.ndarray) -> bool:
+    return len(sv) < 3 or sv[0] == 0 or sv[-1] < SINGULAR_RTOL * sv[0]
+
+
+def _regular_configuration(robot) -> np.ndarray:
+    """q = 0 when M~_wm has full rank there, else the first seeded configuration within the limits that does."""
+    q = np.zeros(robot.n)
+    rng = np.random.default_rng(INFO_SEED)
+    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    for _ in range(INFO_TRIES):
+        if not _singular(np.linalg.svd(robot.momentum_matrices(q)[1], compute_uv=False)):
+            return q
+        q = rng.uniform(lo, hi)
+    return np.zeros(robot.n)
+
+
 def cmd_info(args) -> int:
     from .robot import load_robot
 
     robot = load_robot(args.robot)
     if args.q is not None and args.q_deg is not None:
         raise PlannerError("give either --q or --q-deg, not both")
-    q = np.zeros(robot.n)
+    given = args.q is not None or args.q_deg is not None
     if args.q is not None:
         q = robot.check_q(args.q, "--q")
     elif args.q_deg is not None:
         q = np.deg2rad(robot.check_q(args.q_deg, "--q-deg"))
+    else:
+        q = _regular_configuration(robot)
     mw, mwm = robot.momentum_matrices(q)
     sv = np.linalg.svd(mwm, compute_uv=False)
+    if _singular(sv):
+        print(
+            f"planner: warning: M~_wm is singular at q = {np.round(np.rad2deg(q), 3).tolist()} deg "
+            f"(singular values {np.array2string(sv, precision=3)} kg m^2): the RNS dimension there is not the generic n - 3",
+            file=sys.stderr,
+        )
     svp = np.linalg.svd(mwm[:, robot.positioning_index], compute_uv=False)
     rank = int(np.sum(sv > 1e-10 * sv[0]))
     print(f"robot        {robot.name}  ({robot.urdf})")
@@ -72,8 +101,9 @@ def cmd_info(args) -> int:
     print(
         f"wheels       {', '.join(robot.wheel_joints) or '-'}  spin inertia {np.round(robot.wheel_spin_inertia, 4).tolist() if robot.nr else '-'} kg m^2"
     )
-    print(f"frames       {', '.join(robot.frames) or '-'}")
-    print(f"q [deg]      {np.round(np.rad2deg(q), 3).tolist()}")
+    print(f"frames       {', '.join(robot.frames) or '-'}  (every link; end effector {robot.end_effector})")
+    note = "" if given else "  (default: the first non-singular of q = 0 and seeded configurations within the limits)"
+    print(f"q [deg]      {np.round(np.rad2deg(q), 3).tolist()}{note}")
     print(
         f"RNS dim      {robot.n - rank} (arm), {len(robot.positioning_joints) - int(np.sum(svp > 1e-10 * svp[0]))} (positioning)"
     )

@@ -413,7 +413,7 @@ def base_box(urdf: Path) -> np.ndarray:
 def arm_points(robot, qs: np.ndarray) -> np.ndarray:
     """Arm polyline (K, n + 1, 3) [m]: joint origins in chain order, then the end effector (last frame)."""
     sym = robot.sym
-    pts = list(sym.joint_pos) + ([sym.frame_pos[robot.frames[-1]]] if robot.frames else [])
+    pts = list(sym.joint_pos) + [sym.frame_pos[robot.end_effector]]
     f = ca.Function("arm_points", [sym.q], [ca.horzcat(*pts)]).map(len(qs))
     out = np.array(f(np.asarray(qs, dtype=float).T))  # (3, K * m)
     return out.reshape(3, len(qs), len(pts)).transpose(1, 2, 0)

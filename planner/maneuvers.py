@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -75,6 +75,8 @@ class InspectionParams:
     angle : camera rotation [rad] (``angle_deg``) about ``axis`` (base frame)
     k_g : gradient gain of eq. (7) [1/(m^2 s)]; weight : diagonal of A (eq. 8)
     k_o : orientation feedback gain [1/s] (0 = the paper's pure feed-forward)
+    camera_frame : the link that turns ("": the arm's end effector; ``[frames] task``)
+    wrist_frame : the wrist centre of eq. (7) (``[frames] wrist``)
     """
 
     q0: tuple[float, ...]
@@ -84,7 +86,7 @@ class InspectionParams:
     k_g: float = field(default=100.0, metadata=_POS)
     weight: tuple[float, float, float] = field(default=(1.0, 1.0, 1.0), metadata=_POS)
     k_o: float = field(default=1.0, metadata=_POS)
-    camera_frame: str = "camera"
+    camera_frame: str = ""
     wrist_frame: str = "wrist"
     dls: DLSSettings = field(default_factory=DLSSettings)
 
@@ -130,6 +132,7 @@ class PTPParams(_EndpointMotion):
 
     q_i, q_f : initial and final configurations [rad] (``*_deg``)
     target : task-space target of IJ-C / TJ-C [m] (``task_frame`` position, base frame)
+    task_frame : the link IJ-C / TJ-C steer ("": the arm's end effector; ``[frames] task``)
     durations : phases I, II, III [s] (JS-C, IJ-C and TJ-C run over their sum)
     fold_angle : theta_fold of FA-1 and FA-2 [rad] (``fold_angle_deg``)
     ij_gain : IJ-C position feedback [1/s]; tj_gain : TJ-C gain [1/(m^2 s)]
@@ -140,7 +143,7 @@ class PTPParams(_EndpointMotion):
     target: tuple[float, float, float]
     durations: tuple[float, float, float] = field(default=(5.0, 20.0, 5.0), metadata={"min": 1e-3})
     fold_angle: float = -math.pi
-    task_frame: str = "camera"
+    task_frame: str = ""
     ij_gain: float = field(default=1.0, metadata=_POS)
     tj_gain: float = field(default=20.0, metadata=_POS)
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
@@ -355,8 +358,12 @@ def plan_rns_deploy_partial(params: DeployPartialParams, robot, options) -> Plan
     return Plan(traj, phases, {"switch_configuration_rad": q_sw.tolist(), **back.info("reactionless")}, (None, back))
 
 
-def validate_params(problem, robot) -> None:
-    """Check the params against the robot: configuration lengths, frame and fold-joint names (file and key named)."""
+def validate_params(problem, robot):
+    """Check the params against the robot: configuration lengths, frame and fold-joint names (file and key named).
+
+    Returns the params with every ``*_frame`` resolved to a link of the robot (``""``, the
+    default of task and camera frames, is the arm's end effector).
+    """
     where = f"{problem.path}.params"
     params = problem.params
     limits = problem.resolved_limits(robot)
@@ -365,8 +372,8 @@ def validate_params(problem, robot) -> None:
         value = getattr(params, f.name)
         if f.name.startswith("q") and isinstance(value, tuple):
             check_configuration(robot, limits, robot.check_q(value, f"{where}.{f.name}"), f"{where}.{f.name}", cmodel)
-        if f.name.endswith("_frame") and value not in robot.frames:
-            raise PlannerError(f"{where}.{f.name}: frame '{value}' not in the robot; frames: {', '.join(robot.frames)}")
+        if f.name.endswith("_frame"):
+            params = replace(params, **{f.name: robot.resolve_frame(value, f"{where}.{f.name}")})
     rns = getattr(params, "rns", None)
     if rns is not None:
         try:
@@ -381,14 +388,14 @@ def validate_params(problem, robot) -> None:
                     f"{where}.{key}: {np.rad2deg(value):.1f} deg is outside the fold joint's range "
                     f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
                 )
+    return params
 
 
 def make_plan(problem, robot, options, name: str) -> Plan:
     """The Plan of planner ``name`` on ``problem`` (validated), without simulating it."""
     if name not in PLANS:
         raise PlannerError(f"unknown closed-form planner '{name}'; valid: {', '.join(sorted(PLANS))}")
-    validate_params(problem, robot)
-    return PLANS[name](problem.params, robot, options)
+    return PLANS[name](validate_params(problem, robot), robot, options)
 
 
 def _planner(name: str) -> Callable:
@@ -396,9 +403,10 @@ def _planner(name: str) -> Callable:
     plan_fn = PLANS[name]
 
     def run(problem, robot, options):
-        plan = make_plan(problem, robot, options, name)
+        params = validate_params(problem, robot)
+        plan = plan_fn(params, robot, options)
         sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels)
-        extra = {**problem.params.extras(robot, sim), **plan.extra}
+        extra = {**params.extras(robot, sim), **plan.extra}
         return make_record(problem.name, name, robot, sim, plan.phases, solver_info(), extra)
 
     run.__name__ = name.replace("-", "_")

@@ -10,6 +10,7 @@ by ``kind``::
     planners = ["rns-3phase", "joint-interp", ...]
     description = "..."
     [joints]                     # optional: joint-name mapping for other URDFs
+    [frames]                     # optional: task = "Link_EE", wrist = "..." (robot links)
     arm = [...]; wheels = [...]; positioning = [...]; wrist = [...]
     [params]
     ...
@@ -61,6 +62,35 @@ class JointMap:
 
 
 @dataclass(frozen=True)
+class FrameMap:
+    """Optional frame mapping: robot links (or frames) for the problem's task and wrist frames.
+
+    task : the end effector that task-space planners steer (params ``task_frame`` /
+        ``camera_frame``); wrist : the wrist centre of eq. (7) (params ``wrist_frame``)
+    """
+
+    task: str | None = None
+    wrist: str | None = None
+
+
+_FRAME_FIELDS = {"task": ("task_frame", "camera_frame"), "wrist": ("wrist_frame",)}
+
+
+def apply_frames(params, frames: FrameMap, where: str):
+    """The params with their frame fields set from the ``[frames]`` table (file and key named)."""
+    names = {f.name for f in dataclasses.fields(params)}
+    for key, targets in _FRAME_FIELDS.items():
+        value = getattr(frames, key)
+        if value is None:
+            continue
+        hit = [t for t in targets if t in names]
+        if not hit:
+            raise PlannerError(f"{where}.frames.{key}: this problem's kind has no {key} frame ({', '.join(targets)})")
+        params = dataclasses.replace(params, **{hit[0]: value})
+    return params
+
+
+@dataclass(frozen=True)
 class Header:
     name: str
     kind: str
@@ -69,6 +99,7 @@ class Header:
     planners: tuple[str, ...]
     description: str = ""
     joints: JointMap = field(default_factory=JointMap)
+    frames: FrameMap = field(default_factory=FrameMap)
 
 
 @dataclass(frozen=True)
@@ -147,7 +178,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
             raise PlannerError(f"{where}.planners: unknown planner '{pname}'; valid planners: {', '.join(valid)}")
     if header.default_planner not in header.planners:
         raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
-    params = build(kinds[header.kind], params_raw, f"{where}.params")
+    params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = None
     if nlp_raw is not None:
         from .nlp import NLPSettings

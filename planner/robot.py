@@ -21,7 +21,6 @@ from .urdf_check import check_urdf_physics
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ROBOTS_DIR = REPO_ROOT / "problems" / "robots"
-DEFAULT_FRAMES = ("wrist", "camera")
 
 
 def resolve_urdf(name_or_path: str | Path) -> Path:
@@ -121,12 +120,28 @@ class Robot:
         self.nr = len(self.wheel_joints)
         self.arm_ids = [self.model.getJointId(j) for j in self.arm_joints]
         self.wheel_ids = [self.model.getJointId(j) for j in self.wheel_joints]
-        self.frames = tuple(f for f in DEFAULT_FRAMES if self.model.existFrame(f))
+        # every link is a frame (Pinocchio's BODY frames, tree order): problems name any of them
+        self.frames = tuple(dict.fromkeys(f.name for f in self.model.frames if f.type == pin.FrameType.BODY))
         self.sym = build_symbolic(self.model, self.arm_ids, self.wheel_ids, list(self.frames))
         self.positioning_index = np.array([self.arm_joints.index(j) for j in self.positioning_joints], dtype=int)
         self.wrist_index = np.array([self.arm_joints.index(j) for j in self.wrist_joints], dtype=int)
 
     # ------------------------------------------------------------------ data
+    @property
+    def end_effector(self) -> str:
+        """The arm's last link: the deepest body frame moved by the last arm joint (e.g. ``camera``)."""
+        last = self.arm_ids[-1]
+        on_last = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY and f.parentJoint == last]
+        return on_last[-1]
+
+    def resolve_frame(self, name: str, what: str = "frame") -> str:
+        """A frame (link) name of this robot; ``""`` is the end effector. PlannerError lists the frames."""
+        if name == "":
+            return self.end_effector
+        if name not in self.frames:
+            raise PlannerError(f"{what}: frame '{name}' not in the robot; frames (links): {', '.join(self.frames)}")
+        return name
+
     @property
     def mass(self) -> float:
         """Total mass [kg]."""
