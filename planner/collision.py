@@ -9,14 +9,19 @@ Wheels sit inside the base and are not checked. Distances depend on the arm angl
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
 
 from .errors import PlannerError
 
 ROOT_JOINT = 1  # Pinocchio joint id of the free-flyer: the base body
+GJK_TOLERANCE = 1e-10  # [m] GJK stopping tolerance (separated shapes)
+DISTANCE_SANITY_M = 1e6  # a distance beyond this is a failed query, not geometry
+EPA_TOLERANCE = 1e-6  # [m] EPA tolerance (penetration depth): tighter, EPA fails and returns -DBL_MAX
 
 
 @dataclass(frozen=True)
@@ -86,6 +91,16 @@ class CollisionModel:
                     gps.append(len(self.geom.collisionPairs) - 1)
             self.pairs.append(Pair(*names, tuple(gps)))
         self.gdata = pin.GeometryData(self.geom)
+        for req in self.gdata.distanceRequests:
+            # no warm start from the previous call, tight tolerances: a distance depends on
+            # its configuration alone (with GJK's cached guess and default 1e-6 tolerance
+            # the same configuration gave values up to 6e-7 m apart, by evaluation order)
+            req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+            with warnings.catch_warnings():  # deprecated in coal 3, still what turns the cache off
+                warnings.simplefilter("ignore", DeprecationWarning)
+                req.enable_cached_gjk_guess = False
+            req.gjk_tolerance = GJK_TOLERANCE
+            req.epa_tolerance = EPA_TOLERANCE
         reach = {jid: self._reach(gis) for jid, gis in by_body.items()}
         ids = {self.body_name[j]: j for j in by_body}
         self.pair_lipschitz = np.array([self._pair_lipschitz(reach, ids[p.a], ids[p.b]) for p in self.pairs])
@@ -156,6 +171,10 @@ class CollisionModel:
         for i, x in enumerate(configurations(self.robot, Q)):
             pin.computeDistances(self.model, self.data, self.geom, self.gdata, x)
             d = np.array([r.min_distance for r in self.gdata.distanceResults])
+            if not np.all(np.abs(d) < DISTANCE_SANITY_M):
+                raise PlannerError(
+                    f"coal returned a distance of {d[np.abs(d) >= DISTANCE_SANITY_M][0]:.3g} m at q = {Q[i]}"
+                )
             out[i] = [d[g].min() for g in groups]
         return out
 

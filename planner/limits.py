@@ -61,11 +61,19 @@ class Limits:
     exclude_pairs: tuple[tuple[str, str], ...] = ()
 
 
-def _tightened(urdf: np.ndarray, value, names, key: str, where: str, upper: bool = True) -> np.ndarray:
-    """The table's value for ``key`` checked against the URDF's (it may only tighten them)."""
+def _tightened(
+    urdf: np.ndarray, value, names, key: str, where: str, upper: bool = True, positive: bool = True
+) -> np.ndarray:
+    """The table's value for ``key`` checked against the URDF's (it may only tighten them).
+
+    ``upper``: the value is an upper bound (else a lower one); ``positive``: it must be > 0
+    (rates, accelerations, torques; not joint angles).
+    """
     if value is None:
         return urdf
     arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise PlannerError(f"{where}.{key}: expected finite numbers, got {value!r}")
     if arr.ndim == 0:
         arr = np.full(urdf.shape, float(arr))
     elif arr.shape != urdf.shape:
@@ -76,7 +84,7 @@ def _tightened(urdf: np.ndarray, value, names, key: str, where: str, upper: bool
         raise PlannerError(
             f"{where}.{key}: {names[i]} {arr[i]:g} is looser than the URDF's {urdf[i]:g}; [limits] may only tighten"
         )
-    if not upper:
+    if not positive:
         return arr
     if np.any(arr <= 0):
         i = int(np.flatnonzero(arr <= 0)[0])
@@ -97,8 +105,8 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
     """
     t = table or LimitsTable()
     arm, wheels = robot.arm_joints, robot.wheel_joints
-    lower = _tightened(robot.lower, t.lower, arm, "lower", where, upper=False)
-    upper = _tightened(robot.upper, t.upper, arm, "upper", where)
+    lower = _tightened(robot.lower, t.lower, arm, "lower", where, upper=False, positive=False)
+    upper = _tightened(robot.upper, t.upper, arm, "upper", where, positive=False)
     bad = np.flatnonzero(lower > upper)
     if bad.size:
         raise PlannerError(f"{where}: joint {arm[bad[0]]} has lower {lower[bad[0]]:g} > upper {upper[bad[0]]:g} rad")
@@ -107,7 +115,7 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
         unknown = [n for n in pair if n not in links]
         if unknown:
             raise PlannerError(f"{where}.exclude_pairs: unknown link '{unknown[0]}'")
-    if t.clearance_m < 0:
+    if not t.clearance_m >= 0:  # NaN too
         raise PlannerError(f"{where}.clearance_m: expected a margin >= 0 m, got {t.clearance_m:g}")
     return Limits(
         lower=lower,

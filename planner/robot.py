@@ -23,6 +23,13 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 ROBOTS_DIR = REPO_ROOT / "problems" / "robots"
 
 
+def _unspecified_is_inf(values) -> np.ndarray:
+    """URDF rate and effort limits: many URDFs write 0 for "not given"; a 0 limit would forbid all motion."""
+    arr = np.array(values, dtype=float)
+    arr[arr == 0] = np.inf
+    return arr
+
+
 def resolve_urdf(name_or_path: str | Path) -> Path:
     """URDF path of a robot name under ``problems/robots/`` or of a file path."""
     path = Path(name_or_path)
@@ -159,13 +166,13 @@ class Robot:
 
     @property
     def velocity_limit(self) -> np.ndarray:
-        """Arm joint rate limits (n,) [rad/s] from the URDF."""
-        return np.array([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
+        """Arm joint rate limits (n,) [rad/s] from the URDF; 0 (unspecified) is +inf."""
+        return _unspecified_is_inf([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
 
     @property
     def effort_limit(self) -> np.ndarray:
-        """Arm joint torque limits (n,) [N m] from the URDF ``<limit effort>``."""
-        return np.array([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
+        """Arm joint torque limits (n,) [N m] from the URDF ``<limit effort>``; 0 (unspecified) is +inf."""
+        return _unspecified_is_inf([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
 
     @property
     def acceleration_limit(self) -> np.ndarray:
@@ -179,12 +186,12 @@ class Robot:
     @property
     def wheel_effort_limit(self) -> np.ndarray:
         """Wheel torque limits (nr,) [N m] from the URDF ``<limit effort>`` of the wheel joints."""
-        return np.array([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
+        return _unspecified_is_inf([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
 
     @property
     def wheel_velocity_limit(self) -> np.ndarray:
         """Wheel speed limits (nr,) [rad/s] from the URDF ``<limit velocity>`` of the wheel joints."""
-        return np.array([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
+        return _unspecified_is_inf([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
 
     @cached_property
     def _urdf_acceleration(self) -> dict[str, float]:

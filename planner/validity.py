@@ -41,7 +41,12 @@ def accelerations(t: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     """Joint accelerations (N, n) [rad/s^2] by second-order differences of the recorded rates."""
     if len(t) < 3:
         return np.zeros_like(qdot)
-    return np.gradient(qdot, t, axis=0, edge_order=2)
+    # a sample repeated at a phase boundary would divide by zero: difference the distinct
+    # times and give the repeats their first sample's value
+    ts, first, inverse = np.unique(t, return_index=True, return_inverse=True)
+    if len(ts) < 3:
+        return np.zeros_like(qdot)
+    return np.gradient(qdot[first], ts, axis=0, edge_order=2)[inverse]
 
 
 def inverse_dynamics(robot, q, qdot, qddot, phidot=None, phiddot=None) -> np.ndarray:
@@ -188,6 +193,7 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
     cmodel = cmodel or CollisionModel(robot, limits.exclude_pairs)
     dmin, pidx, imin, _ = clearance(cmodel, t, q)
     pair = [cmodel.pairs[pidx].a, cmodel.pairs[pidx].b] if cmodel.pairs else None
+    t_clear = float(t[imin]) if cmodel.pairs else None
     if dmin < limits.clearance_m:
         violations.append(
             f"clearance {pair[0]}-{pair[1]}: {dmin:.4f} m at t = {t[imin]:.3f} s < margin {limits.clearance_m:.4g} m"
@@ -195,7 +201,7 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
     block = {
         "min_clearance_m": dmin,
         "clearance_pair": pair,
-        "clearance_t": float(t[imin]),
+        "clearance_t": t_clear,
         "clearance_margin_m": limits.clearance_m,
         "joint_limit_margin_rad": float(margin.min()),
         "max_rate_ratio": _ratio(qdot, limits.velocity),

@@ -115,10 +115,36 @@ def test_windowed_clearance_equals_dense_evaluation(ets7, problem, planner_name)
     dmin, pidx, imin, d = validity.clearance(cm, t, q)
     dense, pairs = cm.clearance(q)
     assert np.isnan(d).sum() > len(t) // 2  # the bound did save work
-    # coal's GJK stops at a 1e-6 tolerance (and warm-starts from the previous call), so one
-    # distance differs by up to ~5e-7 m between evaluation orders
-    assert dmin == pytest.approx(dense.min(), abs=1e-6)
-    assert dense[imin] == pytest.approx(dmin, abs=1e-6) and pidx == int(pairs[imin])
+    assert dmin == pytest.approx(dense.min(), abs=1e-9)
+    assert dense[imin] == pytest.approx(dmin, abs=1e-9) and pidx == int(pairs[imin])
+
+
+def test_distances_do_not_depend_on_evaluation_order(ets7):
+    """No GJK warm start: one configuration gives one distance, whatever was evaluated before."""
+    rng = np.random.default_rng(5)
+    cm = CollisionModel(ets7)
+    q = rng.uniform(-2, 2, (20, ets7.n))
+    alone = cm.pair_distances(q[7:8])[0]
+    after = cm.pair_distances(q)[7]
+    after_other = cm.pair_distances(np.vstack([q[::-1], q[7:8]]))[-1]
+    np.testing.assert_allclose(after, alone, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(after_other, alone, rtol=0, atol=1e-12)
+
+
+def test_repeated_time_stamps_give_finite_accelerations():
+    t = np.array([0.0, 0.5, 1.0, 1.0, 1.5, 2.0])
+    qdot = (2.0 * t)[:, None]
+    acc = validity.accelerations(t, qdot)
+    np.testing.assert_allclose(acc[:, 0], 2.0)
+
+
+def test_upper_angle_limits_may_be_tightened_below_zero(ets7):
+    upper = list(ets7.upper)
+    upper[3] = -0.5
+    lim = limits.resolve(ets7, limits.LimitsTable(upper=tuple(upper)))
+    assert lim.upper[3] == -0.5
+    with pytest.raises(PlannerError, match="finite"):
+        limits.resolve(ets7, limits.LimitsTable(velocity=float("nan")))
 
 
 def test_lipschitz_bound_holds(ets7):
@@ -276,3 +302,17 @@ def test_compare_shows_validity_for_every_planner(capsys):
     assert len(rows) == len(load_problem("ptp-3phase").planners)
     for row in rows:
         assert " yes " in row or " NO (" in row
+
+
+def test_a_failed_distance_query_is_an_error_not_a_clearance(ets7):
+    """EPA pushed past what it can do returns -DBL_MAX; that must not pass as a (huge) penetration."""
+    cm = CollisionModel(ets7)
+    for req in cm.gdata.distanceRequests:
+        req.epa_tolerance = 1e-12
+    deep = np.radians([[0, 90, 0, -90, 180, 180, 0], [180, -90, 0, 90, 180, 180, 0]])
+    try:
+        d, _ = cm.clearance(deep)
+    except PlannerError as exc:
+        assert "coal returned a distance" in str(exc)
+    else:
+        assert np.all(np.abs(d) < 10.0)  # EPA coped: then the values are real depths
