@@ -30,6 +30,16 @@ def _unspecified_is_inf(values) -> np.ndarray:
     return arr
 
 
+def _acceleration_attributes(root) -> dict[str, float]:
+    """Joint name -> the ``acceleration`` attribute of its ``<limit>`` [rad/s^2] (checked by urdf_check)."""
+    out = {}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is not None and limit.get("acceleration") is not None:
+            out[joint.get("name")] = float(limit.get("acceleration"))
+    return out
+
+
 def resolve_urdf(name_or_path: str | Path) -> Path:
     """URDF path of a robot name under ``problems/robots/`` or of a file path."""
     path = Path(name_or_path)
@@ -93,6 +103,7 @@ class Robot:
         except ET.ParseError as exc:
             raise PlannerError(f"{self.urdf}: malformed URDF XML: {exc}") from None
         check_urdf_physics(self.urdf, tree.getroot())
+        self._urdf_acceleration = _acceleration_attributes(tree.getroot())
         try:
             self.model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:
@@ -192,15 +203,6 @@ class Robot:
     def wheel_velocity_limit(self) -> np.ndarray:
         """Wheel speed limits (nr,) [rad/s] from the URDF ``<limit velocity>`` of the wheel joints."""
         return _unspecified_is_inf([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.wheel_ids])
-
-    @cached_property
-    def _urdf_acceleration(self) -> dict[str, float]:
-        out = {}
-        for joint in ET.parse(self.urdf).getroot().iter("joint"):
-            limit = joint.find("limit")
-            if limit is not None and limit.get("acceleration") is not None:
-                out[joint.get("name")] = float(limit.get("acceleration"))
-        return out
 
     def _limit(self, jid: int, upper: bool) -> float:
         jm = self.model.joints[jid]
