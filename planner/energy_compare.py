@@ -162,6 +162,10 @@ def compare_condition(task: str, base, planners: tuple[str, str], name: str, ove
     """T_sum and T_max (eqs. 24-25, recomputed from each record's q, qdot) of one condition.
 
     Ratios are conventional (RW-based) over reactionless; reductions 1 - reactionless / conventional.
+    T_sum/T_max are the energy with the wheels holding the base (``T_sum_wheels_hold``
+    in words); ``*_T_sum_motion`` is the simulated motion's own, with the wheels as they
+    are; ``*_wheels_hold`` says whether the wheel class held the base (no saturation)
+    and ``*_max_dev_deg`` how far the base moved where it did not.
     """
     row = {"task": task, "name": name, "rl_planner": planners[0], "rw_planner": planners[1]}
     row["conditions"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in overrides.items()}
@@ -174,6 +178,10 @@ def compare_condition(task: str, base, planners: tuple[str, str], name: str, ove
         row[f"{tag}_max_rw_torque"] = m["max_rw_torque"]
         row[f"{tag}_max_reactionless_residual"] = m["max_reactionless_residual"]
         row[f"{tag}_max_dev_deg"] = m["max_dev_deg"]
+        # the wheel class of the URDF / [limits]: where it cannot hold the base, the base moves
+        row[f"{tag}_rw_saturated_s"] = m["rw_saturated_s"]
+        row[f"{tag}_wheels_hold"] = m["rw_saturated_s"] == 0.0
+        row[f"{tag}_T_sum_motion"] = m["T_sum_motion"]
         row[f"{tag}_valid"] = rec["validity"]["valid"]
         row[f"{tag}_violations"] = rec["validity"]["violations"]
         row[f"{tag}_extra"] = {k: v for k, v in m.items() if k.startswith(("camera_", "final_", "wrist_", "phase"))}
@@ -181,6 +189,17 @@ def compare_condition(task: str, base, planners: tuple[str, str], name: str, ove
         row[f"{key}_ratio"] = row[f"rw_{key}"] / max(row[f"rl_{key}"], 1e-300)
         row[f"{key}_reduction"] = 1.0 - row[f"rl_{key}"] / max(row[f"rw_{key}"], 1e-300)
     return row
+
+
+def _saturated(rows: list[dict]) -> list[str]:
+    """One line per plan whose wheels saturated: condition, planner, saturated time, peak deviation."""
+    return [
+        f"{r['task']} {r['name']} {r[f'{tag}_planner']}: wheels saturated {r[f'{tag}_rw_saturated_s']:.2f} s, "
+        f"base moved {max(abs(x) for x in r[f'{tag}_max_dev_deg']):.3f} deg"
+        for r in rows
+        for tag in ("rl", "rw")
+        if not r[f"{tag}_wheels_hold"]
+    ]
 
 
 def _aggregate(rows: list[dict], task: str, kind: str) -> dict:
@@ -208,7 +227,7 @@ def run_energy_compare(problem, robot, options) -> dict:
     ]
     check_jobs(problem, jobs, options)
     rows = [compare_condition(*job, options) for job in tqdm(jobs, desc="energy-compare", disable=not options.progress)]
-    metrics = {"conditions": rows}
+    metrics = {"conditions": rows, "wheels_cannot_hold": _saturated(rows)}
     metrics.update(_aggregate(rows, "inspection", "ratio"))
     metrics.update(_aggregate(rows, "ptp", "reduction"))
     record = analysis_record(problem, "energy-compare", relative_path(robot.urdf), robot, metrics)

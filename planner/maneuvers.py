@@ -405,7 +405,9 @@ def _planner(name: str) -> Callable:
     def run(problem, robot, options):
         params = validate_params(problem, robot)
         plan = plan_fn(params, robot, options)
-        sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels)
+        limits = problem.resolved_limits(robot) if options.wheels else None
+        wheel_limits = (limits.wheel_effort, limits.wheel_velocity) if limits else None
+        sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels, wheel_limits=wheel_limits)
         extra = {**params.extras(robot, sim), **plan.extra}
         return make_record(problem.name, name, robot, sim, plan.phases, solver_info(), extra)
 

@@ -37,7 +37,12 @@ def reactionless_mask(t: np.ndarray, phases) -> np.ndarray:
 
 
 def metrics(sim, phases) -> dict:
-    """SPEC metrics of a simulation: deviations [deg], energies [J, J s], RW torque [N m], residual."""
+    """SPEC metrics of a simulation: deviations [deg], energies [J, J s], RW torque [N m], residual.
+
+    ``T_sum``/``T_max`` are eq. (24)'s: the kinetic energy with the wheels holding the base
+    (what a wheel-mode plan would need); ``T_sum_motion`` integrates the simulated
+    system's own kinetic energy. ``rw_saturated_s``: time [s] a wheel limit cut the torque.
+    """
     dev = deviation_deg(sim.quat)
     mask = reactionless_mask(sim.t, phases)
     resid = relative_residual(sim.mwm[mask], sim.qdot[mask]) if mask.any() else None
@@ -46,7 +51,9 @@ def metrics(sim, phases) -> dict:
         "final_dev_deg": dev[-1].tolist(),
         "T_sum": float(np.trapezoid(sim.energy, sim.t)),
         "T_max": float(sim.energy.max()),
+        "T_sum_motion": float(np.trapezoid(sim.motion_energy, sim.t)),
         "max_rw_torque": float(np.abs(sim.wheel_torque).max()) if sim.wheel_torque.size else 0.0,
+        "rw_saturated_s": float(np.sum(np.diff(sim.t)[sim.saturated])) if sim.wheels else 0.0,
         "max_reactionless_residual": None if resid is None else float(resid.max()),
     }
 
@@ -96,6 +103,11 @@ def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, ex
         "metrics": metrics(sim, phases),
         "solver": solver,
     }
+    if sim.wheels:  # what an independent re-integration with the wheels' momentum needs
+        rec["wheel_joint_names"] = list(robot.wheel_joints)
+        rec["wheel_q"] = sim.wheel_angle[idx].tolist()
+        rec["wheel_qdot"] = sim.wheel_rate[idx].tolist()
+        rec["rw_torque"] = sim.wheel_torque[np.minimum(idx, len(sim.wheel_torque) - 1)].tolist()
     if extra:
         rec["metrics"].update(extra)
     return rec

@@ -69,6 +69,7 @@ _FLOORS = (
     (r"torque", 1e-9, "N m", "torques below 1e-9 N m are round-off (zero in free-floating mode)"),
     (r"_rad$", 1e-9, "rad", "angles below 1e-9 rad are round-off"),
     (r"_mm$", 1e-6, "mm", "lengths below 1e-6 mm are round-off"),
+    (r"saturated_s$", 2e-3, "s", "a saturated time counts 1 ms control steps: one step either way is 1e-3 s"),
     (r"clearance_m$", 1e-5, "m", "coal's GJK stops at a 1e-6 m tolerance (and warm-starts between calls)"),
     (r"", 1e-9, "", "values below 1e-9 are round-off"),
 )

@@ -8,6 +8,12 @@ The base attitude never feeds back into the joint motion, so a run has two stage
    free-floating mode (wheels locked) ``omega_b = -M~_w^-1 M~_wm qdot``; RW mode, the
    wheel torque of eq. (26), held over each control step, drives the wheel momenta and
    ``[omega_b, phidot]`` solve the coupled momentum equations.
+
+In RW mode the wheels are real hardware: each step's torque tracks the momentum that
+holds the base (eq. 26), clipped at the wheel's torque limit and cut where the wheel
+would pass its speed limit. Where they saturate, the wheel momentum lags the demand,
+the base moves (the coupled equations say by how much) and the torque catches up when
+the demand allows.
 """
 
 from __future__ import annotations
@@ -146,9 +152,14 @@ class Simulation:
     omega : (N+1, 3) base angular velocity, base frame [rad/s]
     wheel_rate : (N+1, nr) wheel rates relative to the base [rad/s] (0 in free-floating mode)
     wheel_torque : (N, nr) wheel torque held over each step [N m] (0 in free-floating mode)
+    wheel_angle : (N+1, nr) wheel angles relative to the base [rad] (integrated rates)
+    saturated : (N,) steps where a wheel's torque or speed limit cut the demanded torque
     coupling : (N+1, 3) coupling angular momentum M~_wm qdot [N m s]
     mwm : (N+1, 3, n) M~_wm at the nodes
-    energy : (N+1,) T = qdot^T (Lambda_m + Lambda_r) qdot / 2 [J] (eqs. 15, 24)
+    energy : (N+1,) T = qdot^T (Lambda_m + Lambda_r) qdot / 2 [J] (eqs. 15, 24): the
+        kinetic energy if the wheels held the base still
+    motion_energy : (N+1,) the simulated system's own kinetic energy (base, arm and
+        wheels at their simulated rates, zero linear momentum) [J]
     """
 
     t: np.ndarray
@@ -162,6 +173,9 @@ class Simulation:
     mwm: np.ndarray
     energy: np.ndarray
     wheels: bool
+    wheel_angle: np.ndarray
+    saturated: np.ndarray
+    motion_energy: np.ndarray
 
 
 def _solve(a, b):
@@ -200,7 +214,49 @@ def wheel_momentum_demand(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> n
     return np.einsum("kij,kj->ki", b["Mr"], phidot) + np.einsum("kij,kj->ki", mrm, qdot)
 
 
-def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, quat0=(0.0, 0.0, 0.0, 1.0)) -> Simulation:
+def _wheel_rate_map(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
+    """phidot = G s + g per node, affine in the wheel momenta s: G (N, nr, nr), g (N, nr)."""
+    idx = np.r_[0:3, 3 + n : 3 + n + nr]
+    Kinv = np.linalg.inv(A[:, idx][:, :, idx])
+    b = reduced_blocks(A, n, nr)
+    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
+    mrm = A[:, 3 + n :, 3 : 3 + n]
+    rhs = np.concatenate([-h_c, -np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
+    return Kinv[:, 3:, 3:], np.einsum("kij,kj->ki", Kinv[:, 3:], rhs)
+
+
+def saturated_momenta(demand, G, g, h: float, effort, speed):
+    """Wheel momenta (N + 1, nr), torques (N, nr) and saturated steps (N,) of limited wheels.
+
+    Each step's torque tracks the demanded momentum ``demand`` (N + 1, nr): (demand_{k+1}
+    - s_k) / h, clipped at ``effort`` (nr,) [N m]; where the wheel rate G s + g would
+    then pass ``speed`` (nr,) [rad/s], that wheel's momentum is set so that it lands on
+    the limit (a torque that speeds it up further is not given).
+    """
+    N = len(demand) - 1
+    s = np.empty_like(demand)
+    tau = np.empty((N, demand.shape[1]))
+    sat = np.zeros(N, dtype=bool)
+    s[0] = demand[0]
+    for k in range(N):
+        want = (demand[k + 1] - s[k]) / h
+        step = np.clip(want, -effort, effort)
+        nxt = s[k] + h * step
+        rate = G[k + 1] @ nxt + g[k + 1]
+        over = np.abs(rate) > speed
+        if over.any():  # move the offending wheels' momenta onto the limit (G's diagonal is their gain)
+            target = np.sign(rate) * speed
+            nxt = nxt + np.where(over, (target - rate) / np.diag(G[k + 1]), 0.0)
+            step = np.clip((nxt - s[k]) / h, -effort, effort)
+            nxt = s[k] + h * step
+        sat[k] = bool(np.any(np.abs(step - want) > 1e-12 * np.maximum(1.0, np.abs(want))))
+        s[k + 1], tau[k] = nxt, step
+    return s, tau, sat
+
+
+def simulate(
+    robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, quat0=(0.0, 0.0, 0.0, 1.0), wheel_limits=None
+) -> Simulation:
     """Simulate the base attitude (and wheels) along a joint trajectory.
 
     Parameters
@@ -210,8 +266,11 @@ def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, qu
     dt : integration and control step [s] (1 kHz default)
     wheels : False for free-floating mode (wheels locked), True for RW mode where the
         wheel torque of eq. (26), computed from the reference and held over each step,
-        compensates the coupling momentum.
+        compensates the coupling momentum as far as the wheels' limits allow.
     quat0 : initial base attitude [x, y, z, w]
+    wheel_limits : (effort [N m], speed [rad/s]), each (nr,) or a number; default the
+        URDF's (``robot.wheel_effort_limit``, ``robot.wheel_velocity_limit``);
+        ``(np.inf, np.inf)`` for ideal wheels
     """
     if wheels and robot.nr == 0:
         raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
@@ -227,9 +286,16 @@ def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, qu
     (A,) = robot.reduced_batch(q)
     (Am,) = robot.reduced_batch(qm)
     torque = np.zeros((nsteps, nr))
+    saturated = np.zeros(nsteps, dtype=bool)
     if wheels:
+        if wheel_limits is None:
+            wheel_limits = (robot.wheel_effort_limit, robot.wheel_velocity_limit)
+        effort, speed = (np.broadcast_to(np.asarray(x, dtype=float), (nr,)) for x in wheel_limits)
         s_nodes = wheel_momentum_demand(A, qd, n, nr)
         torque = np.diff(s_nodes, axis=0) / h
+        G, g = _wheel_rate_map(A, qd, n, nr)
+        if np.any(np.abs(torque) > effort) or np.any(np.abs(np.einsum("kij,kj->ki", G, s_nodes) + g) > speed):
+            s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
         s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
         w, phid = base_rates(A, qd, n, nr, s_nodes)
         wm, _ = base_rates(Am, qdm, n, nr, s_mid)
@@ -246,6 +312,8 @@ def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, qu
     b = reduced_blocks(A, n, nr)
     lam = held_base_inertia(A, n, nr)
     energy = 0.5 * np.einsum("ki,kij,kj->k", qd, lam, qd)
+    state = np.concatenate([w, qd, phid], axis=1)
+    angle = np.concatenate([np.zeros((1, nr)), np.cumsum(0.5 * h * (phid[:-1] + phid[1:]), axis=0)])
     return Simulation(
         t=t,
         q=q,
@@ -258,6 +326,9 @@ def simulate(robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, qu
         mwm=b["Mwm"],
         energy=energy,
         wheels=wheels,
+        wheel_angle=angle,
+        saturated=saturated,
+        motion_energy=0.5 * np.einsum("ki,kij,kj->k", state, A, state),
     )
 
 

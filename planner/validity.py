@@ -19,11 +19,17 @@ ANALYSIS_MODE = "analysis"
 WINDOW = 16  # samples per clearance window; windows whose lower bound clears are not evaluated densely
 
 
+# relative slack of a ratio check: a saturated wheel rides its torque limit, and the
+# torque that inverse dynamics recovers from its differenced recorded rates is off by
+# up to 5e-7 of it (measured on ptp-3phase rns-3phase in RW mode)
+LIMIT_TOLERANCE = 1e-5
+
+
 def _worst(values: np.ndarray, t: np.ndarray, names, limit: np.ndarray, what: str, unit: str) -> list[str]:
     """One violation line per joint whose |value| exceeds its limit: the worst instant."""
     lines = []
     ratio = np.abs(values) / limit
-    for k in np.flatnonzero(ratio.max(axis=0) > 1.0):
+    for k in np.flatnonzero(ratio.max(axis=0) > 1.0 + LIMIT_TOLERANCE):
         i = int(ratio[:, k].argmax())
         lines.append(
             f"{what} {names[k]}: {abs(values[i, k]):.4g} {unit} at t = {t[i]:.3f} s > limit {limit[k]:.4g} {unit}"

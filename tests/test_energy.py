@@ -355,8 +355,16 @@ def test_energy_compare_ratios(tmp_path):
             f"T_max RW/RL {row['T_max_ratio']:9.4g}  reduction {100 * row['T_sum_reduction']:5.1f} % / "
             f"{100 * row['T_max_reduction']:5.1f} %"
         )
-        # both controllers hold the base (RW mode); the reactionless one barely needs the wheels
-        assert max(abs(x) for x in row["rw_max_dev_deg"]) < 1e-6
+        # where the wheel class (0.2 N m) holds the base it stays still; where it saturates
+        # the base moves, the record says so, and the plan stays within the wheel limits
+        for tag in ("rl", "rw"):
+            dev = max(abs(x) for x in row[f"{tag}_max_dev_deg"])
+            if row[f"{tag}_wheels_hold"]:
+                assert dev < 1e-6 and row[f"{tag}_rw_saturated_s"] == 0.0
+            else:
+                assert dev > 1e-4 and row[f"{tag}_rw_saturated_s"] > 0.0
+                assert not any("wheel torque" in v for v in row[f"{tag}_violations"])
+                assert any(row["name"] in line for line in m["wheels_cannot_hold"])
         assert row["rl_max_reactionless_residual"] < 1e-4
         assert row["rl_max_rw_torque"] < 1e-2 * row["rw_max_rw_torque"] or row["task"] == "ptp"
     assert m["inspection_T_sum_ratio"] >= 100, "paper: about 1e3 less energy for reactionless inspection"

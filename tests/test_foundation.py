@@ -101,25 +101,36 @@ def smooth_motion(q0, amplitude=0.3, period=30.0):
     return Trajectory(0.0, period, sampler)
 
 
-@pytest.mark.parametrize("wheels", [False, True])
-def test_momentum_conserved_and_quaternion_unit(ets7, wheels):
+# wheel modes: locked, ideal wheels (eq. 26 exactly), the URDF's wheels (0.2 N m: they saturate
+# on this motion, and the saturated control is first order in the step)
+WHEEL_MODES = {"free": (False, None, 1e-6), "ideal": (True, (np.inf, np.inf), 1e-6), "urdf": (True, None, 1e-4)}
+
+
+@pytest.mark.parametrize("mode", WHEEL_MODES)
+def test_momentum_conserved_and_quaternion_unit(ets7, mode):
+    wheels, limits, step_tol = WHEEL_MODES[mode]
     q0 = np.deg2rad([-20, -40, 0, -60, 180, 180, 0])
     traj = smooth_motion(q0)
-    sim = simulate(ets7, traj, dt=1e-3, wheels=wheels)
+    sim = simulate(ets7, traj, dt=1e-3, wheels=wheels, wheel_limits=limits)
     idx = np.linspace(0, len(sim.t) - 1, 61).astype(int)
     lin, ang, scale = pinocchio_momentum(ets7, sim, idx)
     rel = max(np.abs(lin).max(), np.abs(ang).max()) / scale.max()
-    print(f"wheels={wheels}: momentum / largest link momentum = {rel:.2e}")
+    print(f"{mode}: momentum / largest link momentum = {rel:.2e}")
     assert rel < 1e-9
     assert np.abs(np.linalg.norm(sim.quat, axis=1) - 1).max() < 1e-12
-    fine = simulate(ets7, traj, dt=5e-4, wheels=wheels)
+    fine = simulate(ets7, traj, dt=5e-4, wheels=wheels, wheel_limits=limits)
     change = np.abs(deviation_deg(np.vstack([sim.quat[-1], fine.quat[-1]]))[1]).max()
-    print(f"wheels={wheels}: halving the step changes the final attitude by {change:.2e} deg")
-    assert change < 1e-6
-    if not wheels:
-        assert np.abs(deviation_deg(sim.quat)).max() > 0.1, "the test motion must disturb a free-floating base"
-    else:
+    print(f"{mode}: halving the step changes the final attitude by {change:.2e} deg")
+    assert change < step_tol
+    dev = np.abs(deviation_deg(sim.quat)).max()
+    if mode == "free":
+        assert dev > 0.1, "the test motion must disturb a free-floating base"
+    elif mode == "ideal":
         assert np.abs(sim.wheel_torque).max() > 0.1, "the wheels must work to hold the base"
+        assert dev < 1e-6 and not sim.saturated.any()
+    else:  # the real wheels give what they can: saturated, the base moves, less than free-floating
+        assert np.abs(sim.wheel_torque).max() == pytest.approx(ets7.wheel_effort_limit.max(), rel=1e-12)
+        assert sim.saturated.any() and dev > 1e-3
 
 
 def test_pure_rns_motion_keeps_attitude(ets7):

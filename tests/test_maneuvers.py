@@ -7,12 +7,15 @@ import numpy as np
 import pytest
 
 from planner import maneuvers, registry
+from planner.attitude import deviation_deg
 from planner.controllers import fold_path, frame_positions
 from planner.errors import PlannerError
+from planner.maneuvers import make_plan
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import reactionless_mask
 from planner.registry import Options, get_planner, solve
 from planner.rns import relative_residual
+from planner.simulate import simulate
 
 PROBLEMS = ("inspection", "ptp-3phase", "deploy-full", "deploy-partial")
 
@@ -253,15 +256,28 @@ def test_partial_deployment_less_pitch_than_joint_interpolation(run, robot, prob
         ("deploy-partial", "joint-interp"),
     ],
 )
-def test_rw_mode_holds_the_base(run, problem, planner):
+def test_rw_mode_holds_the_base(run, problems, problem, planner):
     free = run(problem, planner)["metrics"]
     rw = run(problem, planner, wheels=True)
     assert rw["mode"] == "rw"
     assert rw["metrics"]["max_rw_torque"] > 0
-    assert max(rw["metrics"]["max_dev_deg"]) < 0.01 * max(free["max_dev_deg"])
     # the wheels spin up to take the coupling momentum; the locked-wheel run keeps them still
     assert np.abs(np.asarray(rw["wheel_rate"])).max() > 0
     assert np.abs(np.asarray(run(problem, planner)["wheel_rate"])).max() == 0
+    # ideal wheels (eq. 26 without limits) hold the base
+    prob = problems[problem]
+    robot = prob.load_robot()
+    plan = make_plan(prob, robot, Options(), planner)
+    ideal = simulate(robot, plan.traj, dt=1e-3, wheels=True, wheel_limits=(np.inf, np.inf))
+    assert np.abs(deviation_deg(ideal.quat)).max() < 0.01 * max(free["max_dev_deg"])
+    # the URDF's wheels hold it where their torque suffices, else saturate at the limit
+    limit = robot.wheel_effort_limit.max()
+    if np.abs(ideal.wheel_torque).max() <= limit:
+        assert rw["metrics"]["rw_saturated_s"] == 0.0
+        assert max(rw["metrics"]["max_dev_deg"]) < 0.01 * max(free["max_dev_deg"])
+    else:
+        assert rw["metrics"]["rw_saturated_s"] > 0.0
+        assert rw["metrics"]["max_rw_torque"] == pytest.approx(limit, rel=1e-12)
 
 
 @pytest.mark.parametrize("planner", ["rns-inspection", "wrist-inverse-jacobian"])

@@ -215,14 +215,27 @@ def test_torques_equal_forward_dynamics(ets7):
 def test_wheel_mode_ratios(ets7):
     """RW mode: wheel speed and torque ratios against the URDF's wheel limits (0.2 N m, 628.3 rad/s)."""
     from planner import registry
+    from planner.maneuvers import make_plan
+    from planner.problems import load_problem
+    from planner.record import make_record
     from planner.registry import Options
+    from planner.simulate import simulate
 
+    # the URDF's wheels saturate: they ride the torque limit, which is valid
     rec = registry.solve("ptp-3phase", "joint-interp", Options(wheels=True))
     v = rec["validity"]
     speed = np.abs(np.asarray(rec["wheel_rate"])).max()
     assert v["max_rw_speed_ratio"] == pytest.approx(speed / 628.3, rel=1e-9)
-    assert v["max_rw_torque_ratio"] > 1.0  # eq. 26 asks far more than a 0.2 N m wheel gives
-    assert any(line.startswith("wheel torque") for line in v["violations"])
+    assert 1.0 - 1e-6 < v["max_rw_torque_ratio"] <= 1.0 + validity.LIMIT_TOLERANCE
+    assert not any(line.startswith("wheel torque") for line in v["violations"])
+    # ideal wheels on the same plan: eq. 26 asks far more than a 0.2 N m wheel gives, and the check says so
+    problem = load_problem("ptp-3phase")
+    plan = make_plan(problem, ets7, Options(), "joint-interp")
+    sim = simulate(ets7, plan.traj, dt=1e-3, wheels=True, wheel_limits=(np.inf, np.inf))
+    ideal = make_record("ptp-3phase", "joint-interp", ets7, sim, plan.phases, {"status": "success"})
+    w = validity.check(ideal, ets7, problem.resolved_limits(ets7))
+    assert w["max_rw_torque_ratio"] > 20.0
+    assert any(line.startswith("wheel torque") for line in w["violations"]) and not w["valid"]
 
 
 def test_every_planner_record_carries_validity():
