@@ -182,6 +182,18 @@ def _solve(a, b):
     return np.linalg.solve(a, b[..., None])[..., 0]
 
 
+def _coupled_system(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
+    """K (N, 3+nr, 3+nr) and r (N, 3+nr) of zero momentum with free wheels: K [omega_b, phidot] = r + [0, s].
+
+    s (N, nr) are the generalized wheel momenta dT/dphidot.
+    """
+    b = reduced_blocks(A, n, nr)
+    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
+    idx = np.r_[0:3, 3 + n : 3 + n + nr]
+    mrm = A[:, 3 + n :, 3 : 3 + n]
+    return A[:, idx][:, :, idx], np.concatenate([-h_c, -np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
+
+
 def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):
     """Base angular velocity and wheel rates from zero angular momentum.
 
@@ -193,15 +205,12 @@ def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=
 
     Returns omega (N, 3) and wheel rates (N, nr).
     """
-    b = reduced_blocks(A, n, nr)
-    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
     if wheel_momentum is None or nr == 0:
-        return -_solve(b["Mw"], h_c), np.zeros((len(qdot), nr))
-    idx = np.r_[0:3, 3 + n : 3 + n + nr]
-    K = A[:, idx][:, :, idx]
-    mrm = A[:, 3 + n :, 3 : 3 + n]
-    rhs = np.concatenate([-h_c, wheel_momentum - np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
-    sol = _solve(K, rhs)
+        b = reduced_blocks(A, n, nr)
+        return -_solve(b["Mw"], np.einsum("kij,kj->ki", b["Mwm"], qdot)), np.zeros((len(qdot), nr))
+    K, r = _coupled_system(A, qdot, n, nr)
+    r[:, 3:] += wheel_momentum
+    sol = _solve(K, r)
     return sol[:, :3], sol[:, 3:]
 
 
@@ -216,13 +225,9 @@ def wheel_momentum_demand(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> n
 
 def _wheel_rate_map(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
     """phidot = G s + g per node, affine in the wheel momenta s: G (N, nr, nr), g (N, nr)."""
-    idx = np.r_[0:3, 3 + n : 3 + n + nr]
-    Kinv = np.linalg.inv(A[:, idx][:, :, idx])
-    b = reduced_blocks(A, n, nr)
-    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
-    mrm = A[:, 3 + n :, 3 : 3 + n]
-    rhs = np.concatenate([-h_c, -np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
-    return Kinv[:, 3:, 3:], np.einsum("kij,kj->ki", Kinv[:, 3:], rhs)
+    K, r = _coupled_system(A, qdot, n, nr)
+    Kinv = np.linalg.inv(K)
+    return Kinv[:, 3:, 3:], np.einsum("kij,kj->ki", Kinv[:, 3:], r)
 
 
 def saturated_momenta(demand, G, g, h: float, effort, speed):

@@ -144,13 +144,9 @@ def test_tighter_wheel_limits_from_the_problem_saturate_sooner(tmp_path):
     """[limits] wheel_effort tightens the URDF's: the saturated time grows, the torque stays at the new limit."""
     src = load_problem("ptp-3phase").path.read_text()
     path = tmp_path / "ptp-weak-wheels.toml"
-    path.write_text(src.replace('name = "ptp-3phase"', 'name = "ptp-weak-wheels"') + "\n")
-    text = path.read_text()
-    if "[limits]" in text:
-        text = text.replace("[limits]", "[limits]\nwheel_effort = 0.05", 1)
-    else:
-        text += "\n[limits]\nwheel_effort = 0.05\n"
-    path.write_text(text)
+    path.write_text(
+        src.replace('name = "ptp-3phase"', 'name = "ptp-weak-wheels"') + "\n[limits]\nwheel_effort = 0.05\n"
+    )
     weak = solve(load_problem(path), "rns-3phase", Options(wheels=True))
     strong = solve("ptp-3phase", "rns-3phase", Options(wheels=True))
     assert np.abs(np.asarray(weak["rw_torque"])).max() == pytest.approx(0.05, rel=1e-12)
