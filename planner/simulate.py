@@ -296,6 +296,11 @@ def simulate(
         if wheel_limits is None:
             wheel_limits = (robot.wheel_effort_limit, robot.wheel_velocity_limit)
         effort, speed = (np.broadcast_to(np.asarray(x, dtype=float), (nr,)) for x in wheel_limits)
+        if not (np.all(effort > 0) and np.all(speed > 0)):  # NaN fails too
+            raise PlannerError(
+                f"wheel_limits: expected positive torque [N m] and speed [rad/s] limits (np.inf: none), "
+                f"got {effort.tolist()} and {speed.tolist()}"
+            )
         s_nodes = wheel_momentum_demand(A, qd, n, nr)
         torque = np.diff(s_nodes, axis=0) / h
         G, g = _wheel_rate_map(A, qd, n, nr)

@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 
 from planner.attitude import deviation_deg
+from planner.errors import PlannerError
 from planner.maneuvers import make_plan
 from planner.problems import load_problem
 from planner.registry import Options, solve
@@ -151,3 +152,12 @@ def test_tighter_wheel_limits_from_the_problem_saturate_sooner(tmp_path):
     strong = solve("ptp-3phase", "rns-3phase", Options(wheels=True))
     assert np.abs(np.asarray(weak["rw_torque"])).max() == pytest.approx(0.05, rel=1e-12)
     assert weak["metrics"]["rw_saturated_s"] > strong["metrics"]["rw_saturated_s"]
+
+
+@pytest.mark.parametrize("limits", [(0.0, np.inf), (np.nan, 1.0), (0.2, -1.0)])
+def test_wheel_limits_must_be_positive(limits):
+    problem = load_problem("inspection")
+    robot = problem.load_robot()
+    plan = make_plan(problem, robot, Options(), "rns-inspection")
+    with pytest.raises(PlannerError, match="wheel_limits: expected positive"):
+        simulate(robot, plan.traj, dt=1e-2, wheels=True, wheel_limits=limits)
