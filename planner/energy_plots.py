@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
 from .errors import PlannerError
 
@@ -172,27 +173,64 @@ def plot_spatial(record: dict, problem, outdir: Path) -> list[Path]:
     return paths
 
 
+SATURATED_HATCH = "//"  # bars of plans whose wheels saturated (the wheel class cannot hold the base)
+
+
+def compare_figure(rows: list[dict], task: str, title: str) -> Figure:
+    """T_max and T_sum bars of one task's conditions, RW-based (red) vs reactionless (green), log scale.
+
+    A bar whose plan saturated the wheels (``*_wheels_hold`` false: the URDF's or the
+    problem's wheel class cannot hold the base there) is hatched and labelled with the
+    saturated time and the base deviation that followed.
+    """
+    fig = Figure(layout="constrained", figsize=(10, 4.4))
+    axes = fig.subplots(1, 2)
+    x = np.arange(len(rows))
+    for ax, key, unit in zip(axes, ("T_max", "T_sum"), ("J", "J s")):
+        heights = [r[f"{tag}_{key}"] for r in rows for tag in ("rw", "rl")]
+        low, high = min(heights) / 3, max(heights) * 30  # log axis; room for the legend above the bars
+        ax.set_yscale("log")
+        ax.set_ylim(low, high)
+        for tag, dx, color in (("rw", -0.2, RW_COLOR), ("rl", 0.2, RL_COLOR)):
+            label = rows[0][f"{tag}_planner"] + (" (RW)" if tag == "rw" else "")
+            bars = ax.bar(x + dx, [r[f"{tag}_{key}"] for r in rows], 0.4, color=color, label=label)
+            for bar, r in zip(bars, rows):
+                if r[f"{tag}_wheels_hold"]:
+                    continue
+                bar.set_hatch(SATURATED_HATCH)
+                bar.set_edgecolor("black")
+                dev = max(abs(d) for d in r[f"{tag}_max_dev_deg"])
+                ax.text(  # inside the bar, at its middle on the log axis
+                    bar.get_x() + bar.get_width() / 2,
+                    np.sqrt(low * bar.get_height()),
+                    f"sat. {r[f'{tag}_rw_saturated_s']:.0f} s, {dev:.2f} deg",
+                    ha="center",
+                    va="center",
+                    rotation=90,
+                    fontsize=6,
+                    bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0},
+                )
+        handles, _ = ax.get_legend_handles_labels()
+        handles.append(Patch(facecolor="white", edgecolor="black", hatch=SATURATED_HATCH, label="wheels saturate"))
+
+        ax.set_xticks(x, [r["name"] for r in rows], rotation=20, fontsize=8)
+        ax.set_ylabel(f"{key} [{unit}] (wheels holding the base)")
+        ax.legend(handles=handles, fontsize=7)
+    axes[0].set_title("(a) maximum kinetic energy, eq. (25)", fontsize=9)
+    axes[1].set_title("(b) integral of kinetic energy, eq. (24)", fontsize=9)
+    fig.suptitle(title)
+    return fig
+
+
 def plot_compare(record: dict, problem, outdir: Path) -> list[Path]:
-    """Figs. 18-19: T_max and T_sum per condition, RW-based (red) vs reactionless (green), log scale."""
-    m = record["metrics"]
+    """Figs. 18-19: T_max and T_sum per condition (see :func:`compare_figure`), one figure per task."""
     paths = []
     for task, fig_no in (("inspection", 18), ("ptp", 19)):
-        rows = [r for r in m["conditions"] if r["task"] == task]
+        rows = [r for r in record["metrics"]["conditions"] if r["task"] == task]
         if not rows:
             continue
-        fig = Figure(layout="constrained", figsize=(10, 4))
-        axes = fig.subplots(1, 2)
-        x = np.arange(len(rows))
-        for ax, key, unit in zip(axes, ("T_max", "T_sum"), ("J", "J s")):
-            ax.bar(x - 0.2, [r[f"rw_{key}"] for r in rows], 0.4, color=RW_COLOR, label=rows[0]["rw_planner"] + " (RW)")
-            ax.bar(x + 0.2, [r[f"rl_{key}"] for r in rows], 0.4, color=RL_COLOR, label=rows[0]["rl_planner"])
-            ax.set_yscale("log")
-            ax.set_xticks(x, [r["name"] for r in rows], rotation=20, fontsize=8)
-            ax.set_ylabel(f"{key} [{unit}]")
-            ax.legend(fontsize=8)
-        axes[0].set_title("(a) maximum kinetic energy, eq. (25)", fontsize=9)
-        axes[1].set_title("(b) integral of kinetic energy, eq. (24)", fontsize=9)
-        fig.suptitle(f"{record['problem']}: energy in the {task} maneuver (paper Fig. {fig_no})")
+        title = f"{record['problem']}: energy in the {task} maneuver (paper Fig. {fig_no}); hatched: wheels saturate"
+        fig = compare_figure(rows, task, title)
         paths.append(_save(fig, outdir, f"{record['problem']}_fig{fig_no}_{task}.png"))
     return paths
 

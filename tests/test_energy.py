@@ -375,3 +375,16 @@ def test_energy_compare_ratios(tmp_path):
 
     paths = plot_analysis(rec, prob, tmp_path)
     assert [p.name for p in paths] == ["energy-compare_fig18_inspection.png", "energy-compare_fig19_ptp.png"]
+
+    # the figures say which conditions the wheel class cannot hold: exactly those bars are hatched
+    from planner.energy_plots import SATURATED_HATCH, compare_figure
+
+    for task in ("inspection", "ptp"):
+        rows = [r for r in m["conditions"] if r["task"] == task]
+        fig = compare_figure(rows, task, task)
+        for ax in fig.axes:
+            hatched = [p for p in ax.patches if p.get_hatch() == SATURATED_HATCH and p.get_height() > 0]
+            expect = sum(not r[f"{tag}_wheels_hold"] for r in rows for tag in ("rl", "rw"))
+            assert len(hatched) == expect
+            labels = [t.get_text() for t in ax.texts]
+            assert len(labels) == expect and all(s.startswith("sat. ") for s in labels)
