@@ -176,7 +176,7 @@ def plot_spatial(record: dict, problem, outdir: Path) -> list[Path]:
 SATURATED_HATCH = "//"  # bars of plans whose wheels saturated (the wheel class cannot hold the base)
 
 
-def compare_figure(rows: list[dict], task: str, title: str) -> Figure:
+def compare_figure(rows: list[dict], title: str) -> Figure:
     """T_max and T_sum bars of one task's conditions, RW-based (red) vs reactionless (green), log scale.
 
     A bar whose plan saturated the wheels (``*_wheels_hold`` false: the URDF's or the
@@ -212,7 +212,6 @@ def compare_figure(rows: list[dict], task: str, title: str) -> Figure:
                 )
         handles, _ = ax.get_legend_handles_labels()
         handles.append(Patch(facecolor="white", edgecolor="black", hatch=SATURATED_HATCH, label="wheels saturate"))
-
         ax.set_xticks(x, [r["name"] for r in rows], rotation=20, fontsize=8)
         ax.set_ylabel(f"{key} [{unit}] (wheels holding the base)")
         ax.legend(handles=handles, fontsize=7)
@@ -230,7 +229,7 @@ def plot_compare(record: dict, problem, outdir: Path) -> list[Path]:
         if not rows:
             continue
         title = f"{record['problem']}: energy in the {task} maneuver (paper Fig. {fig_no}); hatched: wheels saturate"
-        fig = compare_figure(rows, task, title)
+        fig = compare_figure(rows, title)
         paths.append(_save(fig, outdir, f"{record['problem']}_fig{fig_no}_{task}.png"))
     return paths
 

@@ -303,11 +303,13 @@ def simulate(
             )
         s_nodes = wheel_momentum_demand(A, qd, n, nr)
         torque = np.diff(s_nodes, axis=0) / h
-        G, g = _wheel_rate_map(A, qd, n, nr)
-        if np.any(np.abs(torque) > effort) or np.any(np.abs(np.einsum("kij,kj->ki", G, s_nodes) + g) > speed):
-            s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
-        s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
         w, phid = base_rates(A, qd, n, nr, s_nodes)
+        if np.any(np.abs(torque) > effort) or np.any(np.abs(phid) > speed):
+            # the wheel-rate map (an inverse per node) only where the demand exceeds a limit
+            G, g = _wheel_rate_map(A, qd, n, nr)
+            s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
+            w, phid = base_rates(A, qd, n, nr, s_nodes)
+        s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
         wm, _ = base_rates(Am, qdm, n, nr, s_mid)
     else:
         w, phid = base_rates(A, qd, n, nr)

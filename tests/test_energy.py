@@ -381,7 +381,7 @@ def test_energy_compare_ratios(tmp_path):
 
     for task in ("inspection", "ptp"):
         rows = [r for r in m["conditions"] if r["task"] == task]
-        fig = compare_figure(rows, task, task)
+        fig = compare_figure(rows, task)
         for ax in fig.axes:
             hatched = [p for p in ax.patches if p.get_hatch() == SATURATED_HATCH and p.get_height() > 0]
             expect = sum(not r[f"{tag}_wheels_hold"] for r in rows for tag in ("rl", "rw"))
