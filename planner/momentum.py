@@ -72,6 +72,9 @@ class SymbolicKinematics:
     frame_pos, frame_rot, frame_jv, frame_jw : dict[str, ca.SX]
         Position (3,), rotation (3, 3), linear (3, n) and angular (3, n)
         Jacobians of the named frames in the base frame.
+    joint_rot, joint_origin : dict[int, ca.SX]
+        Per Pinocchio joint id: rotation (3, 3) and origin (3,) of the joint's frame
+        (after its motion) in the base frame; the root is the identity.
     link_com, link_jv, link_jw, link_mass, link_inertia : list
         Per body with mass: CoM position (3,), CoM Jacobians (3, n), mass [kg]
         and rotational inertia about the CoM in the base frame (3, 3).
@@ -87,6 +90,8 @@ class SymbolicKinematics:
     frame_jv: dict
     frame_jw: dict
     joint_pos: list
+    joint_rot: dict
+    joint_origin: dict
     link_com: list
     link_jv: list
     link_jw: list
@@ -198,6 +203,8 @@ def build_symbolic(model: pin.Model, arm_ids: list[int], wheel_ids: list[int], f
         frame_jv=frame_jv,
         frame_jw=frame_jw,
         joint_pos=joint_pos,
+        joint_rot=rot,
+        joint_origin=pos,
         link_com=link_com,
         link_jv=link_jv,
         link_jw=link_jw,

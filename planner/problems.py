@@ -181,7 +181,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = None
     if nlp_raw is not None:
-        from .nlp import NLPSettings
+        from .nlp.curve import NLPSettings
 
         nlp = build(NLPSettings, nlp_raw, f"{where}.nlp")
         check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")

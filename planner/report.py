@@ -10,7 +10,7 @@ Output (``DIR``, default ``results/report/``)::
 
 A record is reused when its cache key is unchanged: problem name, planner, options, the
 bytes of the problem's input files (its TOML, its robot URDF and any problem or robot its
-TOML names, see :func:`input_files`) and the bytes of every ``planner/*.py`` (so any code
+TOML names, see :func:`input_files`) and the bytes of every ``planner/**/*.py`` (so any code
 change reruns everything; a change to one problem file reruns that problem). Figures of
 a problem are redrawn only when one of its records changed.
 
@@ -105,9 +105,9 @@ def _sha256(*chunks: bytes) -> str:
 
 
 def source_hash() -> str:
-    """Hash of every ``planner/*.py`` (names and contents)."""
-    files = sorted(PACKAGE_DIR.glob("*.py"))
-    return _sha256(*(c for p in files for c in (p.name.encode(), p.read_bytes())))
+    """Hash of every ``.py`` file under ``planner/``, subpackages included (paths and contents)."""
+    files = sorted(PACKAGE_DIR.rglob("*.py"))
+    return _sha256(*(c for p in files for c in (p.relative_to(PACKAGE_DIR).as_posix().encode(), p.read_bytes())))
 
 
 def _strings(node):

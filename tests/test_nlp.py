@@ -13,15 +13,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from planner import cli, controllers, nlp
+from planner import cli, controllers
 from planner.attitude import quat_conj, quat_exp, quat_mul
 from planner.errors import PlannerError
+from planner.nlp import curve as nlp
+from planner.nlp.rns_curve import fit_curve
+from planner.nlp.transcription import hermite5_weights
 from planner.problems import load_problem
 from planner.registry import Options, solve
 from planner.rns import relative_residual
-from planner.rns_curve import fit_curve
 from planner.simulate import Trajectory
-from planner.transcription import hermite5_weights
 
 CASES = {"ptp-3phase": ("nlp-3phase", "rns-3phase"), "deploy-partial": ("nlp-deploy", "rns-deploy-partial")}
 
@@ -149,7 +150,7 @@ VARIANTS = {
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_nlp_derivatives_match_finite_differences(variant):
-    """grad_f, jac_g and hess_lag (nlp_problem.NLPProblem.assemble) against finite differences."""
+    """grad_f, jac_g and hess_lag (planner.nlp.problem.NLPProblem.assemble) against finite differences."""
     problem = load_problem("ptp-3phase")
     robot = problem.load_robot()
     settings = dataclasses.replace(problem.nlp, intervals=(2, 4, 2), **VARIANTS[variant])
@@ -160,7 +161,7 @@ def test_nlp_derivatives_match_finite_differences(variant):
 
 def test_surrogate_derivatives_with_points_nonlinear_in_x():
     """NLPProblem's derivatives when the point inputs are nonlinear in x (the branch the planners do not use)."""
-    from planner.nlp_problem import NLPProblem, PointFunctions
+    from planner.nlp.problem import NLPProblem, PointFunctions
 
     u, mu = ca.SX.sym("u", 2), ca.SX.sym("mu", 2)
     y = ca.vertcat(ca.sin(u[0]) * u[1] ** 2, ca.exp(0.3 * u[0] * u[1]))

@@ -24,9 +24,9 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from .errors import PlannerError
-from .momentum import held_base_inertia
-from .rns import relative_residual
+from ..errors import PlannerError
+from ..momentum import held_base_inertia
+from ..rns import relative_residual
 
 
 @dataclass(frozen=True)

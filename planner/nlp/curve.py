@@ -75,37 +75,21 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from .attitude import cumulative_product, quat_exp
-from .codegen import compiled_functions
-from .controllers import shifted
-from .errors import PlannerError, SolverError
-from .limits import Limits
-from .maneuvers import make_plan
-from .momentum import held_base_inertia
-from .nlp_problem import NLPProblem, PointFunctions, solve_nlp
-from .record import Phase, make_record, solver_info
+from ..codegen import compiled_functions
+from ..controllers import shifted
+from ..errors import PlannerError, SolverError
+from ..limits import Limits
+from ..maneuvers import make_plan
+from ..momentum import held_base_inertia
+from ..record import Phase, make_record, solver_info
+from ..simulate import Trajectory, base_rates, simulate
+from .assembly import attitude_guess as _attitude_guess
+from .problem import NLPProblem, PointFunctions, solve_nlp
 from .rns_curve import Chebyshev, RNSCurve, fit_curve
-from .simulate import Trajectory, base_rates, simulate
+from .settings import IpoptSettings
 from .transcription import PhaseSpec, Transcription, attitude_defects
 
 DEG = math.pi / 180.0
-
-
-@dataclass(frozen=True)
-class IpoptSettings:
-    """IPOPT options of the ``[nlp.ipopt]`` sub-table (names as in IPOPT's manual)."""
-
-    max_iter: int = field(default=300, metadata={"min": 1})
-    tol: float = field(default=1e-5, metadata={"min": 0.0})
-    constr_viol_tol: float = field(default=1e-8, metadata={"min": 0.0})
-    acceptable_tol: float = field(default=1e-4, metadata={"min": 0.0})
-    mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
-    mu_init: float = field(default=1e-3, metadata={"min": 0.0})
-    linear_solver: str = "mumps"
-    print_level: int = field(default=0, metadata={"min": 0, "max": 12})
-
-    def options(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)
@@ -642,15 +626,6 @@ class _Builder:
         cost = s.w_peak * eps**2 + s.w_rate * rate2 / self.total_T
         cost += s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
         return cost, quat_slices
-
-
-def _attitude_guess(xi0: np.ndarray, h: np.ndarray, wg: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Node and midpoint quaternions (4, K), (4, K - 1) of the warm start: half steps at the quarter-point rates."""
-    steps = np.empty((2 * len(h), 4))
-    steps[0::2] = quat_exp((wg[0.25] * h / 2).T)
-    steps[1::2] = quat_exp((wg[0.75] * h / 2).T)
-    quats = cumulative_product(xi0, steps)
-    return quats[0::2].T, quats[1::2].T
 
 
 def build_nlp(robot, ws: WarmStart, settings: NLPSettings, limits: Limits) -> Built:

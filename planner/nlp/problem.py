@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..codegen import compiled_functions
+
 
 @dataclass(frozen=True)
 class PointFunctions:
@@ -42,6 +44,26 @@ class PointFunctions:
     @property
     def size(self) -> int:
         return self.value.size1_out(0)
+
+
+def _derivatives(f: ca.Function) -> list[ca.Function]:
+    """Jacobian and weighted Hessian of a point function (compiled beside it)."""
+    uu = ca.SX.sym("u", f.size1_in(0))
+    mu = ca.SX.sym("mu", f.size1_out(0))
+    yy = f(uu)
+    # CasADi's own Jacobian (jac_<name>) is in the library too, so that the NLP's MX graph
+    # stays differentiable (nlpsol builds a gradient function it does not use)
+    return [
+        ca.Function(f"{f.name()}_jac", [uu], [ca.jacobian(yy, uu)]),
+        ca.Function(f"{f.name()}_hess", [uu, mu], [ca.hessian(ca.dot(mu, yy), uu)[0]]),
+        f.jacobian(),
+    ]
+
+
+def compile_point(value: ca.Function) -> PointFunctions:
+    """``value`` (one SX input u, one output y) with its exact derivatives, compiled and cached."""
+    compiled = compiled_functions(value, _derivatives)
+    return PointFunctions(*compiled[:3])
 
 
 @dataclass
@@ -157,9 +179,7 @@ class NLPProblem:
         points = ca.Function("points", [x, p], [gr.Z for gr in groups])
         rest = ca.Function("nlp_rest", [x, p, *fsyms], [f_e, g_e])
         grad_s = ca.Function("grad_s", [x, p, *dsyms], [ca.gradient(f_t, x)])
-        # the Jacobian row group by row group (as added by con): half the time of one call
-        rows = np.cumsum([0, *(gi.numel() for gi in self.g)])
-        jac = ca.vertcat(*[ca.jacobian(g_t[a:b], x) for a, b in zip(rows, rows[1:])])
+        jac = ca.jacobian(g_t, x)
         jac_s = ca.Function("jac_s", [x, p, *dsyms], [jac])
         mus = [ca.jacobian(lag_e, ca.vec(gr.fs)).reshape(gr.fs.shape) for gr in groups]
         mu_s = ca.Function("mu_s", [x, p, *fsyms, lam_f, lam_g], mus)

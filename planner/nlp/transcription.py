@@ -38,7 +38,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .simulate import Trajectory
+from ..simulate import Trajectory
 
 
 @cache

@@ -1,0 +1,356 @@
+"""Assembly of the multi-phase NLP: phases, switches, objective, clearance rows.
+
+Phases come from the warm start (an RNS plan): a reactionless phase carries the exact
+null-space dynamics (:mod:`planner.nlp.reactionless`), a conventional one the quintic
+transcription (:mod:`planner.nlp.conventional`). Both drive the same joints, so the
+switch configurations are free in every driven joint; with ``free_durations`` so are the
+phase durations (their total fixed). The arm is at rest at every switch.
+
+Objectives (``[nlp] objective``):
+
+``attitude``
+    ``w_peak * eps^2 + w_rate * int |omega_b|^2 dt / T + w_final * |dev(T)|^2``, eps the
+    time L_p mean (p = ``peak_norm``) of the roll/pitch/yaw deviation [deg], a smooth
+    surrogate of the peak; the base attitude is a unit-quaternion state of the
+    conventional phases (Hermite-Simpson defects) and constant on the reactionless ones.
+``energy``
+    ``w_energy * int T dt`` [kJ s], T the kinetic energy with the wheels holding the base
+    (eq. 15), the T_sum of eq. (24).
+
+Both add the smoothness terms (``w_jerk``, ``w_null``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..attitude import cumulative_product, quat_exp
+from ..errors import PlannerError
+from ..simulate import base_rates
+from . import conventional, reactionless
+from .clearance import ClearanceModel
+from .problem import NLPProblem
+from .transcription import PhaseSpec, Transcription, attitude_defects
+
+DEG = np.pi / 180.0
+DEFAULT_RL_INTERVALS = 8
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of the NLP: 'rl' (RLVariables) or 'conv' (ConvVariables); its warm-start timing."""
+
+    name: str
+    kind: str
+    t0: float
+    t1: float
+    vars: object
+    T: object
+
+    @property
+    def nominal(self) -> float:
+        return self.t1 - self.t0
+
+
+@dataclass(frozen=True)
+class Built:
+    """An assembled NLP and what the read-back needs.
+
+    core : slice of x before the clearance variables (kept when the clearance rows change)
+    samples : Function x -> (Q (m, N), V (m, N), H (1, N)) at every clearance point (H the
+        time to the next point, 0 at a phase end)
+    rows : the clearance rows in the NLP, as (row, point) pairs (see ClearanceModel.add_rows)
+    """
+
+    nlp: dict
+    bounds: dict
+    functions: dict
+    param_names: tuple[str, ...]
+    phases: tuple[Phase, ...]
+    quat_slices: tuple
+    driven: np.ndarray
+    q_hold: np.ndarray
+    core: slice
+    samples: ca.Function
+    rows: frozenset
+
+
+def mesh_intervals(settings, phases) -> tuple[int, ...]:
+    """Intervals per phase: ``intervals`` or the default (see ArmSettings)."""
+    default = tuple(DEFAULT_RL_INTERVALS if p.reactionless else max(8, round(p.t1 - p.t0)) for p in phases)
+    intervals = settings.intervals or default
+    if len(intervals) != len(phases):
+        names = ", ".join(p.name for p in phases)
+        raise PlannerError(
+            f"[nlp].intervals: {len(intervals)} value(s) for {len(phases)} phases ({names}); give one per phase"
+        )
+    return tuple(int(n) for n in intervals)
+
+
+def _sample_guess(traj, cols):
+    """Warm start q, qdot, qddot (len(cols), len(t)) at times t (central differences for qddot)."""
+
+    def guess(t):
+        q, v = traj.sample(t)
+        eps = 1e-4
+        ta, tb = np.minimum(t + eps, traj.t1), np.maximum(t - eps, traj.t0)
+        a = (traj.sample(ta)[1] - traj.sample(tb)[1]) / (ta - tb)[:, None]
+        return q[:, cols].T, v[:, cols].T, a[:, cols].T
+
+    return guess
+
+
+class Builder:
+    """Assembles the NLP of one warm-started plan (see the module docstring)."""
+
+    def __init__(self, robot, ws, settings, limits, functions: dict, ns, cl: ClearanceModel, driven):
+        self.robot, self.ws, self.s = robot, ws, settings
+        self.driven, self.m = np.asarray(driven), len(driven)
+        self.q_start = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
+        self.q_end = ws.traj.sample(np.array([ws.traj.t1]))[0][0]
+        self.q_hold = ns.q_hold
+        self.ns, self.cl = ns, cl
+        d = self.driven
+        self.alim = np.asarray(limits.acceleration, dtype=float)[d, None]
+        self.limits = {
+            "lower": np.asarray(limits.lower, dtype=float)[d, None],
+            "upper": np.asarray(limits.upper, dtype=float)[d, None],
+            "velocity": np.asarray(limits.velocity, dtype=float)[d, None] * (1.0 - settings.rate_margin),
+            "acceleration": np.minimum(self.alim * (1.0 - settings.accel_margin), 1e20),
+        }
+        self.nlp = NLPProblem(functions)
+        for a, b in zip(ws.phases, ws.phases[1:]):
+            if a.reactionless and b.reactionless:
+                raise PlannerError(
+                    f"phases '{a.name}' and '{b.name}': two reactionless phases in a row are not supported"
+                )
+
+    # ----------------------------------------------------------- phases
+    def _add_phases(self, intervals) -> list[Phase]:
+        lo, hi = self.s.duration_range
+        out = []
+        guess = _sample_guess(self.ws.traj, self.driven)
+        for p, n in zip(self.ws.phases, intervals):
+            nominal = p.t1 - p.t0
+            bounds = (nominal * lo, nominal * hi) if self.s.free_durations else None
+            if p.reactionless:
+                T, t_slice = nominal, None
+                if bounds:
+                    T = ca.SX.sym(f"T_{p.name}")
+                    t_slice = self.nlp.var(T, nominal, *bounds)
+                g = reactionless.guess_phase(self.ns, self.ws.traj, p.t0, nominal, n, self.s.substeps)
+                v = reactionless.add_phase(
+                    self.nlp, p.name, g, T, n, self.s.substeps, self.limits, self.s.min_singular_value
+                )
+                if t_slice is not None:
+                    v.slices["T"] = t_slice.start
+            else:
+                tr = Transcription([PhaseSpec(p.name, nominal, int(n), False, bounds)], self.m, ca.SX)
+                shifted = lambda t, t0=p.t0: guess(t0 + t)  # noqa: E731 (the phase's own time)
+                v = conventional.add_phase(self.nlp, tr, shifted, self.limits, (True, True))
+                T = tr.T[0]
+            out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T))
+        return out
+
+    @staticmethod
+    def _ends(ph: Phase):
+        if ph.kind == "rl":
+            return ph.vars.Q[:, 0], ph.vars.Q[:, -1]
+        return ph.vars.tr.Q[:, 0], ph.vars.tr.Q[:, -1]
+
+    def _links(self, phases):
+        """Start and end configurations; continuity at every switch (the arm rests there)."""
+        d = self.driven
+        self.nlp.con(self._ends(phases[0])[0] - self.q_start[d], linear=True)
+        self.nlp.con(self._ends(phases[-1])[1] - self.q_end[d], linear=True)
+        for a, b in zip(phases, phases[1:]):
+            self.nlp.con(self._ends(a)[1] - self._ends(b)[0], linear=True)
+        if self.s.free_durations:
+            total = sum(ph.nominal for ph in phases)
+            self.nlp.con(sum(ph.T for ph in phases) - total, linear=True)
+
+    # --------------------------------------------------------- objective
+    def _smoothness(self, phases):
+        total = sum(ph.T for ph in phases)
+        w_jerk = self.nlp.param("w_jerk", self.s.w_jerk)
+        cost = 0
+        for ph in phases:
+            if ph.kind == "conv":
+                cost += w_jerk * conventional.jerk_integral(ph.vars.tr) / total
+                continue
+            v = ph.vars
+            hn = ph.T / v.intervals
+            du = v.U[:, 1:] - v.U[:, :-1]
+            cost += w_jerk * ca.sumsqr(du) / hn / total
+            # the control's part outside the null space is free: pin it to the rate
+            first = v.K[0][:, :: v.substeps]
+            cost += self.s.w_null * ca.sumsqr(v.U[:, :-1] - first) / v.intervals
+        return cost
+
+    def _energy(self, phases):
+        """int T dt [kJ s]: Simpson on conventional phases, trapezoidal on the RK4 steps."""
+        total = 0
+        for ph in phases:
+            if ph.kind == "conv":
+                tr, smp = ph.vars.tr, ph.vars.samples
+                pts = {0.0: (tr.Q, tr.V), **smp}
+                e = {k: self.nlp.point_at(ca.vertcat(q, v), "energy") for k, (q, v) in pts.items()}
+                total += ca.sum2(tr.simpson(e[0.0][:, :-1], e[0.25], e[0.5], e[0.75], e[0.0][:, 1:]))
+            else:
+                v = ph.vars
+                e = self.nlp.point_at(ca.vertcat(v.Q, v.rates()), "energy")
+                total += v.h * ca.sum2(e[:, :-1] + e[:, 1:]) / 2
+        return total
+
+    def _conv_attitude(self, ph: Phase, xi, xi_guess):
+        """Quaternion states and base-rate variables of a conventional phase."""
+        cv, tr = ph.vars, ph.vars.tr
+        K = tr.K
+        t = tr.node_times([ph.nominal])
+        w, wg = {}, {}
+        pts = {0.0: (tr.Q, tr.V, *cv.guesses[0.0])}
+        pts.update({s: (*cv.samples[s], *cv.guesses[s]) for s in conventional.INTERIOR})
+        for key, (q, v, q0, v0) in pts.items():
+            sym = ca.SX.sym(f"w{key}", 3, q.shape[1])
+            full_q = reactionless.embed(self.q_hold, self.driven, q0.T)
+            full_v = reactionless.embed(np.zeros_like(self.q_hold), self.driven, v0.T)
+            (A,) = self.robot.reduced_batch(full_q)
+            wg[key] = base_rates(A, full_v, self.robot.n, self.robot.nr)[0].T
+            self.nlp.var(sym, wg[key] / DEG, -np.inf, np.inf)  # deg/s: O(0.01..1) for IPOPT
+            w[key] = sym * DEG
+            E = self.nlp.point_at(q, "momentum")
+            self.nlp.con(conventional.balance_rows(E, v, w[key], self.m))
+        Xi, Xm = ca.SX.sym("xi", 4, K), ca.SX.sym("xim", 4, K - 1)
+        xig, xmg = attitude_guess(xi_guess, np.diff(t), wg)
+        qs = self.nlp.var(Xi, xig, -1.5, 1.5)
+        self.nlp.var(Xm, xmg, -1.5, 1.5)
+        self.nlp.con(Xi[:, 0] - xi, linear=True)
+        half = tr.h / 2
+        self.nlp.con(attitude_defects(half, Xi[:, :-1], Xm, w[0.0][:, :-1], w[0.25], w[0.5]))
+        self.nlp.con(attitude_defects(half, Xm, Xi[:, 1:], w[0.5], w[0.75], w[0.0][:, 1:]))
+        sq = [ca.sum1(x**2) for x in (w[0.0][:, :-1], w[0.25], w[0.5], w[0.75], w[0.0][:, 1:])]
+        rate2 = ca.sum2(tr.simpson(*sq)) / DEG**2
+        return Xi, Xm, qs, rate2, xig[:, -1]
+
+    def _attitude(self, phases):
+        """The attitude cost and, per phase, the slice of its node quaternions (or None)."""
+        s, p = self.s, self.s.peak_norm
+        xi, xi_guess = ca.DM([0.0, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.0, 1.0])
+        dev_int, rate2, peaks, quat_slices = 0, 0, [], []
+        for ph in phases:
+            if ph.kind == "rl":  # the attitude holds
+                held = 2.0 * xi[:3] / DEG
+                peaks.append(held)
+                if p:
+                    dev_int += ph.T * ca.sum1(held**p)
+                quat_slices.append(None)
+                continue
+            Xi, Xm, qs, r2, xi_guess = self._conv_attitude(ph, xi, xi_guess)
+            quat_slices.append(qs)
+            rate2 += r2
+            dev_n, dev_m = 2.0 * Xi[:3, :] / DEG, 2.0 * Xm[:3, :] / DEG  # small-angle ZYX [deg]
+            peaks.extend([dev_n, dev_m])
+            if p:  # trapezoidal on the half intervals, one variable per interval (sparse rows)
+                h = ph.vars.tr.h
+                f_n, f_m = ca.sum1(dev_n**p), ca.sum1(dev_m**p)
+                pieces = h / 4 * (f_n[:, :-1] + 2 * f_m + f_n[:, 1:])
+                d = ca.SX.sym("dev_int", 1, h.shape[1])
+                self.nlp.var(d, self._value_at_guess(pieces), 0.0, np.inf)
+                self.nlp.con(d - pieces)
+                dev_int += ca.sum2(d)
+            xi = Xi[:, -1]
+        total = sum(ph.T for ph in phases)
+        eps = ca.SX.sym("eps")
+        if p:  # eps^p T = int sum dev^p dt: the cost is a function of one scalar
+            nominal = sum(ph.nominal for ph in phases)
+            start = (self._value_at_guess(dev_int).item() / nominal) ** (1.0 / p)
+            self.nlp.var(eps, max(start, 1e-3), 0.0, np.inf)
+            self.nlp.con((eps**p * total - dev_int) / nominal)
+        else:  # minimax: eps bounds every deviation sample
+            self.nlp.var(eps, 1.0, 0.0, np.inf)
+            allp = ca.horzcat(*peaks)
+            self.nlp.con(allp - eps, -np.inf, 0.0)
+            self.nlp.con(allp + eps, 0.0, np.inf)
+        cost = s.w_peak * eps**2 + s.w_rate * rate2 / total + s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
+        return cost, quat_slices
+
+    def _value_at_guess(self, expr) -> np.ndarray:
+        """Value of an SX expression of the variables added so far at their initial guess."""
+        x_now, x0_now = ca.vertcat(*self.nlp.x), np.concatenate(self.nlp.x0)
+        return np.array(ca.Function("at_guess", [x_now], [expr])(x0_now))
+
+    # ---------------------------------------------------------- clearance
+    def _clearance_points(self, phases):
+        """Every clearance point: Q, V (SX (m, N)), H (SX (1, N)) and the guesses of Q, V.
+
+        Every evaluation point of every phase (every other point made IPOPT diverge from
+        the warm start on ptp-3phase); H is the time to the next point, 0 at a phase end
+        (the next phase starts there).
+        """
+        Qs, Vs, Hs, qg, vg = [], [], [], [], []
+        for ph in phases:
+            if ph.kind == "rl":
+                v = ph.vars
+                Q, V, step = v.Q, v.rates(), v.h
+                g = reactionless.guess_phase(self.ns, self.ws.traj, ph.t0, ph.nominal, v.intervals, v.substeps)
+                q0, v0 = g["q"], np.column_stack([g["k"][0], np.zeros(self.m)])
+            else:
+                Q, V, q0, v0 = conventional.points(ph.vars)
+                step = ph.vars.tr.h[0] / 4
+            H = ca.horzcat(ca.repmat(step, 1, Q.shape[1] - 1), 0)
+            Qs.append(Q), Vs.append(V), Hs.append(H), qg.append(q0), vg.append(v0)
+        return ca.horzcat(*Qs), ca.horzcat(*Vs), ca.horzcat(*Hs), np.hstack(qg), np.hstack(vg)
+
+    def build(self, intervals, rows=None, x_core=None) -> Built:
+        """The NLP; ``rows`` the clearance rows to include (None: screened at the guess);
+        ``x_core`` a previous solution's core variables to start from."""
+        phases = self._add_phases(intervals)
+        self._links(phases)
+        cost = self._smoothness(phases)
+        if self.s.objective == "attitude":
+            att, quat_slices = self._attitude(phases)
+            cost += att
+        else:
+            cost += self.s.w_energy * self._energy(phases)
+            quat_slices = (None,) * len(phases)
+        core = slice(0, self.nlp.size)
+        Q, V, H, qg, vg = self._clearance_points(phases)
+        x_sym = ca.vertcat(*self.nlp.x)
+        samples = ca.Function("samples", [x_sym], [Q, V, H])
+        if x_core is not None:
+            qg, vg, hg = (np.array(a) for a in samples(x_core))
+        else:
+            hg = np.array(ca.Function("H", [x_sym], [H])(np.concatenate(self.nlp.x0)))
+        if rows is None:
+            rows = self.cl.screen(self.cl.slack(qg, vg, hg.ravel()), self.s.check_distance_m)
+        relax = self.nlp.param("relax", 0.0)
+        self.cl.add_rows(self.nlp, Q, V, H, rows, (qg, vg, hg.ravel()), relax)
+        nlp, bounds, functions = self.nlp.assemble(cost)
+        if x_core is not None:
+            bounds["x0"][core] = np.asarray(x_core).ravel()
+        names = tuple(sym.name() for sym, _ in self.nlp.params)
+        return Built(
+            nlp,
+            bounds,
+            functions,
+            names,
+            tuple(phases),
+            tuple(quat_slices),
+            self.driven,
+            self.q_hold,
+            core,
+            samples,
+            frozenset(rows),
+        )
+
+
+def attitude_guess(xi0: np.ndarray, h: np.ndarray, wg: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Node and midpoint quaternions (4, K), (4, K - 1) of the warm start: half steps at the quarter-point rates."""
+    steps = np.empty((2 * len(h), 4))
+    steps[0::2] = quat_exp((wg[0.25] * h / 2).T)
+    steps[1::2] = quat_exp((wg[0.75] * h / 2).T)
+    quats = cumulative_product(xi0, steps)
+    return quats[0::2].T, quats[1::2].T

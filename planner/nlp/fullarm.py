@@ -1,0 +1,183 @@
+"""The full-arm NLP planner: warm start, solve, clearance rounds, record.
+
+Not yet registered (``nlp-3phase`` and ``nlp-deploy`` are :mod:`planner.nlp.curve`'s
+until this planner meets issue 11's targets; ``benchmarks/nlp_arm.py`` runs it).
+
+The paper (4.2.1) calls the optimal 3-phase path desirable but difficult and settles for
+the folded-arm heuristic. Here the whole plan is optimised: the phase structure (names,
+durations, which phases are reactionless) and the initial guess come from the RNS
+planner of the same problem (``rns-3phase``, ``rns-deploy-partial``); the NLP frees the
+switch configurations in every driven joint, the phase durations and both kinds of
+path, with the reactionless phases carrying the exact null-space dynamics over the
+driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..collision import CollisionModel
+from ..errors import PlannerError, SolverError
+from ..maneuvers import make_plan
+from ..record import Phase, make_record, solver_info
+from ..simulate import Trajectory, simulate
+from .assembly import Builder, mesh_intervals
+from .clearance import ClearanceModel
+from .conventional import energy_function
+from .problem import solve_nlp
+from .reactionless import NullSpace, momentum_function
+from .readback import read_solution
+from .settings import ArmSettings
+
+CLEARANCE_ROUNDS = 4  # solves with more clearance rows before giving up
+WARM_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-4,
+    "warm_start_bound_push": 1e-8,
+    "warm_start_slack_bound_push": 1e-8,
+    "warm_start_mult_bound_push": 1e-8,
+}
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """What the NLP takes from the RNS planner: its phases and trajectory."""
+
+    name: str
+    phases: tuple[Phase, ...]
+    traj: Trajectory
+
+
+def warm_start(problem, robot, options, planner_name: str) -> WarmStart:
+    """The plan of the RNS planner ``planner_name`` (not simulated: only its geometry is used)."""
+    coarse = dataclasses.replace(options, wheels=False, dt=max(options.dt, 0.01))
+    plan = make_plan(problem, robot, coarse, planner_name)
+    return WarmStart(planner_name, tuple(plan.phases), plan.traj)
+
+
+def _settings(settings: ArmSettings, options) -> ArmSettings:
+    if options.objective is not None:
+        if options.objective not in ("attitude", "energy"):
+            raise PlannerError(f"--objective: expected 'attitude' or 'energy', got '{options.objective}'")
+        settings = dataclasses.replace(settings, objective=options.objective)
+    return settings
+
+
+def driven_joints(robot, settings: ArmSettings, where: str) -> np.ndarray:
+    """Arm indices of the joints the NLP drives (``[nlp] joints``, default all)."""
+    if not settings.joints:
+        return np.arange(robot.n)
+    unknown = [j for j in settings.joints if j not in robot.arm_joints]
+    if unknown:
+        raise PlannerError(
+            f"{where}.nlp.joints: {unknown[0]!r} is not an arm joint; arm joints: {', '.join(robot.arm_joints)}"
+        )
+    if len(settings.joints) < 4:
+        raise PlannerError(
+            f"{where}.nlp.joints: a reactionless phase needs at least 4 driven joints, got {len(settings.joints)}"
+        )
+    return np.array(sorted(robot.arm_joints.index(j) for j in settings.joints))
+
+
+def _ipopt_options(settings: ArmSettings, options) -> dict:
+    opts = settings.ipopt.options()
+    for key, val in options.ipopt:
+        opts[str(key)] = val
+    opts.setdefault("sb", "yes")
+    return opts
+
+
+def _solve_with_clearance(make_builder, mesh, cl, settings, ipopt, name):
+    """Solve, re-check every clearance row on the solution, add the ones that came close, repeat."""
+    rows, x_core, rounds, opts = None, None, [], ipopt
+    for _ in range(CLEARANCE_ROUNDS):
+        builder = make_builder()
+        built = builder.build(mesh, rows, x_core)
+        res = solve_nlp(built, opts, settings.clearance_homotopy, "relax")
+        rounds.append({"rows": len(built.rows), "iterations": res.iterations, "return_status": res.status})
+        if not res.success:
+            stage = res.stages[-1]
+            raise SolverError(
+                f"{name} (mesh {list(mesh)}, clearance relaxed {stage['relax']:g}, {len(built.rows)} clearance rows): IPOPT "
+                f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
+                f"{res.inf_pr:.3g})",
+                res.status,
+            )
+        Q, V, H = (np.array(a) for a in built.samples(res.x[built.core]))
+        slack = cl.slack(Q, V, H.ravel())
+        near = set(zip(*(a.tolist() for a in np.nonzero(slack < settings.check_distance_m / 2))))
+        if near <= built.rows:
+            return built, res, rounds
+        rows, x_core = built.rows | near, res.x[built.core]
+        rounds[-1]["added"] = len(near - built.rows)
+        rounds[-1]["closest_added_m"] = float(min(slack[r, k] for r, k in near - built.rows))
+        # the next solve starts at this optimum: keep IPOPT from pushing it off its bounds
+        opts = {**ipopt, **WARM_OPTIONS}
+    raise SolverError(f"{name}: clearance rows still missing after {CLEARANCE_ROUNDS} solves", "clearance_rounds")
+
+
+def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
+    """Full-arm NLP plan: warm start from ``warm``, optimise, integrate and re-simulate.
+
+    Parameters
+    ----------
+    problem, robot, options : as for every planner (``options.objective`` overrides)
+    name : the record's planner name
+    warm : the RNS planner whose plan warm-starts the NLP (``rns-3phase``, ``rns-deploy-partial``)
+    settings : ArmSettings (default: its defaults)
+
+    Returns a SPEC record; raises SolverError (with IPOPT's return status) if IPOPT fails.
+    """
+    settings = _settings(settings if settings is not None else ArmSettings(), options)
+    ws = warm_start(problem, robot, options, warm)
+    intervals = mesh_intervals(settings, ws.phases)
+    limits = problem.resolved_limits(robot)
+    driven = driven_joints(robot, settings, str(problem.path))
+    q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
+    ns = NullSpace(robot, driven, q_hold)
+    cl = ClearanceModel(robot, CollisionModel(robot, limits.exclude_pairs), driven, q_hold, limits.clearance_m)
+    functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
+    if settings.objective == "energy":
+        functions["energy"] = energy_function(robot, driven, q_hold)
+    ipopt = _ipopt_options(settings, options)
+    history, label = [], f"{name} on {problem.name}"
+    for level in range(settings.refine + 1):
+        mesh = tuple(n * 2**level for n in intervals)
+        built, res, rounds = _solve_with_clearance(
+            lambda: Builder(robot, ws, settings, limits, functions, ns, cl, driven), mesh, cl, settings, ipopt, label
+        )
+        history.append({"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "rounds": rounds})
+    sol = read_solution(built, ns, res.x, options.dt)
+    sim = simulate(robot, sol.traj, dt=options.dt)
+    solver = solver_info(
+        status="success",
+        return_status=res.status,
+        iterations=sum(r["iterations"] for h in history for r in h["rounds"]),
+        cost=res.cost,
+        primal_infeasibility=res.inf_pr,
+        dual_infeasibility=res.inf_du,
+        ipopt_time_s=res.ipopt_time_s,
+        nodes=int(len(sol.node_t)),
+        variables=int(built.nlp["x"].numel()),
+        constraints=int(built.nlp["g"].numel()),
+    )
+    extra = {
+        "objective": settings.objective,
+        "warm_start": warm,
+        "driven_joints": [robot.arm_joints[i] for i in built.driven],
+        "switch_configurations_rad": sol.switches,
+        "switch_mismatch_rad": sol.switch_mismatch_rad,
+        "rl_integration_defect_rad": sol.rl_defect_rad,
+        "clearance_rows": len(built.rows),
+        "nlp_node_t": sol.node_t.tolist(),
+        "mesh_history": history,
+        "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])
+        if settings.refine
+        else None,
+    }
+    if sol.node_quat is not None:
+        extra["nlp_base_quat"] = sol.node_quat.tolist()
+    return make_record(problem.name, name, robot, sim, sol.phases, solver, extra)

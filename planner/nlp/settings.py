@@ -1,0 +1,99 @@
+"""Settings of the NLP planners: IPOPT options (``[nlp.ipopt]``) and the full-arm NLP's settings."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Literal
+
+from ..errors import PlannerError
+
+
+@dataclass(frozen=True)
+class IpoptSettings:
+    """IPOPT options of the ``[nlp.ipopt]`` sub-table (names as in IPOPT's manual)."""
+
+    max_iter: int = field(default=500, metadata={"min": 1})
+    tol: float = field(default=1e-5, metadata={"min": 0.0})
+    constr_viol_tol: float = field(default=1e-8, metadata={"min": 0.0})
+    acceptable_tol: float = field(default=1e-4, metadata={"min": 0.0})
+    mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
+    mu_init: float = field(default=1e-3, metadata={"min": 0.0})
+    linear_solver: str = "mumps"
+    print_level: int = field(default=0, metadata={"min": 0, "max": 12})
+
+    def options(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class ArmSettings:
+    """Settings of the full-arm NLP (:mod:`planner.nlp.fullarm`).
+
+    joints : arm joints the NLP drives (names); () for every arm joint. The others are
+        held at the start configuration's angles.
+    intervals : mesh intervals per phase (one per phase of the warm start); None: 8 on
+        reactionless phases, 1 per s (at least 8) on conventional ones
+    substeps : RK4 steps per interval of a reactionless phase (the null-space dynamics
+        are integrated inside the NLP with them)
+    objective : 'attitude' or 'energy' (``--objective`` overrides)
+    w_peak : weight of eps^2, eps the peak roll/pitch/yaw deviation [deg]
+    peak_norm : 0: eps is the exact peak (minimax epigraph variable); p > 0 (even): eps
+        is the time L_p mean of the deviation, a smooth surrogate of the peak
+    w_rate : weight of int |omega_b|^2 dt / T_total [(deg/s)^2]
+    w_final : weight of |final deviation|^2 [deg^2]
+    w_energy : weight of int T dt [kJ s]
+    w_jerk : smoothness weight: int |jerk|^2 dt / T_total [(rad/s^3)^2] on conventional
+        phases, int |du/dt|^2 dt / T_total on the reactionless controls
+    w_null : weight of |u - P(q) u|^2 at the reactionless control nodes: the part of the
+        control the projector removes is otherwise undetermined
+    clearance_homotopy : relaxations of the clearance rows solved first, in turn, each
+        from the previous optimum, as fractions of each row's violation at the initial
+        guess (1: the guess is feasible); then the rows as they are; () for one solve.
+        Measured 2026-12-17: from the relaxed start the first stage converges (also on
+        deploy-partial and on a coarse ptp-3phase mesh, where the plain solve does not),
+        but the step to the exact rows did not, so the default is ()
+    refine : mesh doublings after the first solve (``mesh_history``, ``mesh_change``)
+    free_durations : phase durations become decision variables, total duration fixed
+    duration_range : bounds of a free duration as fractions of the nominal one
+    min_singular_value : singularity guard of the reactionless phases [kg m^2]: the
+        smallest singular value of M~_wm over the driven joints stays above it
+    rate_margin, accel_margin : fractions by which the rate and acceleration limits are
+        tightened at the NLP's evaluation points (the executed samples lie between them)
+    check_distance_m : a pair of collision capsules enters the NLP at an evaluation point
+        where its clearance at the warm start comes below this [m], or half of it at a
+        solution (which is then solved again with the new rows)
+    ipopt : IPOPT options (``options.ipopt`` pairs override them)
+    """
+
+    joints: tuple[str, ...] = ()
+    intervals: tuple[int, ...] | None = None
+    substeps: int = field(default=4, metadata={"min": 1, "max": 16})
+    objective: Literal["attitude", "energy"] = "attitude"
+    w_peak: float = field(default=1.0, metadata={"min": 0.0})
+    w_rate: float = field(default=0.01, metadata={"min": 0.0})
+    w_final: float = field(default=0.0, metadata={"min": 0.0})
+    w_energy: float = field(default=1.0, metadata={"min": 0.0})
+    w_jerk: float = field(default=0.1, metadata={"min": 0.0})
+    w_null: float = field(default=0.01, metadata={"min": 0.0})
+    peak_norm: int = field(default=4, metadata={"min": 0, "max": 16})
+    clearance_homotopy: tuple[float, ...] = ()
+    refine: int = field(default=0, metadata={"min": 0, "max": 3})
+    free_durations: bool = True
+    duration_range: tuple[float, float] = (0.5, 2.0)
+    min_singular_value: float = field(default=1.0, metadata={"min": 0.0})
+    rate_margin: float = field(default=0.03, metadata={"min": 0.0, "max": 0.5})
+    accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
+    check_distance_m: float = field(default=0.05, metadata={"min": 0.0})
+    ipopt: IpoptSettings = field(default_factory=IpoptSettings)
+
+    def __post_init__(self):
+        if any(i < 2 for i in self.intervals or ()):
+            raise PlannerError(f"[nlp].intervals: need at least 2 intervals per phase, got {list(self.intervals)}")
+        if self.peak_norm % 2:  # an odd power of a signed deviation is no norm
+            raise PlannerError(f"[nlp].peak_norm: expected 0 or an even power, got {self.peak_norm}")
+        lo, hi = self.duration_range
+        if not 0.0 < lo <= 1.0 <= hi:
+            raise PlannerError(f"[nlp].duration_range: expected 0 < min <= 1 <= max, got {list(self.duration_range)}")
+        if len(set(self.joints)) != len(self.joints):
+            raise PlannerError(f"[nlp].joints: a joint is listed twice in {list(self.joints)}")

@@ -1,0 +1,261 @@
+"""The full-arm NLP (planner.nlp.fullarm): its pieces, and its ptp-3phase plan checked independently.
+
+The pieces run in CI. The plan (warm start, IPOPT, clearance rounds, exact integration
+of the reactionless phases, re-simulation) takes about 6 min on 2 cores and is marked
+``slow``. Each test checks its invariant with code the planner does not use: Pinocchio's
+CRBA for the reactionless residual, coal (the validity block) for the clearance, dense
+sampling for the capsule distances, finite differences for derivatives.
+"""
+
+import casadi as ca
+import numpy as np
+import pytest
+from test_foundation import crba_reduced, random_q
+from test_nlp import _check_derivatives
+
+from planner.collision import CollisionModel
+from planner.errors import PlannerError
+from planner.nlp import clearance, conventional, reactionless
+from planner.nlp.assembly import Builder
+from planner.nlp.fullarm import driven_joints, plan, warm_start
+from planner.nlp.problem import PointFunctions
+from planner.nlp.settings import ArmSettings
+from planner.problems import load_problem
+from planner.registry import Options, solve
+from planner.rns import relative_residual
+from planner.validity import check
+
+
+def peak(rec) -> float:
+    """Largest roll/pitch/yaw deviation over the maneuver [deg]."""
+    return max(abs(x) for x in rec["metrics"]["max_dev_deg"])
+
+
+@pytest.fixture(scope="module")
+def ptp():
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    rec = plan(problem, robot, Options(), name="nlp-3phase-arm", warm="rns-3phase")
+    rec["validity"] = check(rec, robot, problem.resolved_limits(robot))
+    return problem, robot, rec, solve(problem, "rns-3phase")
+
+
+# ------------------------------------------------------------ building blocks
+def _fd_jacobian(f, u, h=1e-6):
+    cols = []
+    for i in range(len(u)):
+        e = np.zeros_like(u)
+        e[i] = h
+        cols.append((f(u + e) - f(u - e)) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def _check_point_function(pf: PointFunctions, u, expect, rng):
+    value = lambda x: np.array(pf.value(x)).ravel()  # noqa: E731
+    assert np.allclose(value(u), expect, rtol=1e-10, atol=1e-12)
+    jac = np.array(pf.jacobian(u))
+    assert np.allclose(jac, _fd_jacobian(value, u), rtol=1e-5, atol=1e-7 * np.abs(jac).max())
+    mu = rng.normal(size=pf.size)
+    hess = np.array(ca.densify(pf.hessian(u, mu)))
+    fd = _fd_jacobian(lambda x: np.array(pf.jacobian(x)).T @ mu, u)
+    assert np.allclose(hess, fd, rtol=1e-4, atol=1e-6 * max(1.0, np.abs(hess).max()))
+
+
+def test_momentum_point_function_matches_pinocchio(ets7):
+    """The NLP's one robot function (M~_w, M~_wm over the driven joints) against Pinocchio's CRBA."""
+    rng = np.random.default_rng(2)
+    driven = np.arange(ets7.n)
+    q_hold = random_q(ets7, rng)
+    pf = reactionless.momentum_function(ets7, driven, q_hold)
+    for _ in range(3):
+        q = random_q(ets7, rng)
+        _, A = crba_reduced(ets7, q)
+        mw, mwm = A[:3, :3], A[:3, 3 : 3 + ets7.n]
+        expect = np.r_[mw.ravel(order="F"), mwm.ravel(order="F")] / reactionless.MOMENTUM_SCALE
+        _check_point_function(pf, q, expect, rng)
+
+
+def test_energy_point_function_matches_robot_numerics(ets7):
+    rng = np.random.default_rng(3)
+    driven = np.array([0, 1, 2, 3])
+    q_hold = random_q(ets7, rng)
+    pf = conventional.energy_function(ets7, driven, q_hold)
+    q = q_hold.copy()
+    q[driven] += rng.uniform(-0.5, 0.5, 4)
+    v = rng.uniform(-1, 1, 4)
+    lam_m, lam_r = ets7.lambdas(q)
+    expect = np.atleast_1d(0.5e-3 * v @ (lam_m + lam_r)[np.ix_(driven, driven)] @ v)
+    _check_point_function(pf, np.r_[q[driven], v], expect, rng)
+
+
+def test_exact_integration_is_reactionless_and_matches_rk4_convergence(ets7):
+    """integrate(): every sample's rate lies in the null space (CRBA), and halving the step
+    changes the end point at RK4's fourth order."""
+    rng = np.random.default_rng(4)
+    ns = reactionless.NullSpace(ets7, np.arange(ets7.n), random_q(ets7, rng))
+    t_nodes = np.linspace(0.0, 2.0, 5)
+    U = 0.3 * rng.normal(size=(5, ets7.n))
+    q0 = random_q(ets7, rng)
+    ends = []
+    for dt in (0.02, 0.01, 0.005):
+        t, q, v = reactionless.integrate(ns, t_nodes, U, q0, dt, backward=False)
+        ends.append(q[-1])
+    mwm = np.stack([crba_reduced(ets7, qk)[1][:3, 3:10] for qk in q[::40]])
+    assert relative_residual(mwm, v[::40]).max() < 1e-12
+    ratio = np.abs(ends[0] - ends[1]).max() / np.abs(ends[1] - ends[2]).max()
+    assert 12 < ratio < 20, ratio
+    # backward from the forward end comes back to the start
+    _, qb, _ = reactionless.integrate(ns, t_nodes, U, q[-1], 0.005, backward=True)
+    assert np.abs(qb[0] - q0).max() < 1e-9
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_segment_distance_against_dense_sampling(seed):
+    rng = np.random.default_rng(seed)
+    x = ca.SX.sym("x", 12)
+    for p1, p2 in ((False, False), (True, False), (False, True), (True, True)):
+        f = ca.Function("d", [x], [clearance.segment_distance(x[:3], x[3:6], x[6:9], x[9:], p1, p2)])
+        for _ in range(20):
+            a, b, c, d = rng.normal(size=(4, 3))
+            if rng.uniform() < 0.3:  # nearly parallel segments
+                d = c + (b - a) * rng.uniform(0.5, 2) + 1e-7 * rng.normal(size=3)
+            b = a if p1 else b
+            d = c if p2 else d
+            s = np.linspace(0, 1, 801)[:, None]
+            A, B = a + s * (b - a), c + s * (d - c)
+            brute = np.linalg.norm(A[:, None] - B[None], axis=-1).min()
+            got = float(f(np.r_[a, b, c, d]))
+            # exact up to the parallel-segment tolerance (1e-9 relative: sub-micrometre here)
+            assert got <= brute + 1e-6 and got >= brute - 5e-3 * np.linalg.norm(b - a + d - c + 1e-3)
+
+
+def test_box_bound_is_below_the_true_distance():
+    rng = np.random.default_rng(6)
+    half = np.array([1.25, 1.25, 1.0])
+    x = ca.SX.sym("x", 6)
+    f = ca.Function("b", [x], [clearance.box_distance_bound(x[:3], x[3:], half)])
+    tight = 0
+    for _ in range(300):
+        a = rng.uniform(-2.5, 2.5, 3)
+        b = a + rng.normal(scale=0.4, size=3)
+        s = np.linspace(0, 1, 401)[:, None]
+        P = a + s * (b - a)
+        out = np.maximum(np.abs(P) - half, 0.0)
+        true = np.linalg.norm(out, axis=1).min()
+        inside = np.all(np.abs(P) < half, axis=1).any()
+        bound = float(f(np.r_[a, b]))
+        if not inside:
+            assert bound <= true + 1e-9
+            tight += true - bound < 0.01
+        else:
+            assert bound < 0.0
+    assert tight > 100  # near a face the bound is the distance
+
+
+def test_capsules_are_conservative_against_coal(ets7):
+    """Per body pair, the smallest capsule clearance never exceeds coal's distance of the URDF geometry."""
+    rng = np.random.default_rng(7)
+    cm = CollisionModel(ets7)
+    Q = random_q(ets7, rng, 200)
+    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.0)
+    slack = cl.slack(Q.T, np.zeros_like(Q.T), np.zeros(len(Q)))
+    caps = np.full((len(Q), len(cm.pairs)), np.inf)
+    for r, row in enumerate(cl.rows):
+        caps[:, row.pair] = np.minimum(caps[:, row.pair], slack[r] + clearance.CONTACT_MARGIN_M)
+    true = cm.pair_distances(Q)
+    separated = true > 0
+    assert np.all(caps[separated] <= true[separated] + 1e-9)
+    # and not uselessly loose (measured medians: 0.057 m on link pairs, where a capsule's
+    # caps reach a radius beyond its cylinder's ends; 0.058 m against the base box)
+    assert np.median(true[separated] - caps[separated]) < 0.08
+
+
+def test_clearance_rows_see_an_arm_inside_the_base(ets7):
+    """Wherever coal finds an arm body inside the base, the NLP's rows of that pair are negative."""
+    cm = CollisionModel(ets7)
+    Q = random_q(ets7, np.random.default_rng(8), 400)
+    true = cm.pair_distances(Q)
+    base = [k for k, p in enumerate(cm.pairs) if p.a == cm.body_name[1]]
+    inside = np.flatnonzero((true[:, base] < 0).any(axis=1))
+    assert inside.size > 5
+    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.02)
+    slack = cl.slack(Q[inside].T, np.zeros((ets7.n, inside.size)), np.zeros(inside.size))
+    for i, k in enumerate(inside):
+        for pair in base:
+            if true[k, pair] < 0:
+                rows = [r for r, row in enumerate(cl.rows) if row.pair == pair]
+                assert slack[rows, i].min() < 0.0
+
+
+VARIANTS = {
+    "attitude": {},
+    "energy": {"objective": "energy"},
+    "fixed-durations": {"free_durations": False},
+}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_nlp_derivatives_match_finite_differences(variant):
+    """grad_f, jac_g and hess_lag of the assembled NLP (clearance rows included) against finite differences."""
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    settings = ArmSettings(intervals=(2, 3, 2), substeps=1, **VARIANTS[variant])
+    ws = warm_start(problem, robot, Options(), "rns-3phase")
+    limits = problem.resolved_limits(robot)
+    driven = driven_joints(robot, settings, "test")
+    q_hold = ws.traj.sample(np.array([0.0]))[0][0]
+    ns = reactionless.NullSpace(robot, driven, q_hold)
+    cl = clearance.ClearanceModel(robot, CollisionModel(robot), driven, q_hold, limits.clearance_m)
+    functions = {"momentum": reactionless.momentum_function(robot, driven, q_hold), **cl.point_functions()}
+    if settings.objective == "energy":
+        functions["energy"] = conventional.energy_function(robot, driven, q_hold)
+    built = Builder(robot, ws, settings, limits, functions, ns, cl, driven).build(settings.intervals)
+    assert built.rows, "the warm start comes near a collision: clearance rows expected"
+    _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
+
+
+# ---------------------------------------------------------------- the plan
+@pytest.mark.slow
+def test_ptp_plan_is_exact_valid_and_better_than_rns(ptp):
+    """Solve_Succeeded; ends at q_i and q_f at rest; valid (coal, limits on the executed
+    samples); relative residual <= 1e-9 at every sample of phases I/III by Pinocchio's CRBA,
+    with the wrist moving in them; below rns-3phase's peak deviation."""
+    problem, robot, rec, rns = ptp
+    assert rec["solver"]["return_status"] == "Solve_Succeeded"
+    q, qd, t = np.asarray(rec["q"]), np.asarray(rec["qdot"]), np.asarray(rec["t"])
+    assert np.allclose(q[0], problem.params.q_i, atol=1e-9) and np.allclose(q[-1], problem.params.q_f, atol=1e-9)
+    assert np.allclose(qd[0], 0.0, atol=1e-9) and np.allclose(qd[-1], 0.0, atol=1e-9)
+    assert rec["metrics"]["switch_mismatch_rad"] < 1e-4
+    assert rec["validity"]["valid"], rec["validity"]["violations"]
+    wrist = 0.0
+    for p in (p for p in rec["phases"] if p["reactionless"]):
+        idx = np.flatnonzero((t >= p["t0"]) & (t <= p["t1"]))[::5]
+        mwm = np.stack([crba_reduced(robot, q[k])[1][:3, 3 : 3 + robot.n] for k in idx])
+        assert relative_residual(mwm, qd[idx]).max() <= 1e-9
+        wrist = max(wrist, np.ptp(q[idx][:, robot.wrist_index], axis=0).max())
+    assert wrist > 1e-2, "the reactionless phases should use the wrist joints"
+    print(f"\nnlp-3phase-arm {peak(rec):.3f} deg, rns-3phase {peak(rns):.3f} deg")
+    assert peak(rec) < peak(rns)
+
+
+def test_settings_validation(ets7):
+    with pytest.raises(PlannerError, match="intervals"):
+        ArmSettings(intervals=(1, 4))
+    with pytest.raises(PlannerError, match="twice"):
+        ArmSettings(joints=("joint1", "joint1"))
+    with pytest.raises(PlannerError, match="not an arm joint"):
+        driven_joints(ets7, ArmSettings(joints=("joint1", "joint2", "joint3", "rw_x")), "p.toml")
+    with pytest.raises(PlannerError, match="at least 4"):
+        driven_joints(ets7, ArmSettings(joints=("joint1", "joint2")), "p.toml")
+    problem = load_problem("ptp-3phase")
+    with pytest.raises(PlannerError, match="one per phase"):
+        plan(
+            problem,
+            problem.load_robot(),
+            Options(),
+            name="x",
+            warm="rns-3phase",
+            settings=ArmSettings(intervals=(9, 9)),
+        )
+    with pytest.raises(PlannerError, match="objective"):
+        plan(problem, problem.load_robot(), Options(objective="speed"), name="x", warm="rns-3phase")
