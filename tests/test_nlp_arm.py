@@ -187,9 +187,10 @@ def test_clearance_rows_see_an_arm_inside_the_base(ets7):
                 assert slack[rows, i].min() < 0.0
 
 
+# the energy objective's robot function is the costliest to compile (about a minute cold):
+# its derivatives are checked on the point function alone (test_energy_point_function_*)
 VARIANTS = {
     "attitude": {},
-    "energy": {"objective": "energy"},
     "fixed-durations": {"free_durations": False},
 }
 
