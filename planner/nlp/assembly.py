@@ -41,7 +41,8 @@ DEFAULT_RL_INTERVALS = 8
 
 @dataclass(frozen=True)
 class Phase:
-    """One phase of the NLP: 'rl' (RLVariables) or 'conv' (ConvVariables); its warm-start timing."""
+    """One phase of the NLP: 'rl' (RLVariables) or 'conv' (ConvVariables); its warm-start
+    timing, and for a reactionless phase its guess (:func:`reactionless.guess_phase`)."""
 
     name: str
     kind: str
@@ -49,6 +50,7 @@ class Phase:
     t1: float
     vars: object
     T: object
+    guess: dict | None = None
 
     @property
     def nominal(self) -> float:
@@ -148,11 +150,12 @@ class Builder:
                 if t_slice is not None:
                     v.slices["T"] = t_slice.start
             else:
+                g = None
                 tr = Transcription([PhaseSpec(p.name, nominal, int(n), False, bounds)], self.m, ca.SX)
                 shifted = lambda t, t0=p.t0: guess(t0 + t)  # noqa: E731 (the phase's own time)
                 v = conventional.add_phase(self.nlp, tr, shifted, self.limits, (True, True))
                 T = tr.T[0]
-            out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T))
+            out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T, g))
         return out
 
     @staticmethod
@@ -295,8 +298,7 @@ class Builder:
             if ph.kind == "rl":
                 v = ph.vars
                 Q, V, step = v.Q, v.rates(), v.h
-                g = reactionless.guess_phase(self.ns, self.ws.traj, ph.t0, ph.nominal, v.intervals, v.substeps)
-                q0, v0 = g["q"], np.column_stack([g["k"][0], np.zeros(self.m)])
+                q0, v0 = ph.guess["q"], np.column_stack([ph.guess["k"][0], np.zeros(self.m)])
             else:
                 Q, V, q0, v0 = conventional.points(ph.vars)
                 step = ph.vars.tr.h[0] / 4

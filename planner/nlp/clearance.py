@@ -309,15 +309,16 @@ class ClearanceModel:
         for r, ks in by_row.items():
             for c in self._ordered(self.rows[r]):
                 cols.setdefault(self.capsules[c].joint, set()).update(ks)
-        frames = {}
+        frames, guess_frames = {}, {}
         for j, ks in cols.items():
             ks = sorted(ks)
+            guess_frames[j] = np.zeros((12, N))
+            guess_frames[j][:, ks] = np.array(self.frames[j].map(len(ks))(guess_Q[:, ks]))
             F = ca.SX.sym(f"cl_F{j}", 12, len(ks))
-            nlp.var(F, np.array(self.frames[j].map(len(ks))(guess_Q[:, ks])), -np.inf, np.inf)
+            nlp.var(F, guess_frames[j][:, ks], -np.inf, np.inf)
             nlp.con(F - nlp.point_at(Q[:, ks], f"cl_frame_{j}"))
             frames[j] = (F, {k: i for i, k in enumerate(ks)})
         ends = {}  # per capsule, its endpoints at its body's frame points (built once)
-        guess_frames = {j: np.array(self.frames[j].map(N)(guess_Q)) for j in cols}
         for c in sorted({c for r in by_row for c in self._ordered(self.rows[r])}):
             ends[c] = self._endpoints(c, frames[self.capsules[c].joint][0])
         points: dict[int, dict[int, list]] = {}  # body pair -> point -> capsule slacks (SX, value)

@@ -86,7 +86,7 @@ from ..simulate import Trajectory, base_rates, simulate
 from .assembly import attitude_guess as _attitude_guess
 from .problem import NLPProblem, PointFunctions, solve_nlp
 from .rns_curve import Chebyshev, RNSCurve, fit_curve
-from .settings import IpoptSettings
+from .settings import IpoptSettings, check_mesh_settings, ipopt_options
 from .transcription import PhaseSpec, Transcription, attitude_defects
 
 DEG = math.pi / 180.0
@@ -143,13 +143,7 @@ class NLPSettings:
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
-        if any(i < 2 for i in self.intervals or ()):
-            raise PlannerError(f"[nlp].intervals: need at least 2 intervals per phase, got {list(self.intervals)}")
-        if self.peak_norm % 2:  # an odd power of a signed deviation is no norm
-            raise PlannerError(f"[nlp].peak_norm: expected 0 or an even power, got {self.peak_norm}")
-        lo, hi = self.duration_range
-        if not 0.0 < lo <= 1.0 <= hi:
-            raise PlannerError(f"[nlp].duration_range: expected 0 < min <= 1 <= max, got {list(self.duration_range)}")
+        check_mesh_settings(self)
 
 
 # ---------------------------------------------------------------- warm start
@@ -646,14 +640,6 @@ def build_nlp(robot, ws: WarmStart, settings: NLPSettings, limits: Limits) -> Bu
     return _Builder(robot, ws, settings, limits).build()
 
 
-def _ipopt_options(settings: NLPSettings, options) -> dict:
-    opts = settings.ipopt.options()
-    for key, val in options.ipopt:
-        opts[str(key)] = val
-    opts.setdefault("sb", "yes")
-    return opts
-
-
 # ---------------------------------------------------------------- solution
 def _embed_free(driven, q_hold):
     def embed(qa, va):
@@ -736,7 +722,7 @@ def plan(problem, robot, options, *, name: str, warm: str) -> dict:
         # coarse optimum instead, a refined ptp-3phase solve walks off to another minimum)
         mesh = tuple(n * 2**level for n in intervals)
         built = build_nlp(robot, ws, dataclasses.replace(settings, intervals=mesh), problem.resolved_limits(robot))
-        res = solve_nlp(built, _ipopt_options(settings, options), settings.jerk_homotopy)
+        res = solve_nlp(built, ipopt_options(settings, options), settings.jerk_homotopy)
         if not res.success:
             stage = res.stages[-1]
             raise SolverError(

@@ -30,7 +30,7 @@ from .conventional import energy_function
 from .problem import solve_nlp
 from .reactionless import NullSpace, momentum_function
 from .readback import read_solution
-from .settings import ArmSettings
+from .settings import ArmSettings, ipopt_options
 
 CLEARANCE_ROUNDS = 4  # solves with more clearance rows before giving up
 WARM_OPTIONS = {
@@ -82,14 +82,6 @@ def driven_joints(robot, settings: ArmSettings, where: str) -> np.ndarray:
     return np.array(sorted(robot.arm_joints.index(j) for j in settings.joints))
 
 
-def _ipopt_options(settings: ArmSettings, options) -> dict:
-    opts = settings.ipopt.options()
-    for key, val in options.ipopt:
-        opts[str(key)] = val
-    opts.setdefault("sb", "yes")
-    return opts
-
-
 def _solve_with_clearance(make_builder, mesh, cl, settings, ipopt, name):
     """Solve, re-check every clearance row on the solution, add the ones that came close, repeat."""
     rows, x_core, rounds, opts = None, None, [], ipopt
@@ -97,7 +89,14 @@ def _solve_with_clearance(make_builder, mesh, cl, settings, ipopt, name):
         builder = make_builder()
         built = builder.build(mesh, rows, x_core)
         res = solve_nlp(built, opts, settings.clearance_homotopy, "relax")
-        rounds.append({"rows": len(built.rows), "iterations": res.iterations, "return_status": res.status})
+        rounds.append(
+            {
+                "rows": len(built.rows),
+                "iterations": res.iterations,
+                "ipopt_time_s": res.ipopt_time_s,
+                "return_status": res.status,
+            }
+        )
         if not res.success:
             stage = res.stages[-1]
             raise SolverError(
@@ -142,7 +141,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
     if settings.objective == "energy":
         functions["energy"] = energy_function(robot, driven, q_hold)
-    ipopt = _ipopt_options(settings, options)
+    ipopt = ipopt_options(settings, options)
     history, label = [], f"{name} on {problem.name}"
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
@@ -159,7 +158,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
         cost=res.cost,
         primal_infeasibility=res.inf_pr,
         dual_infeasibility=res.inf_du,
-        ipopt_time_s=res.ipopt_time_s,
+        ipopt_time_s=sum(r["ipopt_time_s"] for h in history for r in h["rounds"]),
         nodes=int(len(sol.node_t)),
         variables=int(built.nlp["x"].numel()),
         constraints=int(built.nlp["g"].numel()),

@@ -242,16 +242,14 @@ def add_phase(
         nlp.var(Li, lg, -np.inf, np.inf)
     h = T / S
     s2 = (guard / MOMENTUM_SCALE) ** 2
-    balance_stages = []
-    for Ki, Li, prev, c in zip(K, lam, (None, *K[:3]), RK4_STAGES):
+    for i, (Ki, Li, prev, c) in enumerate(zip(K, lam, (None, *K[:3]), RK4_STAGES)):
         u_c = U @ ca.DM(_control_weights(intervals, substeps, c))
         if prev is None:
             x_c = Q[:, :-1]
         else:  # the stage's configuration as a variable: the point inputs stay linear in x
-            x_c = ca.SX.sym(f"rx{c}_{name}", m, S)
-            nlp.var(x_c, guess["x"][len(balance_stages)], limits["lower"], limits["upper"])
+            x_c = ca.SX.sym(f"rx{i}_{name}", m, S)
+            nlp.var(x_c, guess["x"][i], limits["lower"], limits["upper"])
             nlp.con(x_c - Q[:, :-1] - c * h * prev)
-        balance_stages.append(x_c)
         E = nlp.point_at(x_c, "momentum")
         balance, slope, det = [], [], []
         for j in range(S):

@@ -77,9 +77,7 @@ def _rl_tables(built: Built, ns, xopt, durations, dt):
 
 def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
     """The optimum ``xopt`` as the executed plan (see the module docstring)."""
-    durations = [
-        float(xopt[_T_index(built, ph)]) if _T_index(built, ph) is not None else ph.nominal for ph in built.phases
-    ]
+    durations = [ph.nominal if (k := _T_index(ph)) is None else float(xopt[k]) for ph in built.phases]
     rl = _rl_tables(built, ns, xopt, durations, dt)
     parts, phases, node_t, quats, switches = [], [], [], [], []
     t0, xi, mismatch = 0.0, np.array([0.0, 0.0, 0.0, 1.0]), 0.0
@@ -129,7 +127,7 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
     )
 
 
-def _T_index(built: Built, ph) -> int | None:
+def _T_index(ph) -> int | None:
     """Index in x of a free phase duration, or None."""
     if ph.kind == "rl":
         return ph.vars.slices.get("T")

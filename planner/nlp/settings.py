@@ -26,6 +26,26 @@ class IpoptSettings:
         return dataclasses.asdict(self)
 
 
+def check_mesh_settings(settings) -> None:
+    """The checks every NLP settings table shares: intervals, peak norm, duration range."""
+    if any(i < 2 for i in settings.intervals or ()):
+        raise PlannerError(f"[nlp].intervals: need at least 2 intervals per phase, got {list(settings.intervals)}")
+    if settings.peak_norm % 2:  # an odd power of a signed deviation is no norm
+        raise PlannerError(f"[nlp].peak_norm: expected 0 or an even power, got {settings.peak_norm}")
+    lo, hi = settings.duration_range
+    if not 0.0 < lo <= 1.0 <= hi:
+        raise PlannerError(f"[nlp].duration_range: expected 0 < min <= 1 <= max, got {list(settings.duration_range)}")
+
+
+def ipopt_options(settings, options) -> dict:
+    """IPOPT options: the settings' ``ipopt`` table, then the run's ``--ipopt`` pairs."""
+    opts = settings.ipopt.options()
+    for key, val in options.ipopt:
+        opts[str(key)] = val
+    opts.setdefault("sb", "yes")
+    return opts
+
+
 @dataclass(frozen=True)
 class ArmSettings:
     """Settings of the full-arm NLP (:mod:`planner.nlp.fullarm`).
@@ -88,12 +108,6 @@ class ArmSettings:
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
-        if any(i < 2 for i in self.intervals or ()):
-            raise PlannerError(f"[nlp].intervals: need at least 2 intervals per phase, got {list(self.intervals)}")
-        if self.peak_norm % 2:  # an odd power of a signed deviation is no norm
-            raise PlannerError(f"[nlp].peak_norm: expected 0 or an even power, got {self.peak_norm}")
-        lo, hi = self.duration_range
-        if not 0.0 < lo <= 1.0 <= hi:
-            raise PlannerError(f"[nlp].duration_range: expected 0 < min <= 1 <= max, got {list(self.duration_range)}")
+        check_mesh_settings(self)
         if len(set(self.joints)) != len(self.joints):
             raise PlannerError(f"[nlp].joints: a joint is listed twice in {list(self.joints)}")
