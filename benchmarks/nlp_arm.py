@@ -3,7 +3,7 @@
 Run: ``.venv/bin/python benchmarks/nlp_arm.py [--only ptp-3phase] [--repeats 1] [--cold]``
 
 Each run is the planner function itself (warm start, NLP build, IPOPT over the clearance
-continuation and rounds, exact integration, 1 kHz re-simulation) timed from outside,
+continuation, exact integration, 1 kHz re-simulation) timed from outside,
 then the record's validity block (coal and the limits on the executed samples) and its
 reactionless residual. ``--cold`` uses an empty compile cache, so that the first run
 includes compiling the point functions. Issue 11's targets: ptp-3phase valid with a peak
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
                 ipopt_time_s=rec["solver"]["ipopt_time_s"],
                 iterations=rec["solver"]["iterations"],
                 return_status=rec["solver"]["return_status"],
-                rounds=rec["metrics"]["mesh_history"][-1]["rounds"],
+                clearance_rows=rec["metrics"]["clearance_rows"],
                 peak_dev_deg=peak(rec),
                 dev_ratio_vs_rns=peak(rec) / peak(base),
                 max_reactionless_residual=rec["metrics"]["max_reactionless_residual"],

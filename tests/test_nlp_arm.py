@@ -1,6 +1,6 @@
 """The full-arm NLP (planner.nlp.fullarm): its pieces, and its ptp-3phase plan checked independently.
 
-The pieces run in CI. The plan (warm start, IPOPT, clearance rounds, exact integration
+The pieces run in CI. The plan (warm start, IPOPT, exact integration
 of the reactionless phases, re-simulation) takes about 6 min on 2 cores and is marked
 ``slow``. Each test checks its invariant with code the planner does not use: Pinocchio's
 CRBA for the reactionless residual, coal (the validity block) for the clearance, dense
@@ -153,15 +153,15 @@ def test_box_bound_is_below_the_true_distance():
 
 
 def test_capsules_are_conservative_against_coal(ets7):
-    """Per body pair, the smallest capsule clearance never exceeds coal's distance of the URDF geometry."""
+    """Per body pair, the NLP's clearance (a soft minimum over capsules) never exceeds coal's
+    distance of the URDF geometry."""
     rng = np.random.default_rng(7)
     cm = CollisionModel(ets7)
     Q = random_q(ets7, rng, 200)
     cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.0)
     slack = cl.slack(Q.T, np.zeros_like(Q.T), np.zeros(len(Q)))
-    caps = np.full((len(Q), len(cm.pairs)), np.inf)
-    for r, row in enumerate(cl.rows):
-        caps[:, row.pair] = np.minimum(caps[:, row.pair], slack[r] + clearance.CONTACT_MARGIN_M)
+    assert cl.pairs == list(range(len(cm.pairs))), "every checked pair has capsules"
+    caps = slack.T + clearance.CONTACT_MARGIN_M
     true = cm.pair_distances(Q)
     separated = true > 0
     assert np.all(caps[separated] <= true[separated] + 1e-9)
@@ -183,8 +183,20 @@ def test_clearance_rows_see_an_arm_inside_the_base(ets7):
     for i, k in enumerate(inside):
         for pair in base:
             if true[k, pair] < 0:
-                rows = [r for r, row in enumerate(cl.rows) if row.pair == pair]
-                assert slack[rows, i].min() < 0.0
+                assert slack[cl.pairs.index(pair), i] < 0.0
+
+
+def test_clearance_point_function_derivatives(ets7):
+    """The compiled clearance (an MX graph of SX calls) and its exact Jacobian and Hessian
+    against finite differences at configurations near contact (where the soft minimum bends)."""
+    rng = np.random.default_rng(9)
+    cm = CollisionModel(ets7)
+    Q = random_q(ets7, rng, 60)
+    near = Q[np.argsort(cm.pair_distances(Q).min(axis=1))[:3]]
+    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), near[0], 0.02)
+    pf = cl.point_functions()["cl_clearance"]
+    for q in near:
+        _check_point_function(pf, q, cl.clearance(q[:, None]).ravel(), rng)
 
 
 # the energy objective's robot function is the costliest to compile (about a minute cold):
@@ -211,7 +223,7 @@ def test_nlp_derivatives_match_finite_differences(variant):
     if settings.objective == "energy":
         functions["energy"] = conventional.energy_function(robot, driven, q_hold)
     built = Builder(robot, ws, settings, limits, functions, ns, cl, driven).build(settings.intervals)
-    assert built.rows, "the warm start comes near a collision: clearance rows expected"
+    assert built.clearance_rows > 0
     _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
 
 

@@ -61,10 +61,9 @@ class Phase:
 class Built:
     """An assembled NLP and what the read-back needs.
 
-    core : slice of x before the clearance variables (kept when the clearance rows change)
     samples : Function x -> (Q (m, N), V (m, N), H (1, N)) at every clearance point (H the
         time to the next point, 0 at a phase end)
-    rows : the clearance rows in the NLP, as (row, point) pairs (see ClearanceModel.add_rows)
+    clearance_rows : how many clearance constraints the NLP has (points and intervals)
     """
 
     nlp: dict
@@ -75,9 +74,8 @@ class Built:
     quat_slices: tuple
     driven: np.ndarray
     q_hold: np.ndarray
-    core: slice
     samples: ca.Function
-    rows: frozenset
+    clearance_rows: int
 
 
 def mesh_intervals(settings, phases) -> tuple[int, ...]:
@@ -306,9 +304,8 @@ class Builder:
             Qs.append(Q), Vs.append(V), Hs.append(H), qg.append(q0), vg.append(v0)
         return ca.horzcat(*Qs), ca.horzcat(*Vs), ca.horzcat(*Hs), np.hstack(qg), np.hstack(vg)
 
-    def build(self, intervals, rows=None, x_core=None) -> Built:
-        """The NLP; ``rows`` the clearance rows to include (None: screened at the guess);
-        ``x_core`` a previous solution's core variables to start from."""
+    def build(self, intervals) -> Built:
+        """The NLP on the mesh ``intervals`` (one count per phase)."""
         phases = self._add_phases(intervals)
         self._links(phases)
         cost = self._smoothness(phases)
@@ -318,21 +315,13 @@ class Builder:
         else:
             cost += self.s.w_energy * self._energy(phases)
             quat_slices = (None,) * len(phases)
-        core = slice(0, self.nlp.size)
         Q, V, H, qg, vg = self._clearance_points(phases)
         x_sym = ca.vertcat(*self.nlp.x)
         samples = ca.Function("samples", [x_sym], [Q, V, H])
-        if x_core is not None:
-            qg, vg, hg = (np.array(a) for a in samples(x_core))
-        else:
-            hg = np.array(ca.Function("H", [x_sym], [H])(np.concatenate(self.nlp.x0)))
-        if rows is None:
-            rows = self.cl.screen(self.cl.slack(qg, vg, hg.ravel()), self.s.check_distance_m)
+        hg = np.array(ca.Function("H", [x_sym], [H])(np.concatenate(self.nlp.x0))).ravel()
         relax = self.nlp.param("relax", 0.0)
-        self.cl.add_rows(self.nlp, Q, V, H, rows, (qg, vg, hg.ravel()), relax)
+        rows = self.cl.add_rows(self.nlp, Q, V, H, (qg, vg, hg), relax)
         nlp, bounds, functions = self.nlp.assemble(cost)
-        if x_core is not None:
-            bounds["x0"][core] = np.asarray(x_core).ravel()
         names = tuple(sym.name() for sym, _ in self.nlp.params)
         return Built(
             nlp,
@@ -343,9 +332,8 @@ class Builder:
             tuple(quat_slices),
             self.driven,
             self.q_hold,
-            core,
             samples,
-            frozenset(rows),
+            rows,
         )
 
 

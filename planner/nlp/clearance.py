@@ -15,10 +15,11 @@ interval, ``d(t) >= (d_k + d_k+1) / 2 - L . travel / 2``, the travel estimated f
 rates at both points (:meth:`ClearanceModel.travel_margin`). Each interval gets that
 row as well as its points.
 
-The checked pairs are the validity check's. A pair of capsules enters the NLP when its
-margin-corrected clearance at the warm start is within ``check_distance_m``; after a
-solve, the planner re-evaluates every pair on the solution and solves again with those
-that came close (as TrajOpt does).
+The checked pairs are the validity check's; a body pair's clearance is a smooth minimum
+(Kreisselmeier-Steinhauser, below the true one) over its capsule pairs, all of it (the
+kinematics, the distances, the minimum) one compiled function of q, so that the NLP sees
+a few rows per point that depend on that point's q alone; every pair has its rows at every
+point and interval.
 """
 
 from __future__ import annotations
@@ -40,7 +41,6 @@ CONTACT_MARGIN_M = 5e-4  # [m] asked beyond the clearance: IPOPT meets rows to i
 RATE_SMOOTHING = 0.01  # [rad/s] smooth |qdot| in the margin (sqrt(v^2 + eps^2) >= |v|)
 KS_RHO_PER_M = 500.0  # [1/m] soft minimum over a body pair's capsule rows (log(4)/500 = 3 mm below the min)
 RELAX_EXTRA_M = 1e-3  # [m] a relaxed row starts this far inside its bound
-SCREEN_BAND_M = 0.02  # capsule pairs this far beyond their body pair's closest one wait for a later round
 BOX_CELLS = 2  # a box becomes BOX_CELLS x BOX_CELLS capsules along its longest side
 
 
@@ -138,19 +138,21 @@ def box_distance_bound(a, b, half):
 
 @dataclass(frozen=True)
 class CapsulePair:
-    """One row kind: capsules i, j (indices into ClearanceModel.capsules), or j = -1 for the base box."""
+    """Capsules i, j (indices into ClearanceModel.capsules) of one body pair, or j = -1 for the base box."""
 
     pair: int  # index into CollisionModel.pairs
     i: int
     j: int
 
-    @property
-    def kind(self) -> str:
-        return "box" if self.j < 0 else "seg"
-
 
 class ClearanceModel:
-    """The NLP's collision geometry of a robot over the driven joints (see the module docstring)."""
+    """The NLP's collision geometry of a robot over the driven joints (see the module docstring).
+
+    Its rows are the validity check's body pairs (:attr:`pairs`, indices into
+    ``cmodel.pairs``); the clearance of a row at a configuration is the smooth minimum,
+    over the row's capsule pairs, of their axis distance less the required one, a
+    compiled point function of q (:attr:`function`).
+    """
 
     def __init__(self, robot, cmodel: CollisionModel, driven: np.ndarray, q_hold: np.ndarray, clearance_m: float):
         self.robot, self.cmodel, self.driven, self.q_hold = robot, cmodel, np.asarray(driven), q_hold
@@ -169,200 +171,152 @@ class ClearanceModel:
         self.box_center = np.asarray(base[0].placement.translation)
         self.box_half = np.asarray(base[0].geometry.halfSide, dtype=float)
         base_body = cmodel.body_name[ROOT_JOINT]
-        self.rows: list[CapsulePair] = []
+        self.capsule_pairs: list[CapsulePair] = []
         for k, p in enumerate(cmodel.pairs):
             ia = [i for i, c in enumerate(self.capsules) if c.body == p.a]
             ib = [i for i, c in enumerate(self.capsules) if c.body == p.b]
             if p.a == base_body or p.b == base_body:
-                self.rows += [CapsulePair(k, i, -1) for i in (ib if p.a == base_body else ia)]
+                self.capsule_pairs += [CapsulePair(k, i, -1) for i in (ib if p.a == base_body else ia)]
             else:
-                self.rows += [CapsulePair(k, i, j) for i in ia for j in ib]
-        self.lipschitz = cmodel.pair_lipschitz[:, self.driven]
-        self.joints = sorted({c.joint for c in self.capsules})
-        self.frames = {j: self._frame_function(j) for j in self.joints}
-        self.distance = {kind: self._distance_function(kind) for kind in ("pp", "ps", "ss", "bp", "bs")}
+                self.capsule_pairs += [CapsulePair(k, i, j) for i in ia for j in ib]
+        self.pairs = sorted({cp.pair for cp in self.capsule_pairs})
+        self.is_base = np.array([base_body in (cmodel.pairs[k].a, cmodel.pairs[k].b) for k in self.pairs])
+        self.lipschitz = cmodel.pair_lipschitz[np.ix_(self.pairs, self.driven)]
+        self.function = self._clearance_function()
 
     # ------------------------------------------------------------- functions
-    def _frame_function(self, joint: int) -> ca.Function:
-        """q (m) -> [vec(R) (9); p (3)] of a body's joint frame in the base box's frame."""
+    def _endpoint_function(self) -> tuple[ca.Function, dict]:
+        """q (m,) -> every capsule's endpoints in the base box's frame (SX), and per capsule
+        the indices of its endpoint coordinates (3 for a point, 6 for a segment)."""
         sym = self.robot.sym
         qa = ca.SX.sym("q", len(self.driven))
-        R = self.box_rot.T @ sym.joint_rot[joint]
-        p = self.box_rot.T @ (sym.joint_origin[joint] - ca.DM(self.box_center))
-        f = ca.Function("f", [sym.q], [ca.vertcat(ca.vec(R), p)])
-        return ca.Function(f"cl_frame_{self.cmodel.body_name[joint]}", [qa], [f(embed(self.q_hold, self.driven, qa))])
+        joints = sorted({c.joint for c in self.capsules})
+        outs = []
+        for j in joints:
+            outs += [self.box_rot.T @ sym.joint_rot[j], self.box_rot.T @ (sym.joint_origin[j] - ca.DM(self.box_center))]
+        values = ca.Function("fk", [sym.q], outs)(embed(self.q_hold, self.driven, qa))
+        frames = {j: (values[2 * i], values[2 * i + 1]) for i, j in enumerate(joints)}
+        ends, index = [], {}
+        for c, cap in enumerate(self.capsules):
+            R, p = frames[cap.joint]
+            pts = (cap.a,) if cap.is_point else (cap.a, cap.b)
+            index[c] = list(range(3 * len(ends), 3 * (len(ends) + len(pts))))
+            ends += [R @ ca.DM(pt) + p for pt in pts]
+        return ca.Function("cl_endpoints", [qa], [ca.vertcat(*ends)]), index
 
-    def _endpoints(self, c: int, F):
-        """Endpoints of capsule c (3 or 6 rows, N) from its body's frame values F (12, N), SX or numpy."""
-        cap = self.capsules[c]
-        pts = (cap.a,) if cap.is_point else (cap.a, cap.b)
-        out = []
-        for pt in pts:
-            rows = [sum(F[3 * k + i, :] * float(pt[k]) for k in range(3)) + F[9 + i, :] for i in range(3)]
-            out.extend(rows)
-        return ca.vertcat(*out) if not isinstance(F, np.ndarray) else np.vstack(out)
+    def _kind(self, cp: CapsulePair) -> tuple[str, tuple[int, ...]]:
+        """The distance kind of a capsule pair ('bp', 'bs', 'pp', 'ps', 'ss') and its capsules in that order."""
+        ci = self.capsules[cp.i]
+        if cp.j < 0:
+            return ("bp" if ci.is_point else "bs"), (cp.i,)
+        cj = self.capsules[cp.j]
+        kinds = "".join("p" if c.is_point else "s" for c in (ci, cj))
+        return ("ps", (cp.j, cp.i)) if kinds == "sp" else (kinds, (cp.i, cp.j))
 
     def _distance_function(self, kind: str) -> ca.Function:
-        """The distance of one row kind, its input the endpoints (3 per point, 6 per segment)."""
+        """The axis distance of one kind, its input the endpoints (3 per point, 6 per segment)."""
         if kind[0] == "b":
             n = 3 if kind[1] == "p" else 6
             x = ca.SX.sym("x", n)
-            a, b = (x[:3], x[:3]) if n == 3 else (x[:3], x[3:])
-            return ca.Function(f"cl_{kind}", [x], [box_distance_bound(a, b, self.box_half)])
+            return ca.Function(f"cl_{kind}", [x], [box_distance_bound(x[:3], x[n - 3 :], self.box_half)])
         n1, n2 = (3 if k == "p" else 6 for k in kind)
         x = ca.SX.sym("x", n1 + n2)
-        p1, q1 = (x[:3], x[:3]) if n1 == 3 else (x[:3], x[3:6])
-        p2, q2 = (x[n1 : n1 + 3], x[n1 : n1 + 3]) if n2 == 3 else (x[n1 : n1 + 3], x[n1 + 3 :])
+        p1, q1 = x[:3], x[n1 - 3 : n1]
+        p2, q2 = x[n1 : n1 + 3], x[n1 + n2 - 3 :]
         return ca.Function(f"cl_{kind}", [x], [segment_distance(p1, q1, p2, q2, n1 == 3, n2 == 3)])
 
-    def row_kind(self, row: CapsulePair) -> str:
-        ci = self.capsules[row.i]
-        if row.j < 0:
-            return "bp" if ci.is_point else "bs"
-        cj = self.capsules[row.j]
-        kinds = "".join("p" if c.is_point else "s" for c in (ci, cj))
-        return "ps" if kinds == "sp" else kinds
+    def _clearance_function(self) -> ca.Function:
+        """q (m,) -> clearance (rows,) [m]: per body pair, the soft minimum of its capsule pairs' slack.
 
-    def _ordered(self, row: CapsulePair) -> tuple[int, ...]:
-        """Capsule indices in the order the row's distance function takes them."""
-        if row.j < 0:
-            return (row.i,)
-        ci = self.capsules[row.i]
-        return (row.j, row.i) if (not ci.is_point and self.capsules[row.j].is_point) else (row.i, row.j)
+        An MX graph of three small SX functions (the endpoints, one distance per kind
+        mapped over its capsule pairs, the soft minima), so that its derivatives, which
+        CasADi builds through the calls, stay small: the same function as one SX graph
+        has a Hessian of about 850k nodes (minutes to compile).
+        """
+        endpoints, index = self._endpoint_function()
+        q = ca.MX.sym("q", len(self.driven))
+        E = endpoints(q)
+        groups: dict[str, list] = {}
+        for r, cp in enumerate(self.capsule_pairs):
+            kind, order = self._kind(cp)
+            groups.setdefault(kind, []).append((r, sum((index[c] for c in order), [])))
+        slack = [None] * len(self.capsule_pairs)
+        for kind, items in groups.items():
+            n = len(items[0][1])
+            X = ca.reshape(E[sum((ix for _, ix in items), [])], n, len(items))
+            D = self._distance_function(kind).map(len(items))(X)
+            for k, (r, _) in enumerate(items):
+                slack[r] = D[0, k] - self.required(self.capsule_pairs[r])
+        d = ca.SX.sym("d", len(slack))
+        mins = [_soft_min([d[r] for r, cp in enumerate(self.capsule_pairs) if cp.pair == k]) for k in self.pairs]
+        soft = ca.Function("cl_soft_min", [d], [ca.vertcat(*mins)])
+        return ca.Function("cl_clearance", [q], [soft(ca.vertcat(*slack))])
 
-    def required(self, row: CapsulePair) -> float:
-        """Smallest allowed distance of the row's capsule axes [m]."""
-        r = self.capsules[row.i].radius + (self.capsules[row.j].radius if row.j >= 0 else 0.0)
+    def required(self, cp: CapsulePair) -> float:
+        """Smallest allowed distance of a capsule pair's axes [m]."""
+        r = self.capsules[cp.i].radius + (self.capsules[cp.j].radius if cp.j >= 0 else 0.0)
         return r + self.clearance_m + CONTACT_MARGIN_M
 
     # --------------------------------------------------------------- numerics
-    def travel_margin(self, pair: int, V, H):
+    def travel_margin(self, row: int, V, H):
         """Margin (1, N - 1) [m] of the intervals between consecutive points.
 
-        Half the pair's Lipschitz bound times the joint travel over the interval, the
+        Half the row's Lipschitz bound times the joint travel over the interval, the
         travel estimated by the trapezoidal rule on |qdot| (exact to second order):
-        on an interval, d(t) >= (d_k + d_k+1) / 2 - L . travel / 2. V (m, N), H (1, N)
-        the spacing to the next point (0 where the next point is the same configuration).
+        on an interval, d(t) >= (d_k + d_k+1) / 2 - L . travel / 2 (for each capsule
+        pair, hence for their minimum). V (m, N), H (1, N) the spacing to the next point
+        (0 where the next point is the same configuration).
         """
         if isinstance(V, np.ndarray):
             absV = np.sqrt(V**2 + RATE_SMOOTHING**2)
-            return (self.lipschitz[pair] @ (absV[:, :-1] + absV[:, 1:])) * H[:-1] / 4
+            return (self.lipschitz[row] @ (absV[:, :-1] + absV[:, 1:])) * H[:-1] / 4
         absV = ca.sqrt(V**2 + RATE_SMOOTHING**2)
-        return (ca.DM(self.lipschitz[pair]).T @ (absV[:, :-1] + absV[:, 1:])) * H[:, :-1] / 4
+        return (ca.DM(self.lipschitz[row]).T @ (absV[:, :-1] + absV[:, 1:])) * H[:, :-1] / 4
+
+    def clearance(self, Q: np.ndarray) -> np.ndarray:
+        """The rows' clearance (rows, N) [m] at configurations Q (m, N)."""
+        return np.array(self.function.map(Q.shape[1])(Q))
 
     def slack(self, Q: np.ndarray, V: np.ndarray, H: np.ndarray) -> np.ndarray:
-        """Per row and point (rows, N): the smallest of the point's clearance slack and the
+        """Per row and point (rows, N): the smallest of the point's clearance and the
         interval slacks on either side [m] (see :meth:`travel_margin`)."""
-        N = Q.shape[1]
-        frames = {j: np.array(f.map(N)(Q)) for j, f in self.frames.items()}
-        pts = [self._endpoints(c, frames[cap.joint]) for c, cap in enumerate(self.capsules)]
-        out = np.empty((len(self.rows), N))
-        for r, row in enumerate(self.rows):
-            x = np.vstack([pts[c] for c in self._ordered(row)])
-            sk = np.array(self.distance[self.row_kind(row)].map(N)(x)).ravel() - self.required(row)
-            iv = (sk[:-1] + sk[1:]) / 2 - self.travel_margin(row.pair, V, H)
-            out[r] = np.minimum(sk, np.minimum(np.r_[iv, np.inf], np.r_[np.inf, iv]))
+        sk = self.clearance(Q)
+        out = np.empty_like(sk)
+        for r in range(len(self.pairs)):
+            iv = (sk[r, :-1] + sk[r, 1:]) / 2 - self.travel_margin(r, V, H)
+            out[r] = np.minimum(sk[r], np.minimum(np.r_[iv, np.inf], np.r_[np.inf, iv]))
         return out
 
-    def screen(self, slack: np.ndarray, check_m: float) -> frozenset:
-        """(row, point) pairs to put in the NLP.
-
-        Every point has the base's rows (an optimiser that finds the hand's way into the
-        base from a far warm start is what they are for); a link pair's rows enter where
-        their slack is below ``check_m``. Within a body pair, only the capsule pairs within
-        ``SCREEN_BAND_M`` of its closest one.
-        """
-        pair_of = np.array([row.pair for row in self.rows])
-        box = np.array([row.kind == "box" for row in self.rows])
-        keep = (slack < check_m) | box[:, None]
-        for p in np.unique(pair_of):
-            idx = pair_of == p
-            keep[idx] &= slack[idx] <= slack[idx].min(axis=0) + SCREEN_BAND_M
-        return frozenset(zip(*(a.tolist() for a in np.nonzero(keep))))
-
     def point_functions(self) -> dict:
-        funs = {f"cl_frame_{j}": compile_point(f) for j, f in self.frames.items()}
-        return funs | {f"cl_{k}": compile_point(f) for k, f in self.distance.items()}
+        # -O2: the Hessian (loops over mapped calls) runs 1.6x faster than at -O1, for
+        # the same compile time (measured 52 ms against 85 ms at 150 points)
+        return {"cl_clearance": compile_point(self.function, ("-O2",))}
 
-    def add_rows(self, nlp: NLPProblem, Q, V, H, active, guess: tuple, relax) -> None:
-        """Clearance rows at the points Q, V (SX (m, N)), H (SX (1, N)) of :meth:`travel_margin`.
+    def add_rows(self, nlp: NLPProblem, Q, V, H, guess: tuple, relax) -> int:
+        """Every row's clearance constraints at the points Q, V (SX (m, N)), H (SX (1, N)) of
+        :meth:`travel_margin`: one per point and one per interval (the mean less the travel
+        margin). Returns how many.
 
-        active : (row, point) index pairs (rows index :attr:`rows`, points the columns of Q);
-            each also brings the next point, so that the interval between them is covered
         guess : the initial values of (Q, V, H) (numpy)
         relax : an NLP parameter: each row is relaxed by ``relax`` times its violation at
             the guess (1 for a first solve that starts feasible, 0 for the plan)
 
-        Each body frame the rows need is a variable (12 per point) tied to its compiled
-        function; the capsule endpoints are then linear in the variables. Per body pair
-        there is one row per point (the clearance) and one per interval (the clearance
-        less the travel margin), each a smooth minimum over the pair's capsules.
+        One compiled call per point gives every row there; all rows are in from the start,
+        since a point's rows cost the KKT system little beside its q, and a solve that
+        starts without a pair's rows moves through it (rows added after a solve cost
+        a second and third solve on ptp-3phase).
         """
-        N = Q.shape[1]
         guess_Q, guess_V, guess_H = guess
-        by_row: dict[int, set] = {}
-        for r, k in active:
-            by_row.setdefault(r, set()).update({k, min(k + 1, N - 1)})
-        if not by_row:
-            return
-        cols: dict[int, set] = {}
-        for r, ks in by_row.items():
-            for c in self._ordered(self.rows[r]):
-                cols.setdefault(self.capsules[c].joint, set()).update(ks)
-        frames, guess_frames = {}, {}
-        for j, ks in cols.items():
-            ks = sorted(ks)
-            guess_frames[j] = np.zeros((12, N))
-            guess_frames[j][:, ks] = np.array(self.frames[j].map(len(ks))(guess_Q[:, ks]))
-            F = ca.SX.sym(f"cl_F{j}", 12, len(ks))
-            nlp.var(F, guess_frames[j][:, ks], -np.inf, np.inf)
-            nlp.con(F - nlp.point_at(Q[:, ks], f"cl_frame_{j}"))
-            frames[j] = (F, {k: i for i, k in enumerate(ks)})
-        ends = {}  # per capsule, its endpoints at its body's frame points (built once)
-        for c in sorted({c for r in by_row for c in self._ordered(self.rows[r])}):
-            ends[c] = self._endpoints(c, frames[self.capsules[c].joint][0])
-        points: dict[int, dict[int, list]] = {}  # body pair -> point -> capsule slacks (SX, value)
-        spans: dict[int, dict[int, list]] = {}  # body pair -> interval -> capsule mean slacks
-        for r, ks in by_row.items():
-            row, ks = self.rows[r], sorted(ks)
-            pts, vals = [], []
-            for c in self._ordered(row):
-                index = frames[self.capsules[c].joint][1]
-                pts.append(ends[c][:, [index[k] for k in ks]])
-                vals.append(self._endpoints(c, guess_frames[self.capsules[c].joint][:, ks]))
-            kind = f"cl_{self.row_kind(row)}"
-            d = nlp.point_at(ca.vertcat(*pts), kind) - self.required(row)
-            dv = np.array(self.distance[self.row_kind(row)].map(len(ks))(np.vstack(vals))).ravel()
-            at = {k: (d[0, i], dv[i] - self.required(row)) for i, k in enumerate(ks)}
-            for k in ks:
-                points.setdefault(row.pair, {}).setdefault(k, []).append(at[k])
-                if k + 1 in at:
-                    mean = ((at[k][0] + at[k + 1][0]) / 2, (at[k][1] + at[k + 1][1]) / 2)
-                    spans.setdefault(row.pair, {}).setdefault(k, []).append(mean)
-        # smooth minima below the true ones: the nearly parallel capsule rows of one body
-        # pair would otherwise make a degenerate active set
+        D = nlp.point_at(Q, "cl_clearance")
+        Dv = self.clearance(guess_Q)
         rows, values = [], []
-        for per in points.values():
-            for items in per.values():
-                rows.append(_soft_min([x for x, _ in items]))
-                values.append(_soft_min_value([v for _, v in items]))
-        for pair, per in spans.items():
-            margin = self.travel_margin(pair, V, H)
-            margin_value = self.travel_margin(pair, guess_V, guess_H)
-            for k, items in per.items():
-                rows.append(_soft_min([x for x, _ in items]) - margin[0, k])
-                values.append(_soft_min_value([v for _, v in items]) - margin_value[k])
-        offset = np.maximum(-np.array(values), 0.0) + RELAX_EXTRA_M
-        nlp.con(ca.horzcat(*rows) + relax * ca.DM(offset).T, 0.0, np.inf)
-
-
-def _soft_min_value(items) -> float:
-    """:func:`_soft_min` of numbers."""
-    x = np.array(items, dtype=float)
-    if len(x) == 1:
-        return float(x[0])
-    low = x.min()
-    return float(low - np.log(np.exp(-KS_RHO_PER_M * (x - low)).sum()) / KS_RHO_PER_M)
+        for r in range(len(self.pairs)):
+            rows += [D[r, :], (D[r, :-1] + D[r, 1:]) / 2 - self.travel_margin(r, V, H)]
+            values += [Dv[r], (Dv[r, :-1] + Dv[r, 1:]) / 2 - self.travel_margin(r, guess_V, guess_H)]
+        offset = np.maximum(-np.concatenate(values), 0.0) + RELAX_EXTRA_M
+        expr = ca.horzcat(*rows)
+        nlp.con(expr + relax * ca.DM(offset).T, 0.0, np.inf)
+        return expr.numel()
 
 
 def _soft_min(items):

@@ -1,4 +1,4 @@
-"""The full-arm NLP planner: warm start, solve, clearance rounds, record.
+"""The full-arm NLP planner: warm start, solve, record.
 
 Not yet registered (``nlp-3phase`` and ``nlp-deploy`` are :mod:`planner.nlp.curve`'s
 until this planner meets issue 11's targets; ``benchmarks/nlp_arm.py`` runs it).
@@ -31,15 +31,6 @@ from .problem import solve_nlp
 from .reactionless import NullSpace, momentum_function
 from .readback import read_solution
 from .settings import ArmSettings, ipopt_options
-
-CLEARANCE_ROUNDS = 4  # solves with more clearance rows before giving up
-WARM_OPTIONS = {
-    "warm_start_init_point": "yes",
-    "mu_init": 1e-4,
-    "warm_start_bound_push": 1e-8,
-    "warm_start_slack_bound_push": 1e-8,
-    "warm_start_mult_bound_push": 1e-8,
-}
 
 
 @dataclass(frozen=True)
@@ -82,40 +73,18 @@ def driven_joints(robot, settings: ArmSettings, where: str) -> np.ndarray:
     return np.array(sorted(robot.arm_joints.index(j) for j in settings.joints))
 
 
-def _solve_with_clearance(make_builder, mesh, cl, settings, ipopt, name):
-    """Solve, re-check every clearance row on the solution, add the ones that came close, repeat."""
-    rows, x_core, rounds, opts = None, None, [], ipopt
-    for _ in range(CLEARANCE_ROUNDS):
-        builder = make_builder()
-        built = builder.build(mesh, rows, x_core)
-        res = solve_nlp(built, opts, settings.clearance_homotopy, "relax")
-        rounds.append(
-            {
-                "rows": len(built.rows),
-                "iterations": res.iterations,
-                "ipopt_time_s": res.ipopt_time_s,
-                "return_status": res.status,
-            }
+def _solve(built, settings, ipopt, name):
+    """IPOPT on the built NLP (after the clearance continuation, if any); SolverError if it fails."""
+    res = solve_nlp(built, ipopt, settings.clearance_homotopy, "relax")
+    if not res.success:
+        stage = res.stages[-1]
+        raise SolverError(
+            f"{name} (clearance relaxed {stage['relax']:g}, {built.clearance_rows} clearance rows): IPOPT "
+            f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
+            f"{res.inf_pr:.3g})",
+            res.status,
         )
-        if not res.success:
-            stage = res.stages[-1]
-            raise SolverError(
-                f"{name} (mesh {list(mesh)}, clearance relaxed {stage['relax']:g}, {len(built.rows)} clearance rows): IPOPT "
-                f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
-                f"{res.inf_pr:.3g})",
-                res.status,
-            )
-        Q, V, H = (np.array(a) for a in built.samples(res.x[built.core]))
-        slack = cl.slack(Q, V, H.ravel())
-        near = set(zip(*(a.tolist() for a in np.nonzero(slack < settings.check_distance_m / 2))))
-        if near <= built.rows:
-            return built, res, rounds
-        rows, x_core = built.rows | near, res.x[built.core]
-        rounds[-1]["added"] = len(near - built.rows)
-        rounds[-1]["closest_added_m"] = float(min(slack[r, k] for r, k in near - built.rows))
-        # the next solve starts at this optimum: keep IPOPT from pushing it off its bounds
-        opts = {**ipopt, **WARM_OPTIONS}
-    raise SolverError(f"{name}: clearance rows still missing after {CLEARANCE_ROUNDS} solves", "clearance_rounds")
+    return res
 
 
 def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
@@ -145,20 +114,21 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     history, label = [], f"{name} on {problem.name}"
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
-        built, res, rounds = _solve_with_clearance(
-            lambda: Builder(robot, ws, settings, limits, functions, ns, cl, driven), mesh, cl, settings, ipopt, label
+        built = Builder(robot, ws, settings, limits, functions, ns, cl, driven).build(mesh)
+        res = _solve(built, settings, ipopt, f"{label} (mesh {list(mesh)})")
+        history.append(
+            {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
         )
-        history.append({"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "rounds": rounds})
     sol = read_solution(built, ns, res.x, options.dt)
     sim = simulate(robot, sol.traj, dt=options.dt)
     solver = solver_info(
         status="success",
         return_status=res.status,
-        iterations=sum(r["iterations"] for h in history for r in h["rounds"]),
+        iterations=sum(h["iterations"] for h in history),
         cost=res.cost,
         primal_infeasibility=res.inf_pr,
         dual_infeasibility=res.inf_du,
-        ipopt_time_s=sum(r["ipopt_time_s"] for h in history for r in h["rounds"]),
+        ipopt_time_s=sum(h["ipopt_time_s"] for h in history),
         nodes=int(len(sol.node_t)),
         variables=int(built.nlp["x"].numel()),
         constraints=int(built.nlp["g"].numel()),
@@ -170,7 +140,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
         "switch_configurations_rad": sol.switches,
         "switch_mismatch_rad": sol.switch_mismatch_rad,
         "rl_integration_defect_rad": sol.rl_defect_rad,
-        "clearance_rows": len(built.rows),
+        "clearance_rows": built.clearance_rows,
         "nlp_node_t": sol.node_t.tolist(),
         "mesh_history": history,
         "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])

@@ -48,8 +48,9 @@ class PointFunctions:
 
 def _derivatives(f: ca.Function) -> list[ca.Function]:
     """Jacobian and weighted Hessian of a point function (compiled beside it)."""
-    uu = ca.SX.sym("u", f.size1_in(0))
-    mu = ca.SX.sym("mu", f.size1_out(0))
+    sym = ca.MX if f.is_a("MXFunction") else ca.SX
+    uu = sym.sym("u", f.size1_in(0))
+    mu = sym.sym("mu", f.size1_out(0))
     yy = f(uu)
     # CasADi's own Jacobian (jac_<name>) is in the library too, so that the NLP's MX graph
     # stays differentiable (nlpsol builds a gradient function it does not use)
@@ -60,9 +61,10 @@ def _derivatives(f: ca.Function) -> list[ca.Function]:
     ]
 
 
-def compile_point(value: ca.Function) -> PointFunctions:
-    """``value`` (one SX input u, one output y) with its exact derivatives, compiled and cached."""
-    compiled = compiled_functions(value, _derivatives)
+def compile_point(value: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> PointFunctions:
+    """``value`` (one input u, one output y; SX, or MX of SX functions) with its exact
+    derivatives, compiled (C compiler ``flags``) and cached."""
+    compiled = compiled_functions(value, _derivatives, flags)
     return PointFunctions(*compiled[:3])
 
 
@@ -176,9 +178,15 @@ class NLPProblem:
         fsyms = [gr.fs for gr in groups]
         dsyms = [s for gr in groups for s in (gr.zs, gr.fs, gr.js)]
         wsyms = [gr.ws for gr in groups]
+        # the cost needs few point functions (the energy, none for the attitude): its
+        # value and gradient evaluate only those (IPOPT calls the gradient twice an iteration)
+        in_f = [ca.depends_on(f, ca.vec(gr.E)) for gr in groups]
+        fsyms_f = [gr.fs for gr, used in zip(groups, in_f) if used]
+        dsyms_f = [s for gr, used in zip(groups, in_f) if used for s in (gr.zs, gr.fs, gr.js)]
         points = ca.Function("points", [x, p], [gr.Z for gr in groups])
-        rest = ca.Function("nlp_rest", [x, p, *fsyms], [f_e, g_e])
-        grad_s = ca.Function("grad_s", [x, p, *dsyms], [ca.gradient(f_t, x)])
+        rest = ca.Function("nlp_rest", [x, p, *fsyms], [g_e])
+        cost_s = ca.Function("cost_s", [x, p, *fsyms_f], [f_e])
+        grad_s = ca.Function("grad_s", [x, p, *dsyms_f], [ca.gradient(f_t, x)])
         jac = ca.jacobian(g_t, x)
         jac_s = ca.Function("jac_s", [x, p, *dsyms], [jac])
         mus = [ca.jacobian(lag_e, ca.vec(gr.fs)).reshape(gr.fs.shape) for gr in groups]
@@ -192,12 +200,14 @@ class NLPProblem:
         fms = [gr.pf.value.map(gr.npts)(z) for gr, z in zip(groups, zms)]
         jms = [gr.pf.jacobian.map(gr.npts)(z) for gr, z in zip(groups, zms)]
         dm = [v for z, fv, jv in zip(zms, fms, jms) for v in (z, fv, jv)]
-        f_val, g_val = rest(xm, pm, *fms)
+        dm_f = [v for z, fv, jv, used in zip(zms, fms, jms, in_f) if used for v in (z, fv, jv)]
+        g_val = rest(xm, pm, *fms)
+        f_val = cost_s(xm, pm, *[fv for fv, used in zip(fms, in_f) if used])
         mu_m = mu_s(xm, pm, *fms, lfm, lgm)
         mu_m = mu_m if isinstance(mu_m, (list, tuple)) else [mu_m]
         wms = [gr.pf.hessian.map(gr.npts)(z, mu) for gr, z, mu in zip(groups, zms, mu_m)]
         opts = {
-            "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, *dm)]),
+            "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, *dm_f)]),
             "jac_g": ca.Function("jac_g", [xm, pm], [g_val, jac_s(xm, pm, *dm)]),
             "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [hess_s(xm, pm, *dm, *wms, lfm, lgm)]),
         }

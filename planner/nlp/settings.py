@@ -80,9 +80,6 @@ class ArmSettings:
         smallest singular value of M~_wm over the driven joints stays above it
     rate_margin, accel_margin : fractions by which the rate and acceleration limits are
         tightened at the NLP's evaluation points (the executed samples lie between them)
-    check_distance_m : a pair of collision capsules enters the NLP at an evaluation point
-        where its clearance at the warm start comes below this [m], or half of it at a
-        solution (which is then solved again with the new rows)
     ipopt : IPOPT options (``options.ipopt`` pairs override them)
     """
 
@@ -104,7 +101,6 @@ class ArmSettings:
     min_singular_value: float = field(default=1.0, metadata={"min": 0.0})
     rate_margin: float = field(default=0.03, metadata={"min": 0.0, "max": 0.5})
     accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
-    check_distance_m: float = field(default=0.05, metadata={"min": 0.0})
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
