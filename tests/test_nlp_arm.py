@@ -18,7 +18,7 @@ from planner.errors import PlannerError
 from planner.nlp import clearance, conventional, reactionless
 from planner.nlp.assembly import Builder
 from planner.nlp.fullarm import driven_joints, plan, warm_start
-from planner.nlp.problem import PointFunctions
+from planner.nlp.problem import NLPProblem, PointFunctions, worst_violation
 from planner.nlp.settings import ArmSettings
 from planner.problems import load_problem
 from planner.registry import Options, solve
@@ -272,3 +272,18 @@ def test_settings_validation(ets7):
         )
     with pytest.raises(PlannerError, match="objective"):
         plan(problem, problem.load_robot(), Options(objective="speed"), name="x", warm="rns-3phase")
+
+
+def test_worst_violation_names_the_group():
+    """A failed solve's report names the most violated constraint group and row."""
+    nlp = NLPProblem({})
+    x = ca.SX.sym("x", 3)
+    nlp.var(x, 0.0, -10.0, 10.0)
+    nlp.con(x[0] + x[1], 0.5, 0.5, label="sum")
+    nlp.con(x - ca.DM([0.3, 0.2, 3.0]), -np.inf, 0.0, label="upper")
+    problem, bounds, _ = nlp.assemble(ca.sumsqr(x))
+    # x = (0, 1, 2): "sum" is off by 0.5, "upper" row 1 by 0.8, rows 0 and 2 hold
+    assert worst_violation(problem, bounds, nlp.labels, np.array([0.0, 1.0, 2.0])) == (
+        "most violated: upper by 0.8 (row 1 of 3)"
+    )
+    assert worst_violation(problem, bounds, nlp.labels, np.array([0.3, 0.2, 0.0])) == "no constraint violated"

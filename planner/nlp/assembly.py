@@ -64,6 +64,7 @@ class Built:
     samples : Function x -> (Q (m, N), V (m, N), H (1, N)) at every clearance point (H the
         time to the next point, 0 at a phase end)
     clearance_rows : how many clearance constraints the NLP has (points and intervals)
+    labels : per constraint row, the name of its group (for a failure's report)
     """
 
     nlp: dict
@@ -76,6 +77,7 @@ class Built:
     q_hold: np.ndarray
     samples: ca.Function
     clearance_rows: int
+    labels: tuple[str, ...]
 
 
 def mesh_intervals(settings, phases) -> tuple[int, ...]:
@@ -165,13 +167,13 @@ class Builder:
     def _links(self, phases):
         """Start and end configurations; continuity at every switch (the arm rests there)."""
         d = self.driven
-        self.nlp.con(self._ends(phases[0])[0] - self.q_start[d], linear=True)
-        self.nlp.con(self._ends(phases[-1])[1] - self.q_end[d], linear=True)
+        self.nlp.con(self._ends(phases[0])[0] - self.q_start[d], linear=True, label="start configuration")
+        self.nlp.con(self._ends(phases[-1])[1] - self.q_end[d], linear=True, label="end configuration")
         for a, b in zip(phases, phases[1:]):
-            self.nlp.con(self._ends(a)[1] - self._ends(b)[0], linear=True)
+            self.nlp.con(self._ends(a)[1] - self._ends(b)[0], linear=True, label=f"switch {a.name}/{b.name}")
         if self.s.free_durations:
             total = sum(ph.nominal for ph in phases)
-            self.nlp.con(sum(ph.T for ph in phases) - total, linear=True)
+            self.nlp.con(sum(ph.T for ph in phases) - total, linear=True, label="total duration")
 
     # --------------------------------------------------------- objective
     def _smoothness(self, phases):
@@ -223,15 +225,15 @@ class Builder:
             self.nlp.var(sym, wg[key] / DEG, -np.inf, np.inf)  # deg/s: O(0.01..1) for IPOPT
             w[key] = sym * DEG
             E = self.nlp.point_at(q, "momentum")
-            self.nlp.con(conventional.balance_rows(E, v, w[key], self.m))
+            self.nlp.con(conventional.balance_rows(E, v, w[key], self.m), label=f"{ph.name}: momentum balance")
         Xi, Xm = ca.SX.sym("xi", 4, K), ca.SX.sym("xim", 4, K - 1)
         xig, xmg = attitude_guess(xi_guess, np.diff(t), wg)
         qs = self.nlp.var(Xi, xig, -1.5, 1.5)
         self.nlp.var(Xm, xmg, -1.5, 1.5)
-        self.nlp.con(Xi[:, 0] - xi, linear=True)
-        half = tr.h / 2
-        self.nlp.con(attitude_defects(half, Xi[:, :-1], Xm, w[0.0][:, :-1], w[0.25], w[0.5]))
-        self.nlp.con(attitude_defects(half, Xm, Xi[:, 1:], w[0.5], w[0.75], w[0.0][:, 1:]))
+        self.nlp.con(Xi[:, 0] - xi, linear=True, label=f"{ph.name}: attitude")
+        half, lab = tr.h / 2, f"{ph.name}: attitude"
+        self.nlp.con(attitude_defects(half, Xi[:, :-1], Xm, w[0.0][:, :-1], w[0.25], w[0.5]), label=lab)
+        self.nlp.con(attitude_defects(half, Xm, Xi[:, 1:], w[0.5], w[0.75], w[0.0][:, 1:]), label=lab)
         sq = [ca.sum1(x**2) for x in (w[0.0][:, :-1], w[0.25], w[0.5], w[0.75], w[0.0][:, 1:])]
         rate2 = ca.sum2(tr.simpson(*sq)) / DEG**2
         return Xi, Xm, qs, rate2, xig[:, -1]
@@ -260,7 +262,7 @@ class Builder:
                 pieces = h / 4 * (f_n[:, :-1] + 2 * f_m + f_n[:, 1:])
                 d = ca.SX.sym("dev_int", 1, h.shape[1])
                 self.nlp.var(d, self._value_at_guess(pieces), 0.0, np.inf)
-                self.nlp.con(d - pieces)
+                self.nlp.con(d - pieces, label="attitude objective")
                 dev_int += ca.sum2(d)
             xi = Xi[:, -1]
         total = sum(ph.T for ph in phases)
@@ -269,12 +271,12 @@ class Builder:
             nominal = sum(ph.nominal for ph in phases)
             start = (self._value_at_guess(dev_int).item() / nominal) ** (1.0 / p)
             self.nlp.var(eps, max(start, 1e-3), 0.0, np.inf)
-            self.nlp.con((eps**p * total - dev_int) / nominal)
+            self.nlp.con((eps**p * total - dev_int) / nominal, label="attitude objective")
         else:  # minimax: eps bounds every deviation sample
             self.nlp.var(eps, 1.0, 0.0, np.inf)
             allp = ca.horzcat(*peaks)
-            self.nlp.con(allp - eps, -np.inf, 0.0)
-            self.nlp.con(allp + eps, 0.0, np.inf)
+            self.nlp.con(allp - eps, -np.inf, 0.0, label="attitude objective")
+            self.nlp.con(allp + eps, 0.0, np.inf, label="attitude objective")
         cost = s.w_peak * eps**2 + s.w_rate * rate2 / total + s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
         return cost, quat_slices
 
@@ -334,6 +336,7 @@ class Builder:
             self.q_hold,
             samples,
             rows,
+            tuple(self.nlp.labels),
         )
 
 

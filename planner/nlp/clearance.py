@@ -309,14 +309,21 @@ class ClearanceModel:
         guess_Q, guess_V, guess_H = guess
         D = nlp.point_at(Q, "cl_clearance")
         Dv = self.clearance(guess_Q)
-        rows, values = [], []
-        for r in range(len(self.pairs)):
-            rows += [D[r, :], (D[r, :-1] + D[r, 1:]) / 2 - self.travel_margin(r, V, H)]
-            values += [Dv[r], (Dv[r, :-1] + Dv[r, 1:]) / 2 - self.travel_margin(r, guess_V, guess_H)]
-        offset = np.maximum(-np.concatenate(values), 0.0) + RELAX_EXTRA_M
-        expr = ca.horzcat(*rows)
-        nlp.con(expr + relax * ca.DM(offset).T, 0.0, np.inf)
-        return expr.numel()
+        count = 0
+        for r, k in enumerate(self.pairs):
+            pair = self.cmodel.pairs[k]
+            for expr, value, where in (
+                (D[r, :], Dv[r], "points"),
+                (
+                    (D[r, :-1] + D[r, 1:]) / 2 - self.travel_margin(r, V, H),
+                    (Dv[r, :-1] + Dv[r, 1:]) / 2 - self.travel_margin(r, guess_V, guess_H),
+                    "intervals",
+                ),
+            ):
+                offset = np.maximum(-np.asarray(value).ravel(), 0.0) + RELAX_EXTRA_M
+                nlp.con(expr + relax * ca.DM(offset).T, 0.0, np.inf, label=f"clearance {pair.a}-{pair.b} ({where})")
+                count += expr.numel()
+        return count
 
 
 def _soft_min(items):

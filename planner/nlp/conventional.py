@@ -81,9 +81,10 @@ def add_phase(nlp: NLPProblem, tr: Transcription, guess, limits: dict, rest: tup
         q_s, v_s, _ = guess(t[:-1] + s * np.diff(t))
         nlp.var(Qs, np.clip(q_s, lo, hi), lo, hi)
         nlp.var(Vs, np.clip(v_s, -vlim, vlim), -vlim, vlim)
-        nlp.con(Qs - tr.at(s), linear=not tr.free_T)
-        nlp.con(Vs - tr.at(s, 1), linear=not tr.free_T)
-        nlp.con(tr.at(s, 2), -alim, alim, linear=not tr.free_T)
+        name = tr.phases[0].name
+        nlp.con(Qs - tr.at(s), linear=not tr.free_T, label=f"{name}: quintic samples")
+        nlp.con(Vs - tr.at(s, 1), linear=not tr.free_T, label=f"{name}: quintic samples")
+        nlp.con(tr.at(s, 2), -alim, alim, linear=not tr.free_T, label=f"{name}: acceleration limit")
         samples[s], guesses[s] = (Qs, Vs), (q_s, v_s)
     guesses[0.0] = (qg, vg)
     return ConvVariables(tr, samples, guesses, slice(first.start, last.stop))

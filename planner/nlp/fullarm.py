@@ -27,7 +27,7 @@ from ..simulate import Trajectory, simulate
 from .assembly import Builder, mesh_intervals
 from .clearance import ClearanceModel
 from .conventional import energy_function
-from .problem import solve_nlp
+from .problem import solve_nlp, worst_violation
 from .reactionless import NullSpace, momentum_function
 from .readback import read_solution
 from .settings import ArmSettings, ipopt_options
@@ -78,10 +78,13 @@ def _solve(built, settings, ipopt, name):
     res = solve_nlp(built, ipopt, settings.clearance_homotopy, "relax")
     if not res.success:
         stage = res.stages[-1]
+        p = np.array(built.bounds["p"], dtype=float)
+        p[built.param_names.index("relax")] = stage["relax"]
+        worst = worst_violation(built.nlp, {**built.bounds, "p": p}, built.labels, res.x)
         raise SolverError(
             f"{name} (clearance relaxed {stage['relax']:g}, {built.clearance_rows} clearance rows): IPOPT "
             f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
-            f"{res.inf_pr:.3g})",
+            f"{res.inf_pr:.3g}; {worst})",
             res.status,
         )
     return res

@@ -90,6 +90,7 @@ class NLPProblem:
     g: list = field(default_factory=list)
     lbg: list = field(default_factory=list)
     ubg: list = field(default_factory=list)
+    labels: list = field(default_factory=list)
     size: int = 0
 
     def __post_init__(self):
@@ -109,8 +110,10 @@ class NLPProblem:
         self.size += sym.numel()
         return slice(self.size - sym.numel(), self.size)
 
-    def con(self, expr, lo=0.0, hi=0.0, linear: bool = False):
+    def con(self, expr, lo=0.0, hi=0.0, linear: bool = False, label: str = ""):
         """Constraint ``lo <= expr <= hi`` (SX of the variables, parameters and point values).
+
+        ``label`` names the rows in a solver failure's report (:func:`worst_violation`).
 
         Bounds broadcast to ``expr``'s shape (column-major). ``linear`` is the caller's
         promise that the rows are linear in x and hold no point values: they are left out
@@ -119,6 +122,7 @@ class NLPProblem:
         """
         expr = ca.SX(expr)
         self.nonlinear.extend([not linear] * expr.numel())
+        self.labels.extend([label] * expr.numel())
         self.g.append(ca.vec(expr))
         for arr, val in ((self.lbg, lo), (self.ubg, hi)):
             arr.append(np.broadcast_to(np.asarray(val, dtype=float), expr.shape).ravel(order="F"))
@@ -268,6 +272,20 @@ class _Group:
             return ca.mtimes([jz.T, ca.diagcat(*self.w_blocks), jz])
         dz = self.Z - self.zs
         return ca.hessian(sum(ca.bilin(self.w_blocks[k], dz[:, k], dz[:, k]) for k in range(self.npts)) / 2, x)[0]
+
+
+def worst_violation(nlp: dict, bounds: dict, labels, x: np.ndarray) -> str:
+    """The most violated constraint group at ``x``: its label, how far and which of its rows.
+
+    nlp, bounds : as :meth:`NLPProblem.assemble` returns them; labels : one per row of g.
+    """
+    g = np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(x, bounds["p"])).ravel()
+    viol = np.maximum(np.maximum(bounds["lbg"] - g, g - bounds["ubg"]), 0.0)
+    if not viol.size or viol.max() <= 0.0:
+        return "no constraint violated"
+    k = int(np.argmax(viol))
+    rows = [i for i, lab in enumerate(labels) if lab == labels[k]]
+    return f"most violated: {labels[k] or 'unlabelled'} by {viol[k]:.3g} (row {rows.index(k)} of {len(rows)})"
 
 
 @dataclass(frozen=True)

@@ -249,7 +249,7 @@ def add_phase(
         else:  # the stage's configuration as a variable: the point inputs stay linear in x
             x_c = ca.SX.sym(f"rx{i}_{name}", m, S)
             nlp.var(x_c, guess["x"][i], limits["lower"], limits["upper"])
-            nlp.con(x_c - Q[:, :-1] - c * h * prev)
+            nlp.con(x_c - Q[:, :-1] - c * h * prev, label=f"{name}: RK4 stage configuration")
         E = nlp.point_at(x_c, "momentum")
         balance, slope, det = [], [], []
         for j in range(S):
@@ -259,16 +259,16 @@ def add_phase(
             slope.append(Ki[:, j] - u_c[:, j] + M.T @ Li[:, j])
             if prev is None and guard > 0:  # prod_i (1 - s^2 / lambda_i(G)): O(1) near the guard
                 det.append(ca.det(G - s2 * ca.SX.eye(3)) / ca.det(G))
-        nlp.con(ca.horzcat(*balance))
-        nlp.con(ca.horzcat(*slope))
+        nlp.con(ca.horzcat(*balance), label=f"{name}: null-space projection")
+        nlp.con(ca.horzcat(*slope), label=f"{name}: null-space projection")
         if det:
-            nlp.con(ca.horzcat(*det), 0.0, np.inf)
+            nlp.con(ca.horzcat(*det), 0.0, np.inf, label=f"{name}: singularity guard")
     step = sum(w * Ki for w, Ki in zip(RK4_WEIGHTS, K))
-    nlp.con(Q[:, 1:] - Q[:, :-1] - h / 6.0 * step)
+    nlp.con(Q[:, 1:] - Q[:, :-1] - h / 6.0 * step, label=f"{name}: RK4 step")
     # acceleration over each step (the executed samples are checked exactly afterwards)
     dv = K[3] - K[0]
-    nlp.con(dv - alim * h, -np.inf, 0.0, linear=True)
-    nlp.con(dv + alim * h, 0.0, np.inf, linear=True)
+    nlp.con(dv - alim * h, -np.inf, 0.0, linear=True, label=f"{name}: acceleration limit")
+    nlp.con(dv + alim * h, 0.0, np.inf, linear=True, label=f"{name}: acceleration limit")
     return RLVariables(Q, K, U, T, h, intervals, substeps, slices)
 
 
