@@ -1,8 +1,8 @@
 """The full-arm NLP (planner.nlp.fullarm): its pieces, and its ptp-3phase plan checked independently.
 
-The pieces run in CI. The plan (warm start, IPOPT, exact integration
-of the reactionless phases, re-simulation) takes about 6 min on 2 cores and is marked
-``slow``. Each test checks its invariant with code the planner does not use: Pinocchio's
+The pieces run in CI. The plan (warm start, IPOPT, exact integration of the reactionless
+phases, re-simulation) takes about a minute on 2 cores once compiled (two more on an
+empty cache) and is marked ``slow`` until the planner is registered. Each test checks its invariant with code the planner does not use: Pinocchio's
 CRBA for the reactionless residual, coal (the validity block) for the clearance, dense
 sampling for the capsule distances, finite differences for derivatives.
 """
@@ -79,7 +79,9 @@ def test_energy_point_function_matches_robot_numerics(ets7):
     rng = np.random.default_rng(3)
     driven = np.array([0, 1, 2, 3])
     q_hold = random_q(ets7, rng)
-    pf = conventional.energy_function(ets7, driven, q_hold)
+    # the derivatives as compiled, evaluated uncompiled: compiling them costs about a
+    # minute, and the compile step is the momentum function's (checked above)
+    pf = conventional.energy_function(ets7, driven, q_hold, compiled=False)
     q = q_hold.copy()
     q[driven] += rng.uniform(-0.5, 0.5, 4)
     v = rng.uniform(-1, 1, 4)

@@ -14,22 +14,24 @@ import casadi as ca
 import numpy as np
 
 from ..momentum import held_base_inertia
-from .problem import NLPProblem, PointFunctions, compile_point
+from .problem import NLPProblem, PointFunctions, compile_point, symbolic_point
 from .reactionless import embed, split_momentum
 from .transcription import Transcription
 
 INTERIOR = (0.25, 0.5, 0.75)  # interior evaluation points of an interval
 
 
-def energy_function(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointFunctions:
+def energy_function(robot, driven: np.ndarray, q_hold: np.ndarray, compiled: bool = True) -> PointFunctions:
     """Compiled u = (q, qdot) (2m,) -> qdot^T (Lambda_m + Lambda_r) qdot / 2000 (1,) [kJ]:
-    the kinetic energy with the wheels holding the base (eq. 15), for the energy objective."""
+    the kinetic energy with the wheels holding the base (eq. 15), for the energy objective
+    (``compiled`` False: the same functions in CasADi's virtual machine)."""
     m = len(driven)
     sel = [int(i) for i in driven]
     qa, va = ca.SX.sym("q", m), ca.SX.sym("v", m)
     lam = held_base_inertia(robot.f_reduced(embed(q_hold, driven, qa)), robot.n, robot.nr)
     y = 0.5e-3 * ca.dot(va, lam[sel, sel] @ va)
-    return compile_point(ca.Function("nlp_energy", [ca.vertcat(qa, va)], [y]))
+    value = ca.Function("nlp_energy", [ca.vertcat(qa, va)], [y])
+    return compile_point(value) if compiled else symbolic_point(value)
 
 
 def balance_rows(E, V, W, m: int):

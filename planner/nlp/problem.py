@@ -61,6 +61,13 @@ def _derivatives(f: ca.Function) -> list[ca.Function]:
     ]
 
 
+def symbolic_point(value: ca.Function) -> PointFunctions:
+    """``value`` with the same exact derivatives as :func:`compile_point`, not compiled
+    (CasADi's virtual machine evaluates them: for checks, where compiling costs more than
+    the evaluations)."""
+    return PointFunctions(value, *_derivatives(value)[:2])
+
+
 def compile_point(value: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> PointFunctions:
     """``value`` (one input u, one output y; SX, or MX of SX functions) with its exact
     derivatives, compiled (C compiler ``flags``) and cached."""
