@@ -289,3 +289,29 @@ def test_worst_violation_names_the_group():
         "most violated: upper by 0.8 (row 1 of 3)"
     )
     assert worst_violation(problem, bounds, nlp.labels, np.array([0.3, 0.2, 0.0])) == "no constraint violated"
+
+
+def test_angle_bounds_leave_the_between_point_overshoot():
+    """At the evaluation points the angle bounds sit a_max delta^2 / 8 inside the URDF's
+    limits (the most a joint within a_max can overshoot between points delta apart), except
+    where the start or end configuration is closer: deploy-partial starts with joint 2 on
+    its lower limit."""
+    problem = load_problem("deploy-partial")
+    robot = problem.load_robot()
+    settings = ArmSettings()
+    ws = warm_start(problem, robot, Options(), "rns-deploy-partial")
+    limits = problem.resolved_limits(robot)
+    driven = driven_joints(robot, settings, "test")
+    q_hold = ws.traj.sample(np.array([0.0]))[0][0]
+    ns = reactionless.NullSpace(robot, driven, q_hold)
+    cl = clearance.ClearanceModel(robot, CollisionModel(robot), driven, q_hold, limits.clearance_m)
+    b = Builder(robot, ws, settings, limits, {}, ns, cl, driven)
+    delta = 0.4
+    got = b.phase_limits(delta)
+    margin = np.asarray(limits.acceleration) * delta**2 / 8
+    lower, upper = np.asarray(limits.lower), np.asarray(limits.upper)
+    assert np.isclose(problem.params.q_i[1], lower[1]), "joint 2 starts on its limit"
+    assert np.isclose(got["lower"][1, 0], lower[1])
+    free = [j for j in range(robot.n) if j != 1]
+    assert np.allclose(got["lower"][free, 0], lower[free] + margin[free])
+    assert np.allclose(got["upper"][:, 0], upper - margin)

@@ -131,6 +131,20 @@ class Builder:
                 )
 
     # ----------------------------------------------------------- phases
+    def phase_limits(self, longest_spacing: float) -> dict:
+        """The limits at a phase's evaluation points, angles tightened by a_max delta^2 / 8.
+
+        Between two points delta [s] apart, a joint whose acceleration stays within a_max
+        exceeds the larger of its two angles by at most a_max delta^2 / 8, so the angle
+        limits hold between the points too (the bound stops at the start and end
+        configurations, which may lie on a limit).
+        """
+        margin = self.alim * longest_spacing**2 / 8.0
+        ends = np.column_stack([self.q_start[self.driven], self.q_end[self.driven]])
+        lower = np.minimum(self.limits["lower"] + margin, ends.min(axis=1, keepdims=True))
+        upper = np.maximum(self.limits["upper"] - margin, ends.max(axis=1, keepdims=True))
+        return {**self.limits, "lower": lower, "upper": upper}
+
     def _add_phases(self, intervals) -> list[Phase]:
         lo, hi = self.s.duration_range
         out = []
@@ -138,6 +152,9 @@ class Builder:
         for p, n in zip(self.ws.phases, intervals):
             nominal = p.t1 - p.t0
             bounds = (nominal * lo, nominal * hi) if self.s.free_durations else None
+            longest = bounds[1] if bounds else nominal
+            points = self.s.substeps if p.reactionless else len(conventional.INTERIOR) + 1
+            limits = self.phase_limits(longest / (n * points))
             if p.reactionless:
                 T, t_slice = nominal, None
                 if bounds:
@@ -145,7 +162,7 @@ class Builder:
                     t_slice = self.nlp.var(T, nominal, *bounds)
                 g = reactionless.guess_phase(self.ns, self.ws.traj, p.t0, nominal, n, self.s.substeps)
                 v = reactionless.add_phase(
-                    self.nlp, p.name, g, T, n, self.s.substeps, self.limits, self.s.min_singular_value
+                    self.nlp, p.name, g, T, n, self.s.substeps, limits, self.s.min_singular_value
                 )
                 if t_slice is not None:
                     v.slices["T"] = t_slice.start
@@ -153,7 +170,7 @@ class Builder:
                 g = None
                 tr = Transcription([PhaseSpec(p.name, nominal, int(n), False, bounds)], self.m, ca.SX)
                 shifted = lambda t, t0=p.t0: guess(t0 + t)  # noqa: E731 (the phase's own time)
-                v = conventional.add_phase(self.nlp, tr, shifted, self.limits, (True, True))
+                v = conventional.add_phase(self.nlp, tr, shifted, limits, (True, True))
                 T = tr.T[0]
             out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T, g))
         return out
