@@ -106,6 +106,18 @@ def _fd_jacobian(f, u, h=1e-6):
     return np.stack(cols, axis=-1)
 
 
+def _check_point_function(pf, u, expect, rng):
+    """A point function's value against ``expect``, its Jacobian and weighted Hessian against finite differences."""
+    value = lambda x: np.array(pf.value(x)).ravel()  # noqa: E731
+    assert np.allclose(value(u), expect, rtol=1e-10, atol=1e-12)
+    jac = np.array(pf.jacobian(u))
+    assert np.allclose(jac, _fd_jacobian(value, u), rtol=1e-5, atol=1e-7 * np.abs(jac).max())
+    mu = rng.normal(size=pf.size)
+    hess = np.array(ca.densify(pf.hessian(u, mu)))
+    fd = _fd_jacobian(lambda x: np.array(pf.jacobian(x)).T @ mu, u)
+    assert np.allclose(hess, fd, rtol=1e-4, atol=1e-6 * max(1.0, np.abs(hess).max()))
+
+
 @pytest.mark.parametrize("objective", ["attitude", "energy"])
 def test_compiled_point_function_matches_robot_numerics(objective):
     """The compiled point function and its derivatives against the robot's numeric matrices and finite differences."""
@@ -128,14 +140,7 @@ def test_compiled_point_function_matches_robot_numerics(objective):
             u = np.r_[q[driven], v]
             lam_m, lam_r = robot.lambdas(q)
             expect = np.atleast_1d(0.5e-3 * v @ (lam_m + lam_r)[np.ix_(driven, driven)] @ v)
-        value = lambda x: np.array(pf.value(x)).ravel()  # noqa: E731
-        assert np.allclose(value(u), expect, rtol=1e-10, atol=1e-12)
-        jac = np.array(pf.jacobian(u))
-        assert np.allclose(jac, _fd_jacobian(value, u), rtol=1e-5, atol=1e-7 * np.abs(jac).max())
-        mu = rng.normal(size=pf.size)
-        hess = np.array(ca.densify(pf.hessian(u, mu)))
-        fd = _fd_jacobian(lambda x: np.array(pf.jacobian(x)).T @ mu, u)
-        assert np.allclose(hess, fd, rtol=1e-4, atol=1e-6 * max(1.0, np.abs(hess).max()))
+        _check_point_function(pf, u, expect, rng)
 
 
 VARIANTS = {

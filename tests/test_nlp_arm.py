@@ -11,14 +11,13 @@ import casadi as ca
 import numpy as np
 import pytest
 from test_foundation import crba_reduced, random_q
-from test_nlp import _check_derivatives
+from test_nlp import _check_derivatives, _check_point_function
 
 from planner.collision import CollisionModel
 from planner.errors import PlannerError
 from planner.nlp import clearance, conventional, reactionless
-from planner.nlp.assembly import Builder
-from planner.nlp.fullarm import driven_joints, plan, warm_start
-from planner.nlp.problem import NLPProblem, PointFunctions, worst_violation
+from planner.nlp.fullarm import driven_joints, make_builder, plan, warm_start
+from planner.nlp.problem import NLPProblem, worst_violation
 from planner.nlp.settings import ArmSettings
 from planner.problems import load_problem
 from planner.registry import Options, solve
@@ -41,26 +40,6 @@ def ptp():
 
 
 # ------------------------------------------------------------ building blocks
-def _fd_jacobian(f, u, h=1e-6):
-    cols = []
-    for i in range(len(u)):
-        e = np.zeros_like(u)
-        e[i] = h
-        cols.append((f(u + e) - f(u - e)) / (2 * h))
-    return np.stack(cols, axis=-1)
-
-
-def _check_point_function(pf: PointFunctions, u, expect, rng):
-    value = lambda x: np.array(pf.value(x)).ravel()  # noqa: E731
-    assert np.allclose(value(u), expect, rtol=1e-10, atol=1e-12)
-    jac = np.array(pf.jacobian(u))
-    assert np.allclose(jac, _fd_jacobian(value, u), rtol=1e-5, atol=1e-7 * np.abs(jac).max())
-    mu = rng.normal(size=pf.size)
-    hess = np.array(ca.densify(pf.hessian(u, mu)))
-    fd = _fd_jacobian(lambda x: np.array(pf.jacobian(x)).T @ mu, u)
-    assert np.allclose(hess, fd, rtol=1e-4, atol=1e-6 * max(1.0, np.abs(hess).max()))
-
-
 def test_momentum_point_function_matches_pinocchio(ets7):
     """The NLP's one robot function (M~_w, M~_wm over the driven joints) against Pinocchio's CRBA."""
     rng = np.random.default_rng(2)
@@ -161,7 +140,7 @@ def test_capsules_are_conservative_against_coal(ets7):
     cm = CollisionModel(ets7)
     Q = random_q(ets7, rng, 200)
     cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.0)
-    slack = cl.slack(Q.T, np.zeros_like(Q.T), np.zeros(len(Q)))
+    slack = cl.clearance(Q.T)
     assert cl.pairs == list(range(len(cm.pairs))), "every checked pair has capsules"
     caps = slack.T + clearance.CONTACT_MARGIN_M
     true = cm.pair_distances(Q)
@@ -181,7 +160,7 @@ def test_clearance_rows_see_an_arm_inside_the_base(ets7):
     inside = np.flatnonzero((true[:, base] < 0).any(axis=1))
     assert inside.size > 5
     cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.02)
-    slack = cl.slack(Q[inside].T, np.zeros((ets7.n, inside.size)), np.zeros(inside.size))
+    slack = cl.clearance(Q[inside].T)
     for i, k in enumerate(inside):
         for pair in base:
             if true[k, pair] < 0:
@@ -216,15 +195,7 @@ def test_nlp_derivatives_match_finite_differences(variant):
     robot = problem.load_robot()
     settings = ArmSettings(intervals=(2, 3, 2), substeps=1, **VARIANTS[variant])
     ws = warm_start(problem, robot, Options(), "rns-3phase")
-    limits = problem.resolved_limits(robot)
-    driven = driven_joints(robot, settings, "test")
-    q_hold = ws.traj.sample(np.array([0.0]))[0][0]
-    ns = reactionless.NullSpace(robot, driven, q_hold)
-    cl = clearance.ClearanceModel(robot, CollisionModel(robot), driven, q_hold, limits.clearance_m)
-    functions = {"momentum": reactionless.momentum_function(robot, driven, q_hold), **cl.point_functions()}
-    if settings.objective == "energy":
-        functions["energy"] = conventional.energy_function(robot, driven, q_hold)
-    built = Builder(robot, ws, settings, limits, functions, ns, cl, driven).build(settings.intervals)
+    built = make_builder(problem, robot, settings, ws).build(settings.intervals)
     assert built.clearance_rows > 0
     _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
 
@@ -298,14 +269,9 @@ def test_angle_bounds_leave_the_between_point_overshoot():
     its lower limit."""
     problem = load_problem("deploy-partial")
     robot = problem.load_robot()
-    settings = ArmSettings()
     ws = warm_start(problem, robot, Options(), "rns-deploy-partial")
     limits = problem.resolved_limits(robot)
-    driven = driven_joints(robot, settings, "test")
-    q_hold = ws.traj.sample(np.array([0.0]))[0][0]
-    ns = reactionless.NullSpace(robot, driven, q_hold)
-    cl = clearance.ClearanceModel(robot, CollisionModel(robot), driven, q_hold, limits.clearance_m)
-    b = Builder(robot, ws, settings, limits, {}, ns, cl, driven)
+    b = make_builder(problem, robot, ArmSettings(), ws)
     delta = 0.4
     got = b.phase_limits(delta)
     margin = np.asarray(limits.acceleration) * delta**2 / 8

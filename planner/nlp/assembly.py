@@ -61,8 +61,6 @@ class Phase:
 class Built:
     """An assembled NLP and what the read-back needs.
 
-    samples : Function x -> (Q (m, N), V (m, N), H (1, N)) at every clearance point (H the
-        time to the next point, 0 at a phase end)
     clearance_rows : how many clearance constraints the NLP has (points and intervals)
     labels : per constraint row, the name of its group (for a failure's report)
     """
@@ -75,7 +73,6 @@ class Built:
     quat_slices: tuple
     driven: np.ndarray
     q_hold: np.ndarray
-    samples: ca.Function
     clearance_rows: int
     labels: tuple[str, ...]
 
@@ -123,7 +120,7 @@ class Builder:
             "velocity": np.asarray(limits.velocity, dtype=float)[d, None] * (1.0 - settings.rate_margin),
             "acceleration": np.minimum(self.alim * (1.0 - settings.accel_margin), 1e20),
         }
-        self.nlp = NLPProblem(functions)
+        self.functions = functions
         for a, b in zip(ws.phases, ws.phases[1:]):
             if a.reactionless and b.reactionless:
                 raise PlannerError(
@@ -324,7 +321,8 @@ class Builder:
         return ca.horzcat(*Qs), ca.horzcat(*Vs), ca.horzcat(*Hs), np.hstack(qg), np.hstack(vg)
 
     def build(self, intervals) -> Built:
-        """The NLP on the mesh ``intervals`` (one count per phase)."""
+        """The NLP on the mesh ``intervals`` (one count per phase); each call builds a new one."""
+        self.nlp = NLPProblem(self.functions)
         phases = self._add_phases(intervals)
         self._links(phases)
         cost = self._smoothness(phases)
@@ -335,9 +333,7 @@ class Builder:
             cost += self.s.w_energy * self._energy(phases)
             quat_slices = (None,) * len(phases)
         Q, V, H, qg, vg = self._clearance_points(phases)
-        x_sym = ca.vertcat(*self.nlp.x)
-        samples = ca.Function("samples", [x_sym], [Q, V, H])
-        hg = np.array(ca.Function("H", [x_sym], [H])(np.concatenate(self.nlp.x0))).ravel()
+        hg = self._value_at_guess(H).ravel()
         relax = self.nlp.param("relax", 0.0)
         rows = self.cl.add_rows(self.nlp, Q, V, H, (qg, vg, hg), relax)
         nlp, bounds, functions = self.nlp.assemble(cost)
@@ -351,7 +347,6 @@ class Builder:
             tuple(quat_slices),
             self.driven,
             self.q_hold,
-            samples,
             rows,
             tuple(self.nlp.labels),
         )

@@ -258,34 +258,26 @@ class ClearanceModel:
         return r + self.clearance_m + CONTACT_MARGIN_M
 
     # --------------------------------------------------------------- numerics
-    def travel_margin(self, row: int, V, H):
-        """Margin (1, N - 1) [m] of the intervals between consecutive points.
+    def travel_margins(self, V, H):
+        """Margins (rows, N - 1) [m] of the intervals between consecutive points.
 
-        Half the row's Lipschitz bound times the joint travel over the interval, the
+        Half each row's Lipschitz bound times the joint travel over the interval, the
         travel estimated by the trapezoidal rule on |qdot| (exact to second order):
         on an interval, d(t) >= (d_k + d_k+1) / 2 - L . travel / 2 (for each capsule
         pair, hence for their minimum). V (m, N), H (1, N) the spacing to the next point
-        (0 where the next point is the same configuration).
+        (0 where the next point is the same configuration); SX or numpy.
         """
         if isinstance(V, np.ndarray):
             absV = np.sqrt(V**2 + RATE_SMOOTHING**2)
-            return (self.lipschitz[row] @ (absV[:, :-1] + absV[:, 1:])) * H[:-1] / 4
+            return (self.lipschitz @ (absV[:, :-1] + absV[:, 1:])) * np.ravel(H)[:-1] / 4
         absV = ca.sqrt(V**2 + RATE_SMOOTHING**2)
-        return (ca.DM(self.lipschitz[row]).T @ (absV[:, :-1] + absV[:, 1:])) * H[:, :-1] / 4
+        return (
+            ca.mtimes(ca.DM(self.lipschitz), absV[:, :-1] + absV[:, 1:]) * ca.repmat(H[:, :-1], len(self.pairs), 1) / 4
+        )
 
     def clearance(self, Q: np.ndarray) -> np.ndarray:
         """The rows' clearance (rows, N) [m] at configurations Q (m, N)."""
         return np.array(self.function.map(Q.shape[1])(Q))
-
-    def slack(self, Q: np.ndarray, V: np.ndarray, H: np.ndarray) -> np.ndarray:
-        """Per row and point (rows, N): the smallest of the point's clearance and the
-        interval slacks on either side [m] (see :meth:`travel_margin`)."""
-        sk = self.clearance(Q)
-        out = np.empty_like(sk)
-        for r in range(len(self.pairs)):
-            iv = (sk[r, :-1] + sk[r, 1:]) / 2 - self.travel_margin(r, V, H)
-            out[r] = np.minimum(sk[r], np.minimum(np.r_[iv, np.inf], np.r_[np.inf, iv]))
-        return out
 
     def point_functions(self) -> dict:
         # -O2: the Hessian (loops over mapped calls) runs 1.6x faster than at -O1, for
@@ -294,7 +286,7 @@ class ClearanceModel:
 
     def add_rows(self, nlp: NLPProblem, Q, V, H, guess: tuple, relax) -> int:
         """Every row's clearance constraints at the points Q, V (SX (m, N)), H (SX (1, N)) of
-        :meth:`travel_margin`: one per point and one per interval (the mean less the travel
+        :meth:`travel_margins`: one per point and one per interval (the mean less the travel
         margin). Returns how many.
 
         guess : the initial values of (Q, V, H) (numpy)
@@ -309,14 +301,16 @@ class ClearanceModel:
         guess_Q, guess_V, guess_H = guess
         D = nlp.point_at(Q, "cl_clearance")
         Dv = self.clearance(guess_Q)
+        # the rates' smooth |.| once for every row (in the SX graph of every derivative)
+        margin, margin_value = self.travel_margins(V, H), self.travel_margins(guess_V, guess_H)
         count = 0
         for r, k in enumerate(self.pairs):
             pair = self.cmodel.pairs[k]
             for expr, value, where in (
                 (D[r, :], Dv[r], "points"),
                 (
-                    (D[r, :-1] + D[r, 1:]) / 2 - self.travel_margin(r, V, H),
-                    (Dv[r, :-1] + Dv[r, 1:]) / 2 - self.travel_margin(r, guess_V, guess_H),
+                    (D[r, :-1] + D[r, 1:]) / 2 - margin[r, :],
+                    (Dv[r, :-1] + Dv[r, 1:]) / 2 - margin_value[r],
                     "intervals",
                 ),
             ):

@@ -90,6 +90,20 @@ def _solve(built, settings, ipopt, name):
     return res
 
 
+def make_builder(problem, robot, settings: ArmSettings, ws: WarmStart) -> Builder:
+    """The NLP builder of a warm-started problem: driven joints, null space, clearance and
+    the compiled point functions its objective needs."""
+    limits = problem.resolved_limits(robot)
+    driven = driven_joints(robot, settings, str(problem.path))
+    q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
+    ns = NullSpace(robot, driven, q_hold)
+    cl = ClearanceModel(robot, CollisionModel(robot, limits.exclude_pairs), driven, q_hold, limits.clearance_m)
+    functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
+    if settings.objective == "energy":
+        functions["energy"] = energy_function(robot, driven, q_hold)
+    return Builder(robot, ws, settings, limits, functions, ns, cl, driven)
+
+
 def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
     """Full-arm NLP plan: warm start from ``warm``, optimise, integrate and re-simulate.
 
@@ -105,24 +119,17 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     settings = _settings(settings if settings is not None else ArmSettings(), options)
     ws = warm_start(problem, robot, options, warm)
     intervals = mesh_intervals(settings, ws.phases)
-    limits = problem.resolved_limits(robot)
-    driven = driven_joints(robot, settings, str(problem.path))
-    q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
-    ns = NullSpace(robot, driven, q_hold)
-    cl = ClearanceModel(robot, CollisionModel(robot, limits.exclude_pairs), driven, q_hold, limits.clearance_m)
-    functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
-    if settings.objective == "energy":
-        functions["energy"] = energy_function(robot, driven, q_hold)
+    builder = make_builder(problem, robot, settings, ws)
     ipopt = ipopt_options(settings, options)
     history, label = [], f"{name} on {problem.name}"
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
-        built = Builder(robot, ws, settings, limits, functions, ns, cl, driven).build(mesh)
+        built = builder.build(mesh)
         res = _solve(built, settings, ipopt, f"{label} (mesh {list(mesh)})")
         history.append(
             {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
         )
-    sol = read_solution(built, ns, res.x, options.dt)
+    sol = read_solution(built, builder.ns, res.x, options.dt)
     sim = simulate(robot, sol.traj, dt=options.dt)
     solver = solver_info(
         status="success",
