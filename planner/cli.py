@@ -1,4 +1,4 @@
-"""Command line: ``planner info|list|solve|compare|report|animate|reference``.
+"""Command line: ``planner info|list|solve|compare|suite|report|animate|reference``.
 
 Errors caused by input or by a failed solve print one line on stderr and exit with
 status 2; no output file is left behind.
@@ -7,6 +7,7 @@ status 2; no output file is left behind.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -232,19 +233,26 @@ def _print_table(records) -> None:
         print("  ".join(str(x).ljust(w) for x, w in zip(row, widths)))
 
 
+def _refuse_unused(options, planners, what: str) -> None:
+    """Refuse a run option that none of ``planners`` takes (``what`` names the problem or suite)."""
+    from .registry import APPLICABLE, FLAGS, given_options, takers
+
+    for name in given_options(options):
+        if not any(name in APPLICABLE[p] for p in planners):
+            raise PlannerError(
+                f"{FLAGS[name]} applies to none of {what}'s planners ({', '.join(planners)}); "
+                f"it applies to: {', '.join(takers(name)) or 'none'}"
+            )
+
+
 def cmd_compare(args) -> int:
     from .problems import load_problem
-    from .registry import APPLICABLE, FLAGS, given_options, restrict, solve, takers
+    from .registry import restrict, solve
 
     prob = load_problem(args.problem)
     options = _options(args)
     _check_plot_dir(args.plot)
-    for name in given_options(options):  # an option none of the planners takes is refused
-        if not any(name in APPLICABLE[p] for p in prob.planners):
-            raise PlannerError(
-                f"{FLAGS[name]} applies to none of {prob.name}'s planners ({', '.join(prob.planners)}); "
-                f"it applies to: {', '.join(takers(name)) or 'none'}"
-            )
+    _refuse_unused(options, prob.planners, prob.name)
     records, failed = [], {}
     for name in prob.planners:
         try:
@@ -269,6 +277,34 @@ def cmd_compare(args) -> int:
 def _failed_row(planner: str, error: str) -> dict:
     """A table row of a planner that failed: its name and its one-line error."""
     return {"planner": planner, "mode": "-", "metrics": {}, "solver": {"status": f"error: {error}"}}
+
+
+def cmd_suite(args) -> int:
+    from . import suite as st
+
+    out = Path(args.out or f"results/suites/{args.suite}")
+    suite = st.load_suite(args.suite)
+    planners = st.select_planners(suite, args.planner)
+    # --scheduler distributes the cases here; it is no run option of the planners
+    options = dataclasses.replace(_options(args), scheduler=None)
+    _refuse_unused(options, planners, f"suite {suite.name}")
+    if args.scheduler is not None:
+        st.check_scheduler(args.scheduler)
+    if args.cases is not None and not 1 <= args.cases <= len(suite.cases):
+        raise PlannerError(f"--cases: expected 1 to {len(suite.cases)} (the suite's cases), got {args.cases}")
+    st.check_output_dir(out)
+
+    def show(*result):
+        if not args.quiet:
+            print(st.progress_line(*result), file=sys.stderr, flush=True)
+
+    results = st.run_suite(suite, planners, options, args.scheduler, args.cases, show)
+    print(f"suite {suite.name}: {len(results) // len(planners)} cases")
+    print("\n".join(st.summary_table(st.summary(results))))
+    paths = st.write_suite(suite, results, out)
+    print(f"wrote {len(paths) - 1} records and {paths[-1]}")
+    status = _validity_status([r for _, _, r, _ in results if r is not None], args.strict)
+    return 3 if args.strict and any(err is not None for *_, err in results) else status
 
 
 def cmd_report(args) -> int:
@@ -329,6 +365,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("problem")
     run_flags(s)
     s.set_defaults(func=cmd_compare)
+
+    s = sub.add_parser("suite", help="solve every case of a problem suite (problems/suites/) and table them")
+    s.add_argument("suite", help="suite name or TOML path")
+    s.add_argument("--planner", action="append", help="planner name (repeatable; default: the suite's planners)")
+    s.add_argument("--cases", type=int, help="solve only the first N cases (small runs)")
+    s.add_argument("--scheduler", help="dask.distributed scheduler address: solve the cases on its workers")
+    s.add_argument("--objective", choices=["attitude", "energy"], help="NLP objective")
+    s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
+    s.add_argument("--out", help="output directory (default results/suites/NAME)")
+    s.add_argument("--quiet", action="store_true", help="no progress output")
+    s.add_argument(
+        "--strict", action="store_true", help="exit with status 3 when a plan is not physically valid or a solve failed"
+    )
+    s.set_defaults(func=cmd_suite)
 
     s = sub.add_parser("report", help="run every problem and planner; write an HTML and Markdown report")
     s.add_argument("--out", default="results/report", help="output directory")
