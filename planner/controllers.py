@@ -145,7 +145,7 @@ class FoldPath:
     max_gain : largest |dq_P / dtheta_fold| = |n| / |n_fold| along it
     fold : index of the fold joint in the arm
     trace_q : (K, n) the geometric pre-trace from ``q0`` to the reached end [rad], in
-        fold-angle steps of at most ``trace_step`` (what :mod:`planner.nlp.rns_curve` fits)
+        fold-angle steps of at most ``trace_step``
     """
 
     traj: Trajectory

@@ -14,7 +14,7 @@ by ``kind``::
     arm = [...]; wheels = [...]; positioning = [...]; wrist = [...]
     [params]
     ...
-    [nlp]                        # optional: transcription settings (planner.nlp.NLPSettings)
+    [nlp]                        # optional: NLP settings (planner.nlp.settings.ArmSettings)
     [limits]                     # optional: tighten the URDF's limits (planner.limits.LimitsTable)
 """
 
@@ -30,6 +30,7 @@ from .config import build, read_toml
 from .errors import PlannerError
 from .ipopt_options import check_options
 from .limits import Limits, LimitsTable, resolve
+from .nlp.settings import ArmSettings
 from .robot import REPO_ROOT, load_robot
 
 PROBLEMS_DIR = REPO_ROOT / "problems"
@@ -181,9 +182,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = None
     if nlp_raw is not None:
-        from .nlp.curve import NLPSettings
-
-        nlp = build(NLPSettings, nlp_raw, f"{where}.nlp")
+        nlp = build(ArmSettings, nlp_raw, f"{where}.nlp")
         check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
     return Problem(
         name=header.name,

@@ -46,9 +46,10 @@ REFERENCE_DIR = REPO_ROOT / "results" / "reference"
 SLOW_S = 10.0
 
 # metrics whose value is noise, not a result: never regressed. max_reactionless_residual
-# and the NLP's curve_fit_residual are round-off (1e-15..1e-9; the planners' own tests
-# bound them); argmin_q can jump between symmetric, equal minima of a sweep on round-off.
-_SKIP_METRICS = frozenset({"max_reactionless_residual", "curve_fit_residual", "argmin_q"})
+# and the NLP's switch_mismatch_rad and rl_integration_defect_rad are round-off or
+# integration error (1e-15..1e-5; the planners' own tests bound them); argmin_q can jump
+# between symmetric, equal minima of a sweep on round-off.
+_SKIP_METRICS = frozenset({"max_reactionless_residual", "switch_mismatch_rad", "rl_integration_defect_rad", "argmin_q"})
 
 # the validity block's numbers that are regressed (the violations follow from them)
 _VALIDITY_VALUES = (

@@ -21,7 +21,7 @@ from .simulate import MAX_SIM_STEPS
 from .validity import ANALYSIS_MODE, check, not_applicable
 
 # modules that contribute planners and problem kinds, in registry order
-_MODULES = ("planner.maneuvers", "planner.analyses", "planner.energy_compare", "planner.nlp.curve")
+_MODULES = ("planner.maneuvers", "planner.analyses", "planner.energy_compare", "planner.nlp.fullarm")
 
 # run options (Options fields set by CLI flags) and their flags
 FLAGS = {

@@ -1,8 +1,9 @@
-"""The full-arm NLP (planner.nlp.fullarm): its pieces, and its ptp-3phase plan checked independently.
+"""The NLP planners (planner.nlp.fullarm): their pieces, and the plans of nlp-3phase on
+ptp-3phase and nlp-deploy on deploy-partial checked independently.
 
-The pieces run in CI. The plan (warm start, IPOPT, exact integration of the reactionless
-phases, re-simulation) takes about a minute on 2 cores once compiled (two more on an
-empty cache) and is marked ``slow`` until the planner is registered. Each test checks its invariant with code the planner does not use: Pinocchio's
+The two plans (warm start, IPOPT, exact integration of the reactionless phases,
+re-simulation) take about two and a half minutes on 2 cores once compiled (about as
+much again to compile on an empty cache). Each test checks its invariant with code the planner does not use: Pinocchio's
 CRBA for the reactionless residual, coal (the validity block) for the clearance, dense
 sampling for the capsule distances, finite differences for derivatives.
 """
@@ -16,13 +17,13 @@ from test_nlp import _check_derivatives, _check_point_function
 from planner.collision import CollisionModel
 from planner.errors import PlannerError
 from planner.nlp import clearance, conventional, reactionless
-from planner.nlp.fullarm import driven_joints, make_builder, plan, warm_start
+from planner.nlp.fullarm import driven_joints, make_builder
 from planner.nlp.problem import NLPProblem, worst_violation
 from planner.nlp.settings import ArmSettings
+from planner.nlp.warm_start import rns_plan
 from planner.problems import load_problem
 from planner.registry import Options, solve
 from planner.rns import relative_residual
-from planner.validity import check
 
 
 def peak(rec) -> float:
@@ -30,13 +31,17 @@ def peak(rec) -> float:
     return max(abs(x) for x in rec["metrics"]["max_dev_deg"])
 
 
+CASES = {"ptp-3phase": ("nlp-3phase", "rns-3phase"), "deploy-partial": ("nlp-deploy", "rns-deploy-partial")}
+
+
 @pytest.fixture(scope="module")
-def ptp():
-    problem = load_problem("ptp-3phase")
-    robot = problem.load_robot()
-    rec = plan(problem, robot, Options(), name="nlp-3phase-arm", warm="rns-3phase")
-    rec["validity"] = check(rec, robot, problem.resolved_limits(robot))
-    return problem, robot, rec, solve(problem, "rns-3phase")
+def plans():
+    """Each NLP planner's plan through the registry, and its RNS planner's."""
+    out = {}
+    for name, (planner, rns) in CASES.items():
+        problem = load_problem(name)
+        out[name] = (problem, problem.load_robot(), solve(problem, planner), solve(problem, rns))
+    return out
 
 
 # ------------------------------------------------------------ building blocks
@@ -180,6 +185,34 @@ def test_clearance_point_function_derivatives(ets7):
         _check_point_function(pf, q, cl.clearance(q[:, None]).ravel(), rng)
 
 
+def test_interval_margin_holds_between_points(ets7):
+    """On paths of constant joint acceleration (|qdot| <= 1 rad/s, |qddot| <= 1.5 rad/s^2,
+    intervals of 0.25-1 s) near contact, every row's clearance sampled densely inside an
+    interval stays above the mean of its ends less the row's travel margin; and the
+    margin is not vacuous: somewhere the clearance comes within a third of it."""
+    rng = np.random.default_rng(10)
+    cm = CollisionModel(ets7)
+    Q = random_q(ets7, rng, 600)
+    Q = Q[cm.pair_distances(Q).min(axis=1) < 0.12][:40]
+    assert len(Q) >= 20
+    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.02)
+    s = np.linspace(0.0, 1.0, 41)
+    worst, used = np.inf, 0.0
+    for q0 in Q:
+        h = rng.uniform(0.25, 1.0)
+        v0 = rng.uniform(-1.0, 1.0, ets7.n)
+        v1 = np.clip(v0 + rng.uniform(-1.5, 1.5, ets7.n) * h, -1.0, 1.0)
+        t = s * h
+        path = q0[:, None] + v0[:, None] * t + (v1 - v0)[:, None] / (2 * h) * t**2
+        D = cl.clearance(path)
+        margin = cl.travel_margins(np.column_stack([v0, v1]), np.array([[h, 0.0]]))[:, 0]
+        mean = (D[:, 0] + D[:, -1]) / 2
+        worst = min(worst, float((D.min(axis=1) - (mean - margin)).min()))
+        used = max(used, float(((mean - D.min(axis=1)) / margin).max()))
+    assert worst >= -1e-9, f"a clearance fell {-worst:.3g} m below its interval bound"
+    assert used > 1 / 3
+
+
 # the energy objective's robot function is the costliest to compile (about a minute cold):
 # its derivatives are checked on the point function alone (test_energy_point_function_*)
 VARIANTS = {
@@ -194,25 +227,24 @@ def test_nlp_derivatives_match_finite_differences(variant):
     problem = load_problem("ptp-3phase")
     robot = problem.load_robot()
     settings = ArmSettings(intervals=(2, 3, 2), substeps=1, **VARIANTS[variant])
-    ws = warm_start(problem, robot, Options(), "rns-3phase")
+    ws = rns_plan(problem, robot, Options(), "rns-3phase")
     built = make_builder(problem, robot, settings, ws).build(settings.intervals)
     assert built.clearance_rows > 0
     _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
 
 
-# ---------------------------------------------------------------- the plan
-@pytest.mark.slow
-def test_ptp_plan_is_exact_valid_and_better_than_rns(ptp):
-    """Solve_Succeeded; ends at q_i and q_f at rest; valid (coal, limits on the executed
-    samples); relative residual <= 1e-9 at every sample of phases I/III by Pinocchio's CRBA,
-    with the wrist moving in them; below rns-3phase's peak deviation."""
-    problem, robot, rec, rns = ptp
+# ---------------------------------------------------------------- the plans
+@pytest.mark.parametrize("name", CASES)
+def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
+    """Solve_Succeeded; ends at q_i and q_f at rest; relative residual <= 1e-9 at every
+    sample of the reactionless phases by Pinocchio's CRBA, with the wrist moving in them;
+    below the RNS planner's peak deviation."""
+    problem, robot, rec, rns = plans[name]
     assert rec["solver"]["return_status"] == "Solve_Succeeded"
     q, qd, t = np.asarray(rec["q"]), np.asarray(rec["qdot"]), np.asarray(rec["t"])
     assert np.allclose(q[0], problem.params.q_i, atol=1e-9) and np.allclose(q[-1], problem.params.q_f, atol=1e-9)
     assert np.allclose(qd[0], 0.0, atol=1e-9) and np.allclose(qd[-1], 0.0, atol=1e-9)
     assert rec["metrics"]["switch_mismatch_rad"] < 1e-4
-    assert rec["validity"]["valid"], rec["validity"]["violations"]
     wrist = 0.0
     for p in (p for p in rec["phases"] if p["reactionless"]):
         idx = np.flatnonzero((t >= p["t0"]) & (t <= p["t1"]))[::5]
@@ -220,8 +252,25 @@ def test_ptp_plan_is_exact_valid_and_better_than_rns(ptp):
         assert relative_residual(mwm, qd[idx]).max() <= 1e-9
         wrist = max(wrist, np.ptp(q[idx][:, robot.wrist_index], axis=0).max())
     assert wrist > 1e-2, "the reactionless phases should use the wrist joints"
-    print(f"\nnlp-3phase-arm {peak(rec):.3f} deg, rns-3phase {peak(rns):.3f} deg")
+    print(f"\n{rec['planner']} {peak(rec):.3f} deg, {rns['planner']} {peak(rns):.3f} deg")
     assert peak(rec) < peak(rns)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_plan_is_collision_free_and_within_the_kinematic_limits(plans, name):
+    """The validity block (coal and the limits on the executed samples, computed by the
+    registry from the record alone): no clearance, angle, rate or acceleration violation;
+    ptp-3phase valid. The NLP has no torque rows: nlp-deploy's conventional phase asks
+    joint 2 for more than its 100 N m (issue 11, open)."""
+    problem, robot, rec, _ = plans[name]
+    block = rec["validity"]
+    assert block["min_clearance_m"] >= block["clearance_margin_m"]
+    assert block["joint_limit_margin_rad"] >= 0.0
+    assert block["max_rate_ratio"] <= 1.0 and block["max_accel_ratio"] <= 1.0
+    if name == "ptp-3phase":
+        assert block["valid"], block["violations"]
+    assert all(v.startswith("torque") for v in block["violations"]), block["violations"]
+    assert rec["metrics"]["warm_start"] == ("rns-3phase" if name == "ptp-3phase" else "projected joint interpolation")
 
 
 def test_settings_validation(ets7):
@@ -233,18 +282,6 @@ def test_settings_validation(ets7):
         driven_joints(ets7, ArmSettings(joints=("joint1", "joint2", "joint3", "rw_x")), "p.toml")
     with pytest.raises(PlannerError, match="at least 4"):
         driven_joints(ets7, ArmSettings(joints=("joint1", "joint2")), "p.toml")
-    problem = load_problem("ptp-3phase")
-    with pytest.raises(PlannerError, match="one per phase"):
-        plan(
-            problem,
-            problem.load_robot(),
-            Options(),
-            name="x",
-            warm="rns-3phase",
-            settings=ArmSettings(intervals=(9, 9)),
-        )
-    with pytest.raises(PlannerError, match="objective"):
-        plan(problem, problem.load_robot(), Options(objective="speed"), name="x", warm="rns-3phase")
 
 
 def test_worst_violation_names_the_group():
@@ -269,7 +306,7 @@ def test_angle_bounds_leave_the_between_point_overshoot():
     its lower limit."""
     problem = load_problem("deploy-partial")
     robot = problem.load_robot()
-    ws = warm_start(problem, robot, Options(), "rns-deploy-partial")
+    ws = rns_plan(problem, robot, Options(), "rns-deploy-partial")
     limits = problem.resolved_limits(robot)
     b = make_builder(problem, robot, ArmSettings(), ws)
     delta = 0.4

@@ -2,15 +2,14 @@
 
 Modules, from the bottom up:
 
-- ``settings``: IPOPT options and the full-arm NLP's settings
+- ``settings``: the ``[nlp]`` table (ArmSettings) and its IPOPT options
 - ``problem``: the SX NLP builder around compiled point functions, and the IPOPT solve
 - ``transcription``: quintic Hermite collocation of joint trajectories
-- ``rns_curve``, ``curve``: the registered planners ``nlp-3phase``/``nlp-deploy``, whose
-  reactionless phases re-time the RNS planner's fitted 1-D path (to be replaced, issue 11)
-- ``reactionless``: the null-space dynamics qdot = P(q) u over the whole arm, in the NLP
+- ``reactionless``: the null-space dynamics qdot = P(q) u over the driven joints, in the NLP
   (RK4 multiple shooting) and integrated exactly for the record
 - ``conventional``: conventional phases over the driven joints
 - ``clearance``: capsule distances and conservative clearance rows
-- ``assembly``, ``readback``, ``fullarm``: the full-arm NLP, its read-back and its planner
-  function (run by ``benchmarks/nlp_arm.py``; not registered yet)
+- ``warm_start``: the RNS plan where it is collision-free, else projected joint interpolation
+- ``assembly``, ``readback``: the multi-phase NLP and its read-back
+- ``fullarm``: the planner functions ``nlp-3phase`` and ``nlp-deploy``
 """

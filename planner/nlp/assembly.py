@@ -256,13 +256,12 @@ class Builder:
         """The attitude cost and, per phase, the slice of its node quaternions (or None)."""
         s, p = self.s, self.s.peak_norm
         xi, xi_guess = ca.DM([0.0, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.0, 1.0])
-        dev_int, rate2, peaks, quat_slices = 0, 0, [], []
+        rate2, peaks, quat_slices, integrands = 0, [], [], []
         for ph in phases:
             if ph.kind == "rl":  # the attitude holds
                 held = 2.0 * xi[:3] / DEG
                 peaks.append(held)
-                if p:
-                    dev_int += ph.T * ca.sum1(held**p)
+                integrands.append(ph.T * ca.sum1(held**p) if p else None)
                 quat_slices.append(None)
                 continue
             Xi, Xm, qs, r2, xi_guess = self._conv_attitude(ph, xi, xi_guess)
@@ -270,29 +269,47 @@ class Builder:
             rate2 += r2
             dev_n, dev_m = 2.0 * Xi[:3, :] / DEG, 2.0 * Xm[:3, :] / DEG  # small-angle ZYX [deg]
             peaks.extend([dev_n, dev_m])
-            if p:  # trapezoidal on the half intervals, one variable per interval (sparse rows)
-                h = ph.vars.tr.h
+            if p:  # trapezoidal on the half intervals, one piece per interval
                 f_n, f_m = ca.sum1(dev_n**p), ca.sum1(dev_m**p)
-                pieces = h / 4 * (f_n[:, :-1] + 2 * f_m + f_n[:, 1:])
-                d = ca.SX.sym("dev_int", 1, h.shape[1])
-                self.nlp.var(d, self._value_at_guess(pieces), 0.0, np.inf)
-                self.nlp.con(d - pieces, label="attitude objective")
-                dev_int += ca.sum2(d)
+                integrands.append(ph.vars.tr.h / 4 * (f_n[:, :-1] + 2 * f_m + f_n[:, 1:]))
             xi = Xi[:, -1]
         total = sum(ph.T for ph in phases)
         eps = ca.SX.sym("eps")
-        if p:  # eps^p T = int sum dev^p dt: the cost is a function of one scalar
-            nominal = sum(ph.nominal for ph in phases)
-            start = (self._value_at_guess(dev_int).item() / nominal) ** (1.0 / p)
-            self.nlp.var(eps, max(start, 1e-3), 0.0, np.inf)
-            self.nlp.con((eps**p * total - dev_int) / nominal, label="attitude objective")
+        if p:
+            eps, scale = self._lp_mean(phases, integrands, eps, total)
         else:  # minimax: eps bounds every deviation sample
+            scale = 1.0
             self.nlp.var(eps, 1.0, 0.0, np.inf)
             allp = ca.horzcat(*peaks)
             self.nlp.con(allp - eps, -np.inf, 0.0, label="attitude objective")
             self.nlp.con(allp + eps, 0.0, np.inf, label="attitude objective")
-        cost = s.w_peak * eps**2 + s.w_rate * rate2 / total + s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
+        cost = s.w_peak * (scale * eps) ** 2 + s.w_rate * rate2 / total + s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
         return cost, quat_slices
+
+    def _lp_mean(self, phases, integrands, eps, total):
+        """eps (in units of ``scale`` deg) with eps^p T = int sum dev^p dt, and the scale.
+
+        The scale is the warm start's L_p mean deviation, at least 1 deg: a warm start far
+        from reactionless (several degrees) would otherwise give the deviation pieces of
+        order deg^p, which IPOPT meets poorly; near 1 deg the NLP is unscaled. One
+        variable per conventional interval keeps the rows sparse.
+        """
+        p = self.s.peak_norm
+        nominal = sum(ph.nominal for ph in phases)
+        start = (sum(float(np.sum(self._value_at_guess(f))) for f in integrands) / nominal) ** (1.0 / p)
+        scale = max(start, 1.0)
+        dev_int = 0
+        for f, ph in zip(integrands, phases):
+            if ph.kind == "rl":
+                dev_int += f / scale**p
+                continue
+            d = ca.SX.sym("dev_int", 1, f.shape[1])
+            self.nlp.var(d, self._value_at_guess(f) / scale**p, 0.0, np.inf)
+            self.nlp.con(d - f / scale**p, label="attitude objective")
+            dev_int += ca.sum2(d)
+        self.nlp.var(eps, max(start / scale, 1e-3), 0.0, np.inf)
+        self.nlp.con((eps**p * total - dev_int) / nominal, label="attitude objective")
+        return eps, scale
 
     def _value_at_guess(self, expr) -> np.ndarray:
         """Value of an SX expression of the variables added so far at their initial guess."""

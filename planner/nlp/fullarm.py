@@ -1,12 +1,10 @@
-"""The full-arm NLP planner: warm start, solve, record.
-
-Not yet registered (``nlp-3phase`` and ``nlp-deploy`` are :mod:`planner.nlp.curve`'s
-until this planner meets issue 11's targets; ``benchmarks/nlp_arm.py`` runs it).
+"""The NLP planners ``nlp-3phase`` and ``nlp-deploy``: warm start, solve, record.
 
 The paper (4.2.1) calls the optimal 3-phase path desirable but difficult and settles for
 the folded-arm heuristic. Here the whole plan is optimised: the phase structure (names,
-durations, which phases are reactionless) and the initial guess come from the RNS
-planner of the same problem (``rns-3phase``, ``rns-deploy-partial``); the NLP frees the
+durations, which phases are reactionless) comes from the RNS planner of the same problem
+(``rns-3phase``, ``rns-deploy-partial``), and so does the initial guess where that plan is
+collision-free (else :mod:`planner.nlp.warm_start`'s projected joint interpolation); the NLP frees the
 switch configurations in every driven joint, the phase durations and both kinds of
 path, with the reactionless phases carrying the exact null-space dynamics over the
 driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
@@ -15,15 +13,14 @@ driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 from ..collision import CollisionModel
 from ..errors import PlannerError, SolverError
-from ..maneuvers import make_plan
-from ..record import Phase, make_record, solver_info
-from ..simulate import Trajectory, simulate
+from ..record import make_record, solver_info
+from ..simulate import simulate
 from .assembly import Builder, mesh_intervals
 from .clearance import ClearanceModel
 from .conventional import energy_function
@@ -31,22 +28,7 @@ from .problem import solve_nlp, worst_violation
 from .reactionless import NullSpace, momentum_function
 from .readback import read_solution
 from .settings import ArmSettings, ipopt_options
-
-
-@dataclass(frozen=True)
-class WarmStart:
-    """What the NLP takes from the RNS planner: its phases and trajectory."""
-
-    name: str
-    phases: tuple[Phase, ...]
-    traj: Trajectory
-
-
-def warm_start(problem, robot, options, planner_name: str) -> WarmStart:
-    """The plan of the RNS planner ``planner_name`` (not simulated: only its geometry is used)."""
-    coarse = dataclasses.replace(options, wheels=False, dt=max(options.dt, 0.01))
-    plan = make_plan(problem, robot, coarse, planner_name)
-    return WarmStart(planner_name, tuple(plan.phases), plan.traj)
+from .warm_start import WarmStart, choose
 
 
 def _settings(settings: ArmSettings, options) -> ArmSettings:
@@ -112,12 +94,18 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     problem, robot, options : as for every planner (``options.objective`` overrides)
     name : the record's planner name
     warm : the RNS planner whose plan warm-starts the NLP (``rns-3phase``, ``rns-deploy-partial``)
-    settings : ArmSettings (default: its defaults)
+        where it is collision-free (else :func:`planner.nlp.warm_start.projected_interpolation`)
+    settings : ArmSettings (default: the problem's ``[nlp]`` table, else the defaults)
 
     Returns a SPEC record; raises SolverError (with IPOPT's return status) if IPOPT fails.
     """
-    settings = _settings(settings if settings is not None else ArmSettings(), options)
-    ws = warm_start(problem, robot, options, warm)
+    if settings is None:
+        settings = problem.nlp if problem.nlp is not None else ArmSettings()
+    settings = _settings(settings, options)
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
+    driven = driven_joints(robot, settings, str(problem.path))
+    ws = choose(problem, robot, options, warm, driven, cmodel, limits.clearance_m)
     intervals = mesh_intervals(settings, ws.phases)
     builder = make_builder(problem, robot, settings, ws)
     ipopt = ipopt_options(settings, options)
@@ -145,7 +133,9 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     )
     extra = {
         "objective": settings.objective,
-        "warm_start": warm,
+        "warm_start": ws.name,
+        "warm_start_reason": ws.reason,
+        "warm_start_min_clearance_m": ws.min_clearance_m,
         "driven_joints": [robot.arm_joints[i] for i in built.driven],
         "switch_configurations_rad": sol.switches,
         "switch_mismatch_rad": sol.switch_mismatch_rad,
@@ -160,3 +150,10 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     if sol.node_quat is not None:
         extra["nlp_base_quat"] = sol.node_quat.tolist()
     return make_record(problem.name, name, robot, sim, sol.phases, solver, extra)
+
+
+PLANNERS = {
+    "nlp-3phase": partial(plan, name="nlp-3phase", warm="rns-3phase"),
+    "nlp-deploy": partial(plan, name="nlp-deploy", warm="rns-deploy-partial"),
+}
+KINDS = {}
