@@ -144,8 +144,6 @@ class FoldPath:
     min_singular_value : smallest singular value of M~_wm,P along the pre-traced path [kg m^2]
     max_gain : largest |dq_P / dtheta_fold| = |n| / |n_fold| along it
     fold : index of the fold joint in the arm
-    trace_q : (K, n) the geometric pre-trace from ``q0`` to the reached end [rad], in
-        fold-angle steps of at most ``trace_step``
     """
 
     traj: Trajectory
@@ -155,7 +153,6 @@ class FoldPath:
     min_singular_value: float
     max_gain: float
     fold: int
-    trace_q: np.ndarray
 
     def info(self, prefix: str) -> dict:
         """Record fields describing the path, keys prefixed by ``prefix``."""
@@ -272,7 +269,6 @@ def fold_path(
         min_singular_value=float(sv[: last + 1].min()),
         max_gain=float(gain[: last + 1].max()),
         fold=i_fold,
-        trace_q=qs[: last + 1],
     )
 
 

@@ -69,10 +69,8 @@ class ArmSettings:
         control the projector removes is otherwise undetermined
     clearance_homotopy : relaxations of the clearance rows solved first, in turn, each
         from the previous optimum, as fractions of each row's violation at the initial
-        guess (1: the guess is feasible); then the rows as they are; () for one solve.
-        Measured 2026-12-17: from the relaxed start the first stage converges (also on
-        deploy-partial and on a coarse ptp-3phase mesh, where the plain solve does not),
-        but the step to the exact rows did not, so the default is ()
+        guess (1: the guess is feasible); then the rows as they are; () (the default)
+        for one solve: the step from a relaxed optimum to the exact rows tends to stall
     refine : mesh doublings after the first solve (``mesh_history``, ``mesh_change``)
     free_durations : phase durations become decision variables, total duration fixed
     duration_range : bounds of a free duration as fractions of the nominal one
