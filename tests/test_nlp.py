@@ -120,3 +120,11 @@ def test_settings_are_refused_before_any_solve(tmp_path):
         solve(load_problem(bad), "nlp-3phase")
     with pytest.raises(PlannerError, match="objective"):
         solve(problem, "nlp-3phase", Options(objective="speed"))
+
+
+def test_wall_time_limit_stops_with_its_ipopt_status():
+    """``[nlp.ipopt] max_wall_time`` (600 s by default) ends a long solve with IPOPT's own status."""
+    assert load_problem("ptp-3phase").nlp.ipopt.max_wall_time == 600.0
+    with pytest.raises(PlannerError, match="Maximum_WallTime_Exceeded") as info:
+        solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("max_wall_time", 0.5),)))
+    assert "most violated:" in str(info.value)

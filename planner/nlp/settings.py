@@ -14,6 +14,10 @@ class IpoptSettings:
     """IPOPT options of the ``[nlp.ipopt]`` sub-table (names as in IPOPT's manual)."""
 
     max_iter: int = field(default=500, metadata={"min": 1})
+    # [s] a solve that has not converged by then stops with Maximum_WallTime_Exceeded: on
+    # the 2-core box converged solves take 1-2 min, and a failing one can spend half an
+    # hour in a few iterations (MUMPS)
+    max_wall_time: float = field(default=600.0, metadata={"min": 0.0})
     tol: float = field(default=1e-5, metadata={"min": 0.0})
     constr_viol_tol: float = field(default=1e-8, metadata={"min": 0.0})
     acceptable_tol: float = field(default=1e-4, metadata={"min": 0.0})
