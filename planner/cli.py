@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PlannerError
-from .validity import clearance_text, verdict
+from .tables import print_table
 
 
 def _options(args):
@@ -151,7 +151,7 @@ def cmd_solve(args) -> int:
             raise
         for path in paths:
             print(f"wrote {path}")
-    _print_table([record])
+    print_table([record])
     if args.out:
         print(f"wrote {args.out}")
     return _validity_status([record], args.strict)
@@ -168,69 +168,6 @@ def _validity_status(records, strict: bool) -> int:
             file=sys.stderr,
         )
     return 3 if strict and invalid else 0
-
-
-def _fmt(v, spec=".4g"):
-    if v is None:
-        return "-"
-    if isinstance(v, (list, tuple)):
-        return "/".join(_fmt(x, ".3g") for x in v)
-    return format(v, spec)
-
-
-def _print_analysis(record) -> None:
-    """Scalar figures of an analysis record (sweeps and energy tables carry no trajectory)."""
-    print(f"{record['problem']} / {record['planner']}")
-    for key, val in record["metrics"].items():
-        if val is not None and not isinstance(val, (list, dict)):
-            print(f"  {key:28s} {_fmt(val, '.6g')}")
-    print(f"  {'solve_time_s':28s} {_fmt(record['solver'].get('solve_time_s'), '.3f')}")
-
-
-def _print_table(records) -> None:
-    analyses = [r for r in records if r.get("mode") == "analysis"]
-    for r in analyses:
-        _print_analysis(r)
-    records = [r for r in records if r.get("mode") != "analysis"]
-    if not records:
-        return
-    head = [
-        "planner",
-        "mode",
-        "max dev r/p/y [deg]",
-        "final dev r/p/y [deg]",
-        "T_sum",
-        "T_max",
-        "max RW tau",
-        "RL resid",
-        "time [s]",
-        "status",
-        "valid",
-        "clearance",
-    ]
-    rows = []
-    for r in records:
-        m, s = r["metrics"], r["solver"]
-        rows.append(
-            [
-                r["planner"],
-                r.get("mode", "-"),
-                _fmt(m.get("max_dev_deg")),
-                _fmt(m.get("final_dev_deg")),
-                _fmt(m.get("T_sum")),
-                _fmt(m.get("T_max")),
-                _fmt(m.get("max_rw_torque")),
-                _fmt(m.get("max_reactionless_residual"), ".2e"),
-                _fmt(s.get("solve_time_s"), ".3f"),
-                s.get("status", "-"),
-                verdict(r.get("validity")),
-                clearance_text(r.get("validity")),
-            ]
-        )
-    widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
-    print("  ".join(h.ljust(w) for h, w in zip(head, widths)))
-    for row in rows:
-        print("  ".join(str(x).ljust(w) for x, w in zip(row, widths)))
 
 
 def _refuse_unused(options, planners, what: str) -> None:
@@ -261,7 +198,7 @@ def cmd_compare(args) -> int:
             failed[name] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             records.append(_failed_row(name, failed[name]))
     print(f"problem {prob.name}")
-    _print_table(records)
+    print_table(records)
     records = [r for r in records if r["planner"] not in failed]
     if args.plot and records:
         from .plots import plot_compare
