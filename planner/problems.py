@@ -133,17 +133,24 @@ class Problem:
         return cand if cand is not None else self.robot
 
 
-def problem_path(name_or_path: str | Path) -> Path:
-    """File of a named problem (``problems/NAME.toml``) or a given path."""
+def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
+    """A ``.toml`` path as given (it must exist), or ``directory/NAME.toml`` for a name;
+    ``what`` ('problem', 'suite') names the kind in the one-line error."""
     p = Path(name_or_path)
     if p.suffix == ".toml":
         if not p.is_file():
-            raise PlannerError(f"{p}: problem file not found")
+            raise PlannerError(f"{p}: {what} file not found")
         return p
-    cand = PROBLEMS_DIR / f"{name_or_path}.toml"
+    cand = directory / f"{name_or_path}.toml"
     if not cand.is_file():
-        raise PlannerError(f"unknown problem '{name_or_path}'; known problems: {', '.join(list_problems())}")
+        known = ", ".join(sorted(q.stem for q in directory.glob("*.toml"))) or "none"
+        raise PlannerError(f"unknown {what} '{name_or_path}'; known {what}s: {known}")
     return cand
+
+
+def problem_path(name_or_path: str | Path) -> Path:
+    """File of a named problem (``problems/NAME.toml``) or a given path."""
+    return named_file(name_or_path, PROBLEMS_DIR, "problem")
 
 
 def list_problems() -> list[str]:

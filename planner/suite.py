@@ -38,10 +38,10 @@ from . import controllers as ctl
 from .collision import CollisionModel
 from .config import build, read_toml
 from .errors import PlannerError
-from .problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem
+from .problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file
 from .record import check_output_file, write_record, write_text_atomic
 from .registry import Options, restrict, solve
-from .sweep import check_scheduler
+from .sweep import check_scheduler, dask_client
 
 SUITES_DIR = PROBLEMS_DIR / "suites"
 BASELINE = "joint-interp"  # every planner's peak deviation is compared with this one's on the same case
@@ -81,16 +81,8 @@ class Suite:
 
 
 def suite_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml":
-        if not p.is_file():
-            raise PlannerError(f"{p}: suite file not found")
-        return p
-    cand = SUITES_DIR / f"{name_or_path}.toml"
-    if not cand.is_file():
-        known = ", ".join(sorted(q.stem for q in SUITES_DIR.glob("*.toml"))) or "none"
-        raise PlannerError(f"unknown suite '{name_or_path}'; known suites: {known}")
-    return cand
+    """File of a named suite (``problems/suites/NAME.toml``) or a given path."""
+    return named_file(name_or_path, SUITES_DIR, "suite")
 
 
 def _ranges(gen: Generate, robot, where: str) -> np.ndarray:
@@ -225,24 +217,24 @@ def run_suite(
     return [(case.name, p, rec, err) for (case, p), (rec, err) in zip(jobs, results)]
 
 
-def progress_line(case: str, planner: str, record, error) -> str:
-    """One line per solved case and planner: peak deviation, verdict and time, or the error."""
+def result_text(record, error) -> str:
+    """One solve's result: peak deviation, verdict and time, or its error."""
     if record is None:
-        return f"{case} {planner}: error: {error}"
+        return f"error: {error}"
     ok = {True: "valid", False: "invalid"}.get(record["validity"].get("valid"), "-")
-    return f"{case} {planner}: {peak_deg(record):.3f} deg, {ok}, {record['solver']['solve_time_s']:.1f} s"
+    return f"{peak_deg(record):.3f} deg, {ok}, {record['solver']['solve_time_s']:.1f} s"
+
+
+def progress_line(case: str, planner: str, record, error) -> str:
+    """One line per solved case and planner (:func:`result_text`)."""
+    return f"{case} {planner}: {result_text(record, error)}"
 
 
 def _run_dask(jobs, options: Options, scheduler, report: Callable) -> list:
-    from distributed import Client, as_completed
+    from distributed import as_completed
 
     check_scheduler(scheduler)
-    own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="5s") if own else scheduler
-    except (OSError, ValueError, TypeError) as exc:
-        raise PlannerError(f"cannot connect to dask scheduler '{scheduler}': {exc}") from None
-    try:
+    with dask_client(scheduler) as client:
         futures = [client.submit(_solve_one, case, p, options, pure=False) for case, p in jobs]
         index = {fut.key: i for i, fut in enumerate(futures)}
         results = [None] * len(jobs)
@@ -251,9 +243,6 @@ def _run_dask(jobs, options: Options, scheduler, report: Callable) -> list:
             results[i] = fut.result()
             report(jobs[i][0].name, jobs[i][1], *results[i])
         return results
-    finally:
-        if own:
-            client.close()
 
 
 def peak_deg(record: dict) -> float:
@@ -319,7 +308,7 @@ def case_table(suite: Suite, results) -> list[str]:
     for case in suite.cases:
         if (case.name, planners[0]) not in by:
             continue
-        cells = [progress_line(case.name, p, *by[(case.name, p)]).split(": ", 1)[1] for p in planners]
+        cells = [result_text(*by[(case.name, p)]) for p in planners]
         qi, qf = (np.round(np.rad2deg(q), 1).tolist() for q in (case.params.q_i, case.params.q_f))
         out.append(f"| {case.name} | {qi} | {qf} | " + " | ".join(cells) + " |")
     return out

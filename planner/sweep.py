@@ -17,6 +17,7 @@ import sys
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache, partial
 from pathlib import Path
@@ -185,17 +186,30 @@ def run_sweep(
     return {k: np.concatenate([r[k] for r in results]) for k in keys}
 
 
-def _run_dask(fn, spans, scheduler, results, bar) -> None:
-    from distributed import Client, as_completed
+@contextmanager
+def dask_client(scheduler):
+    """A ``distributed.Client`` for ``scheduler`` (an address, or a Client that is used as
+    is); one it connected itself is closed on exit. An address that does not answer is a
+    one-line PlannerError."""
+    from distributed import Client
 
-    client = scheduler if isinstance(scheduler, Client) else None
-    own = client is None
-    if own:
-        try:
-            client = Client(scheduler, timeout="5s")
-        except (OSError, ValueError, TypeError) as exc:
-            raise PlannerError(f"cannot connect to dask scheduler '{scheduler}': {exc}") from None
+    if isinstance(scheduler, Client):
+        yield scheduler
+        return
     try:
+        client = Client(scheduler, timeout="5s")
+    except (OSError, ValueError, TypeError) as exc:
+        raise PlannerError(f"cannot connect to dask scheduler '{scheduler}': {exc}") from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def _run_dask(fn, spans, scheduler, results, bar) -> None:
+    from distributed import as_completed
+
+    with dask_client(scheduler) as client:
         starts = [s for s, _ in spans]
         stops = [e for _, e in spans]
         futures = client.map(fn, starts, stops, pure=False)
@@ -204,9 +218,6 @@ def _run_dask(fn, spans, scheduler, results, bar) -> None:
             i = position[fut.key]
             results[i] = fut.result()
             bar.update(spans[i][1] - spans[i][0])
-    finally:
-        if own:
-            client.close()
 
 
 def sweep_cerr(

@@ -26,6 +26,11 @@ from planner.registry import Options, solve
 from planner.rns import relative_residual
 
 
+def _collision_model(problem, robot) -> CollisionModel:
+    """The problem's collision model (its [limits] exclude_pairs), as the planner builds it."""
+    return CollisionModel(robot, problem.resolved_limits(robot).exclude_pairs)
+
+
 def peak(rec) -> float:
     """Largest roll/pitch/yaw deviation over the maneuver [deg]."""
     return max(abs(x) for x in rec["metrics"]["max_dev_deg"])
@@ -228,7 +233,7 @@ def test_nlp_derivatives_match_finite_differences(variant):
     robot = problem.load_robot()
     settings = ArmSettings(intervals=(2, 3, 2), substeps=1, **VARIANTS[variant])
     ws = rns_plan(problem, robot, Options(), "rns-3phase")
-    built = make_builder(problem, robot, settings, ws).build(settings.intervals)
+    built = make_builder(problem, robot, settings, ws, _collision_model(problem, robot)).build(settings.intervals)
     assert built.clearance_rows > 0
     _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
 
@@ -308,7 +313,7 @@ def test_angle_bounds_leave_the_between_point_overshoot():
     robot = problem.load_robot()
     ws = rns_plan(problem, robot, Options(), "rns-deploy-partial")
     limits = problem.resolved_limits(robot)
-    b = make_builder(problem, robot, ArmSettings(), ws)
+    b = make_builder(problem, robot, ArmSettings(), ws, _collision_model(problem, robot))
     delta = 0.4
     got = b.phase_limits(delta)
     margin = np.asarray(limits.acceleration) * delta**2 / 8

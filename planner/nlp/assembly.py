@@ -296,15 +296,16 @@ class Builder:
         """
         p = self.s.peak_norm
         nominal = sum(ph.nominal for ph in phases)
-        start = (sum(float(np.sum(self._value_at_guess(f))) for f in integrands) / nominal) ** (1.0 / p)
+        at_guess = [self._value_at_guess(f) for f in integrands]
+        start = (sum(float(np.sum(v)) for v in at_guess) / nominal) ** (1.0 / p)
         scale = max(start, 1.0)
         dev_int = 0
-        for f, ph in zip(integrands, phases):
+        for f, v, ph in zip(integrands, at_guess, phases):
             if ph.kind == "rl":
                 dev_int += f / scale**p
                 continue
             d = ca.SX.sym("dev_int", 1, f.shape[1])
-            self.nlp.var(d, self._value_at_guess(f) / scale**p, 0.0, np.inf)
+            self.nlp.var(d, v / scale**p, 0.0, np.inf)
             self.nlp.con(d - f / scale**p, label="attitude objective")
             dev_int += ca.sum2(d)
         self.nlp.var(eps, max(start / scale, 1e-3), 0.0, np.inf)

@@ -72,14 +72,15 @@ def _solve(built, settings, ipopt, name):
     return res
 
 
-def make_builder(problem, robot, settings: ArmSettings, ws: WarmStart) -> Builder:
-    """The NLP builder of a warm-started problem: driven joints, null space, clearance and
-    the compiled point functions its objective needs."""
+def make_builder(problem, robot, settings: ArmSettings, ws: WarmStart, cmodel: CollisionModel) -> Builder:
+    """The NLP builder of a warm-started problem: driven joints, null space, clearance (on
+    ``cmodel``, the problem's collision model) and the compiled point functions its
+    objective needs."""
     limits = problem.resolved_limits(robot)
     driven = driven_joints(robot, settings, str(problem.path))
     q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
     ns = NullSpace(robot, driven, q_hold)
-    cl = ClearanceModel(robot, CollisionModel(robot, limits.exclude_pairs), driven, q_hold, limits.clearance_m)
+    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m)
     functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
     if settings.objective == "energy":
         functions["energy"] = energy_function(robot, driven, q_hold)
@@ -107,7 +108,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     driven = driven_joints(robot, settings, str(problem.path))
     ws = choose(problem, robot, options, warm, driven, cmodel, limits.clearance_m)
     intervals = mesh_intervals(settings, ws.phases)
-    builder = make_builder(problem, robot, settings, ws)
+    builder = make_builder(problem, robot, settings, ws, cmodel)
     ipopt = ipopt_options(settings, options)
     history, label = [], f"{name} on {problem.name}"
     for level in range(settings.refine + 1):
