@@ -57,7 +57,8 @@ class Generate:
     min_clearance_m: float = field(default=0.05, metadata={"min": 0.0})
     min_singular_value: float = field(default=1.0, metadata={"min": 0.0})
     min_travel: float = field(default=math.radians(30.0), metadata={"min": 0.0})
-    max_draws: int = field(default=100_000, metadata={"min": 1, "max": 10_000_000})
+    # a draw costs up to about 0.7 ms (20000 draws, most reaching coal: 14 s): at most about 12 min
+    max_draws: int = field(default=100_000, metadata={"min": 1, "max": 1_000_000})
 
 
 @dataclass(frozen=True)

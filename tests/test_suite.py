@@ -208,3 +208,9 @@ def test_cli_refuses_an_output_that_is_a_file(tmp_path):
     proc = _cli("ptp-random", "--cases", "1", "--out", str(out))
     assert proc.returncode == 2 and "exists and is not a directory" in proc.stderr
     assert out.read_text() == "x"
+
+
+def test_draw_budget_is_bounded(tmp_path):
+    path = _replace(tmp_path, "[generate]", "[generate]\nmax_draws = 2000000")
+    with pytest.raises(PlannerError, match=r"generate\.max_draws: 2000000 out of range \[1, 1000000\]"):
+        st.load_suite(path)
