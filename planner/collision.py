@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import PlannerError
+from .momentum import motion_axis
 
 ROOT_JOINT = 1  # Pinocchio joint id of the free-flyer: the base body
 GJK_TOLERANCE = 1e-10  # [m] GJK stopping tolerance (separated shapes)
@@ -52,6 +53,14 @@ def configurations(robot, Q: np.ndarray, Phi: np.ndarray | None = None) -> np.nd
             else:
                 out[:, jm.idx_q] = vals[:, k]
     return out
+
+
+def _off_axis(point: np.ndarray, axis: np.ndarray) -> float:
+    """Distance [m] of ``point`` from the line through the origin along the unit ``axis``."""
+    return float(np.linalg.norm(point - (point @ axis) * axis))
+
+
+CERTIFY_BUDGET = 5000  # grid nodes per pair for always_clear (about 1 ms of coal each)
 
 
 class CollisionModel:
@@ -132,21 +141,36 @@ class CollisionModel:
         return out
 
     def _reach(self, gis) -> dict[int, float]:
-        """Per ancestor joint k of a body: a bound on the distance from k's origin to the body's geometry.
+        """Per ancestor joint k of a body: how far the body's geometry moves per unit of q_k.
 
-        Configuration independent: the geometry's offset and bounding radius plus the
-        joint offsets down the chain from k to the body.
+        A rotation by dq about k's axis moves a point at distance rho from that axis by
+        rho |dq|. For the body's own joint rho is the geometry's distance from the axis
+        (fixed in the joint frame: a link turning about its own axis barely moves). For
+        an ancestor k, the geometry lies within r of the origin of k's child joint c on
+        the chain (r configuration independent: the geometry's offset and bounding radius
+        plus the joint offsets down the chain), and that origin is fixed in k's frame, so
+        rho <= (distance of c's origin from k's axis) + r. A prismatic joint moves every
+        point by |dq|.
         """
-        r = 0.0
+        own = self.geom.geometryObjects[gis[0]].parentJoint
+        if own <= ROOT_JOINT:  # the base: no joint moves it
+            return {}
+        kind, axis = motion_axis(self.model, own)
+        r, rho = 0.0, 0.0
         for gi in gis:
             go = self.geom.geometryObjects[gi]
             go.geometry.computeLocalAABB()
             local = go.placement.act(np.asarray(go.geometry.aabb_center, dtype=float))
-            r = max(r, float(np.linalg.norm(local)) + go.geometry.aabb_radius)
-        out = {}
-        for j in self._chain(self.geom.geometryObjects[gis[0]].parentJoint):
-            out[j] = r
-            r += float(np.linalg.norm(self.model.jointPlacements[j].translation))
+            radius = go.geometry.aabb_radius
+            r = max(r, float(np.linalg.norm(local)) + radius)
+            rho = max(rho, _off_axis(local, axis) + radius)
+        chain = self._chain(own)
+        out = {own: 1.0 if kind == "prismatic" else rho}
+        for child, j in zip(chain, chain[1:]):
+            kind, axis = motion_axis(self.model, j)
+            offset = np.asarray(self.model.jointPlacements[child].translation, dtype=float)
+            out[j] = 1.0 if kind == "prismatic" else _off_axis(offset, axis) + r
+            r += float(np.linalg.norm(offset))
         return out
 
     def _pair_lipschitz(self, reach, ja: int, jb: int) -> np.ndarray:
@@ -177,6 +201,48 @@ class CollisionModel:
                 )
             out[i] = [d[g].min() for g in groups]
         return out
+
+    def single_pair_distances(self, k: int, Q: np.ndarray) -> np.ndarray:
+        """Distance (N,) [m] of pair ``k`` alone at arm angles Q (N, n)."""
+        out = np.empty(len(Q))
+        for i, x in enumerate(configurations(self.robot, Q)):
+            pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, x)
+            out[i] = min(
+                pin.computeDistance(self.geom, self.gdata, g).min_distance for g in self.pairs[k].geometry_pairs
+            )
+        if not np.all(np.abs(out) < DISTANCE_SANITY_M):
+            raise PlannerError(f"coal returned a distance of {out[np.abs(out) >= DISTANCE_SANITY_M][0]:.3g} m")
+        return out
+
+    def always_clear(self, k: int, lower, upper, clearance: float, budget: int = CERTIFY_BUDGET) -> bool:
+        """Whether pair ``k`` keeps ``clearance`` [m] at every configuration within [lower, upper] (n,) [rad].
+
+        Only the joints between the pair's bodies (``pair_lipschitz`` non-zero) move one
+        relative to the other. On a grid over their ranges with spacings delta_j, every
+        configuration lies within delta_j / 2 of a node in each of them, so its distance is
+        at least the node's less sum_j L_j delta_j / 2: the pair is certified when the
+        smallest node distance less that loss still reaches ``clearance``. Grids are
+        refined (doubling) up to ``budget`` nodes; False when that does not certify it
+        (or a node is closer than ``clearance``).
+        """
+        L = self.pair_lipschitz[k]
+        joints = np.flatnonzero(L)
+        lo, hi = np.asarray(lower, dtype=float)[joints], np.asarray(upper, dtype=float)[joints]
+        if not np.all(np.isfinite(lo) & np.isfinite(hi)):
+            return False
+        nodes = 5
+        while nodes ** len(joints) <= budget:
+            axes = [np.linspace(a, b, nodes) for a, b in zip(lo, hi)]
+            Q = np.zeros((nodes ** len(joints), self.robot.n))
+            Q[:, joints] = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(joints))
+            dmin = float(self.single_pair_distances(k, Q).min())
+            loss = float(L[joints] @ ((hi - lo) / (nodes - 1))) / 2
+            if dmin < clearance:
+                return False
+            if dmin - loss >= clearance:
+                return True
+            nodes = 2 * nodes - 1  # the old nodes stay nodes
+        return False
 
     def clearance(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per sample (N,) the smallest clearance [m] and the index of its pair in ``pairs``."""

@@ -38,7 +38,7 @@ def _axis_rotation(axis: np.ndarray, angle):
     return ca.DM.eye(3) + ca.sin(angle) * k + (1 - ca.cos(angle)) * (k @ k)
 
 
-def _motion_axis(model: pin.Model, jid: int) -> tuple[str, np.ndarray]:
+def motion_axis(model: pin.Model, jid: int) -> tuple[str, np.ndarray]:
     """Kind ('revolute' or 'prismatic') and unit axis of a one-dof joint, in its frame."""
     jmodel = model.joints[jid]
     if jmodel.nv != 1:
@@ -130,7 +130,7 @@ def build_symbolic(model: pin.Model, arm_ids: list[int], wheel_ids: list[int], f
         r_p, p_p = rot[parent], pos[parent]
         r0 = r_p @ ca.DM(placement.rotation)
         p0 = p_p + r_p @ ca.DM(placement.translation)
-        kind, axis = _motion_axis(model, jid)
+        kind, axis = motion_axis(model, jid)
         angle = q[col_of[jid]] if jid in arm_ids else 0.0  # wheels at rest
         world_axis = r0 @ ca.DM(axis)
         if kind == "revolute":
@@ -266,3 +266,20 @@ def held_base_inertia(A, n: int, nr: int):
         return reduced_blocks(A, n, nr)["Mm"]
     lam_m, lam_r = energy_inertia(A, n, nr)
     return lam_m + lam_r
+
+
+def free_floating_torque(A, q, qdot, qddot, n: int, nr: int):
+    """Arm joint torques (n,) [N m] of the free-floating robot at zero momentum, wheels locked (SX).
+
+    With the base momentum zero the base motion is eliminated (Routh reduction: at zero
+    momentum the gyroscopic term vanishes), and the arm moves as a system with the
+    generalized inertia H(q) = M~_m - M~_wm^T M~_w^-1 M~_wm (eq. 2's blocks, wheels at
+    rest): tau = H qddot + dH/dt qdot - 1/2 d(qdot^T H qdot)/dq.
+
+    A : the reduced inertia (3 + n + nr square) as an SX expression of ``q`` (n,)
+    qdot, qddot : SX (n,) joint rates [rad/s] and accelerations [rad/s^2]
+    """
+    b = reduced_blocks(A, n, nr)
+    H = b["Mm"] - b["Mwm"].T @ ca.solve(b["Mw"], b["Mwm"])
+    coriolis = ca.jtimes(H @ qdot, q, qdot) - ca.gradient(ca.dot(qdot, H @ qdot), q) / 2
+    return H @ qddot + coriolis

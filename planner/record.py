@@ -28,11 +28,15 @@ class Phase:
 
 
 def reactionless_mask(t: np.ndarray, phases) -> np.ndarray:
-    """Samples that lie inside a reactionless phase (boundaries included)."""
+    """Samples that lie inside a reactionless phase (boundaries included).
+
+    No tolerance: a sample a rounding error before a phase's start (an NLP's switch time
+    is a decision variable) is the previous phase's, at rest but not at zero rate.
+    """
     mask = np.zeros(len(t), dtype=bool)
     for ph in phases:
         if ph.reactionless:
-            mask |= (t >= ph.t0 - 1e-9) & (t <= ph.t1 + 1e-9)
+            mask |= (t >= ph.t0) & (t <= ph.t1)
     return mask
 
 

@@ -41,6 +41,8 @@ def _check_point_function(pf, u, expect, rng):
     assert np.allclose(value(u), expect, rtol=1e-10, atol=1e-12)
     jac = np.array(pf.jacobian(u))
     assert np.allclose(jac, _fd_jacobian(value, u), rtol=1e-5, atol=1e-7 * np.abs(jac).max())
+    if pf.hessian is None:  # a function whose curvature the NLP leaves out
+        return
     mu = rng.normal(size=pf.size)
     hess = np.array(ca.densify(pf.hessian(u, mu)))
     fd = _fd_jacobian(lambda x: np.array(pf.jacobian(x)).T @ mu, u)
@@ -67,13 +69,18 @@ def test_surrogate_derivatives_with_points_nonlinear_in_x():
     _check_derivatives(functions, bounds, nlp_dict["g"].numel())
 
 
-def _check_derivatives(fns, bounds, ng):
+def _check_derivatives(fns, bounds, ng, uncurved=None):
+    """grad_f, jac_g (every row) and hess_lag against finite differences; ``uncurved``
+    (bool per row) marks rows whose curvature the NLP leaves out by design (their
+    multipliers are zero in the Hessian check)."""
     p = bounds["p"]
     rng = np.random.default_rng(3)
     x = bounds["x0"] * (1 + 1e-3 * rng.standard_normal(len(bounds["x0"]))) + 1e-3 * rng.standard_normal(
         len(bounds["x0"])
     )
     lam_f, lam_g = 0.7, rng.normal(size=ng)
+    if uncurved is not None:
+        lam_g[np.asarray(uncurved)] = 0.0
 
     def grad_lag(xx):
         grad = np.array(fns["grad_f"](xx, p)[1]).ravel()

@@ -16,7 +16,8 @@ from test_nlp import _check_derivatives, _check_point_function
 
 from planner.collision import CollisionModel
 from planner.errors import PlannerError
-from planner.nlp import clearance, conventional, reactionless
+from planner.momentum import free_floating_torque
+from planner.nlp import angle_limits, clearance, conventional, reactionless, torque
 from planner.nlp.fullarm import driven_joints, make_builder
 from planner.nlp.problem import NLPProblem, worst_violation
 from planner.nlp.settings import ArmSettings
@@ -24,6 +25,7 @@ from planner.nlp.warm_start import rns_plan
 from planner.problems import load_problem
 from planner.registry import Options, solve
 from planner.rns import relative_residual
+from planner.validity import inverse_dynamics
 
 
 def _collision_model(problem, robot) -> CollisionModel:
@@ -37,6 +39,7 @@ def peak(rec) -> float:
 
 
 CASES = {"ptp-3phase": ("nlp-3phase", "rns-3phase"), "deploy-partial": ("nlp-deploy", "rns-deploy-partial")}
+MISMATCH_RAD = {"ptp-3phase": 1e-5, "deploy-partial": 3e-3}
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +80,65 @@ def test_energy_point_function_matches_robot_numerics(ets7):
     lam_m, lam_r = ets7.lambdas(q)
     expect = np.atleast_1d(0.5e-3 * v @ (lam_m + lam_r)[np.ix_(driven, driven)] @ v)
     _check_point_function(pf, np.r_[q[driven], v], expect, rng)
+
+
+def _random_motion(robot, rng, count):
+    return (
+        np.stack([random_q(robot, rng) for _ in range(count)]),
+        rng.uniform(-1.0, 1.0, (count, robot.n)),
+        rng.uniform(-1.5, 1.5, (count, robot.n)),
+    )
+
+
+def test_free_floating_torque_matches_pinocchio_rnea_and_the_power_balance(ets7):
+    """momentum.free_floating_torque (Routh reduction at zero momentum) against Pinocchio's
+    RNEA with the base accelerated by the momentum balance (validity.inverse_dynamics), and
+    tau . qdot against dT/dt by central differences of the kinetic energy."""
+    rng = np.random.default_rng(5)
+    s, n = ets7.sym, ets7.n
+    qd, qdd = ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+    f = ca.Function("tau", [s.q, qd, qdd], [free_floating_torque(s.A, s.q, qd, qdd, n, ets7.nr)])
+    Q, V, A = _random_motion(ets7, rng, 6)
+    ref = inverse_dynamics(ets7, Q, V, A)[:, :n]
+    tau = np.stack([np.array(f(*x)).ravel() for x in zip(Q, V, A)])
+    assert np.abs(tau - ref).max() <= 1e-9 * np.abs(ref).max()
+    assert np.abs(ref).max() > 10.0
+
+    def energy(q, v):
+        mm = ets7.blocks(q)
+        h = mm["Mm"] - mm["Mwm"].T @ np.linalg.solve(mm["Mw"], mm["Mwm"])
+        return 0.5 * v @ h @ v
+
+    eps = 1e-5
+    for q, v, a, t in zip(Q, V, A, tau):
+        ahead = energy(q + eps * v + eps**2 / 2 * a, v + eps * a)
+        behind = energy(q - eps * v + eps**2 / 2 * a, v - eps * a)
+        assert np.isclose(t @ v, (ahead - behind) / (2 * eps), rtol=1e-6, atol=1e-6)
+
+
+def test_torque_point_function_matches_pinocchio(ets7):
+    """The NLP's torque function (compiled value and Jacobian, all joints driven) and, with
+    three joints held at rest, its value against validity.inverse_dynamics."""
+    rng = np.random.default_rng(6)
+    Q, V, A = _random_motion(ets7, rng, 3)
+    ref = inverse_dynamics(ets7, Q, V, A)[:, : ets7.n] / torque.TORQUE_SCALE
+    pf = torque.torque_function(ets7, np.arange(ets7.n), Q[0])
+    assert pf.hessian is None
+    for k in range(3):
+        _check_point_function(pf, np.r_[Q[k], V[k], A[k]], ref[k], rng)
+    driven = np.array([0, 1, 3, 5])
+    held = np.zeros_like(V)
+    held[:, driven] = V[:, driven]
+    acc = np.zeros_like(A)
+    acc[:, driven] = A[:, driven]
+    q_hold = Q[0]
+    Qh = np.tile(q_hold, (3, 1))
+    Qh[:, driven] = Q[:, driven]
+    ref = inverse_dynamics(ets7, Qh, held, acc)[:, : ets7.n] / torque.TORQUE_SCALE
+    value = torque.torque_value(ets7, driven, q_hold)
+    for k in range(3):
+        u = np.r_[Q[k, driven], V[k, driven], A[k, driven]]
+        assert np.allclose(np.array(value(u)).ravel(), ref[k], rtol=1e-10, atol=1e-12)
 
 
 def test_exact_integration_is_reactionless_and_matches_rk4_convergence(ets7):
@@ -235,7 +297,9 @@ def test_nlp_derivatives_match_finite_differences(variant):
     ws = rns_plan(problem, robot, Options(), "rns-3phase")
     built = make_builder(problem, robot, settings, ws, _collision_model(problem, robot)).build(settings.intervals)
     assert built.clearance_rows > 0
-    _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel())
+    uncurved = np.array(["torque limit" in lab for lab in built.labels])
+    assert uncurved.any()
+    _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel(), uncurved)
 
 
 # ---------------------------------------------------------------- the plans
@@ -249,7 +313,10 @@ def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
     q, qd, t = np.asarray(rec["q"]), np.asarray(rec["qdot"]), np.asarray(rec["t"])
     assert np.allclose(q[0], problem.params.q_i, atol=1e-9) and np.allclose(q[-1], problem.params.q_f, atol=1e-9)
     assert np.allclose(qd[0], 0.0, atol=1e-9) and np.allclose(qd[-1], 0.0, atol=1e-9)
-    assert rec["metrics"]["switch_mismatch_rad"] < 1e-4
+    # where the record's integration of a reactionless phase lands against the NLP's RK4
+    # (the conventional phase blends it away): ptp-3phase 2e-7 rad, deploy-partial 9e-4
+    # rad (a 15 s reactionless phase at 0.31 s steps), measured 2026-12-17
+    assert rec["metrics"]["switch_mismatch_rad"] < MISMATCH_RAD[name]
     wrist = 0.0
     for p in (p for p in rec["phases"] if p["reactionless"]):
         idx = np.flatnonzero((t >= p["t0"]) & (t <= p["t1"]))[::5]
@@ -262,19 +329,16 @@ def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_plan_is_collision_free_and_within_the_kinematic_limits(plans, name):
-    """The validity block (coal and the limits on the executed samples, computed by the
-    registry from the record alone): no clearance, angle, rate or acceleration violation;
-    ptp-3phase valid. The NLP has no torque rows: nlp-deploy's conventional phase asks
-    joint 2 for more than its 100 N m (issue 11, open)."""
+def test_plan_is_valid(plans, name):
+    """The validity block (coal, the limits and the free-floating inverse dynamics on the
+    executed samples, computed by the registry from the record alone) says valid: no
+    clearance, angle, rate, acceleration or torque violation."""
     problem, robot, rec, _ = plans[name]
     block = rec["validity"]
+    assert block["valid"], block["violations"]
     assert block["min_clearance_m"] >= block["clearance_margin_m"]
     assert block["joint_limit_margin_rad"] >= 0.0
-    assert block["max_rate_ratio"] <= 1.0 and block["max_accel_ratio"] <= 1.0
-    if name == "ptp-3phase":
-        assert block["valid"], block["violations"]
-    assert all(v.startswith("torque") for v in block["violations"]), block["violations"]
+    assert max(block[k] for k in ("max_rate_ratio", "max_accel_ratio", "max_torque_ratio")) <= 1.0
     assert rec["metrics"]["warm_start"] == ("rns-3phase" if name == "ptp-3phase" else "projected joint interpolation")
 
 
@@ -323,3 +387,31 @@ def test_angle_bounds_leave_the_between_point_overshoot():
     free = [j for j in range(robot.n) if j != 1]
     assert np.allclose(got["lower"][free, 0], lower[free] + margin[free])
     assert np.allclose(got["upper"][:, 0], upper - margin)
+
+
+def test_a_joint_starting_on_its_limit_keeps_the_margin_between_points():
+    """Where phase_limits cannot tighten a bound (deploy-partial's joint 2 starts on its
+    lower limit), rows keep both points of every interval but the plan's first and last
+    a_max delta^2 / 8 inside it, delta the interval's length: evaluated at the warm start,
+    each row is that point's angle less the limit less the margin."""
+    problem = load_problem("deploy-partial")
+    robot = problem.load_robot()
+    ws = rns_plan(problem, robot, Options(), "rns-deploy-partial")
+    settings = problem.nlp
+    b = make_builder(problem, robot, settings, ws, _collision_model(problem, robot))
+    built = b.build(settings.intervals)
+    rows = [i for i, lab in enumerate(built.labels) if lab == angle_limits.ROW_LABEL]
+    (conv, rl), steps = settings.intervals, settings.substeps
+    points = 4 * conv + 1 + rl * steps + 1  # conventional: nodes and interior points; reactionless: step ends
+    assert len(rows) == 2 * (points - 3)  # one joint, one side, both points of points - 3 intervals
+    g = np.array(
+        ca.Function("g", [built.nlp["x"], built.nlp["p"]], [built.nlp["g"]])(built.bounds["x0"], built.bounds["p"])
+    )
+    Q, _, H, _, _ = b._clearance_points(built.phases)
+    x = ca.vertcat(*b.nlp.x)
+    qg = np.array(ca.Function("q", [x], [Q])(built.bounds["x0"]))
+    hg = np.array(ca.Function("h", [x], [H])(built.bounds["x0"])).ravel()
+    lower, alim = problem.resolved_limits(robot).lower[1], robot.acceleration_limit[1]
+    k = np.arange(1, points - 2)
+    expect = np.r_[qg[1, k] - lower, qg[1, k + 1] - lower] - alim * np.r_[hg[k], hg[k]] ** 2 / 8
+    assert np.allclose(g[rows].ravel(), expect, atol=1e-9)

@@ -155,9 +155,34 @@ def test_lipschitz_bound_holds(ets7):
     d0, d1 = cm.pair_distances(q0), cm.pair_distances(q1)
     bound = np.abs(q1 - q0) @ cm.pair_lipschitz.T
     assert np.all(np.abs(d1 - d0) <= bound + 1e-12)
+    # joint by joint (each entry is its own bound: the distance from that joint's axis)
+    for k in range(ets7.n):
+        qk = q0[:40].copy()
+        qk[:, k] += rng.uniform(-0.3, 0.3, 40)
+        change = np.abs(cm.pair_distances(qk) - d0[:40])
+        assert np.all(change <= np.abs(qk[:, k] - q0[:40, k])[:, None] * cm.pair_lipschitz[:, k] + 1e-12), k
     # the bound is per pair: the folded hand (link5-link7) moves with joints 6 and 7 only
     k = next(i for i, p in enumerate(cm.pairs) if {p.a, p.b} == {"link5", "link7"})
     assert np.flatnonzero(cm.pair_lipschitz[k]).tolist() == [5, 6]
+
+
+def test_always_clear_pairs_are_clear_everywhere_and_colliding_ones_are_not_certified(ets7):
+    """always_clear: a certified pair keeps the clearance at random configurations within
+    the limits (coal over all pairs at once, not the single-pair path); a pair that some
+    configuration brings within the clearance is not certified."""
+    cm = CollisionModel(ets7)
+    clearance = 0.02
+    certified = [k for k in range(len(cm.pairs)) if cm.always_clear(k, ets7.lower, ets7.upper, clearance)]
+    names = [{cm.pairs[k].a, cm.pairs[k].b} for k in certified]
+    assert {"link1", "link3"} in names
+    Q = np.random.default_rng(8).uniform(ets7.lower, ets7.upper, (400, ets7.n))
+    D = cm.pair_distances(Q)
+    assert D[:, certified].min() >= clearance
+    close = np.flatnonzero(D.min(axis=0) < clearance)
+    assert len(close) and not set(close) & set(certified)
+    # a clearance above the pair's constant distance (0.125 m) is refused
+    k = certified[names.index({"link1", "link3"})]
+    assert not cm.always_clear(k, ets7.lower, ets7.upper, 0.2)
 
 
 def test_position_and_rate_violations_name_joint_time_and_limit(probe):

@@ -30,7 +30,7 @@ import numpy as np
 from ..attitude import cumulative_product, quat_exp
 from ..errors import PlannerError
 from ..simulate import base_rates
-from . import conventional, reactionless
+from . import angle_limits, conventional, reactionless, torque
 from .clearance import ClearanceModel
 from .problem import NLPProblem
 from .transcription import PhaseSpec, Transcription, attitude_defects
@@ -120,6 +120,7 @@ class Builder:
             "velocity": np.asarray(limits.velocity, dtype=float)[d, None] * (1.0 - settings.rate_margin),
             "acceleration": np.minimum(self.alim * (1.0 - settings.accel_margin), 1e20),
         }
+        self.effort = np.asarray(limits.effort, dtype=float)
         self.functions = functions
         for a, b in zip(ws.phases, ws.phases[1:]):
             if a.reactionless and b.reactionless:
@@ -129,28 +130,25 @@ class Builder:
 
     # ----------------------------------------------------------- phases
     def phase_limits(self, longest_spacing: float) -> dict:
-        """The limits at a phase's evaluation points, angles tightened by a_max delta^2 / 8.
+        """The limits at a phase's evaluation points, angles tightened by a_max delta^2 / 8
+        (:func:`planner.nlp.angle_limits.tightened`)."""
+        return angle_limits.tightened(self.limits, self.alim, self._end_angles(), longest_spacing)
 
-        Between two points delta [s] apart, a joint whose acceleration stays within a_max
-        exceeds the larger of its two angles by at most a_max delta^2 / 8, so the angle
-        limits hold between the points too (the bound stops at the start and end
-        configurations, which may lie on a limit).
-        """
-        margin = self.alim * longest_spacing**2 / 8.0
-        ends = np.column_stack([self.q_start[self.driven], self.q_end[self.driven]])
-        lower = np.minimum(self.limits["lower"] + margin, ends.min(axis=1, keepdims=True))
-        upper = np.maximum(self.limits["upper"] - margin, ends.max(axis=1, keepdims=True))
-        return {**self.limits, "lower": lower, "upper": upper}
+    def _end_angles(self) -> np.ndarray:
+        """The plan's start and end angles (m, 2) of the driven joints."""
+        return np.column_stack([self.q_start[self.driven], self.q_end[self.driven]])
 
     def _add_phases(self, intervals) -> list[Phase]:
         lo, hi = self.s.duration_range
         out = []
+        self._max_spacing = 0.0
         guess = _sample_guess(self.ws.traj, self.driven)
         for p, n in zip(self.ws.phases, intervals):
             nominal = p.t1 - p.t0
             bounds = (nominal * lo, nominal * hi) if self.s.free_durations else None
             longest = bounds[1] if bounds else nominal
             points = self.s.substeps if p.reactionless else len(conventional.INTERIOR) + 1
+            self._max_spacing = max(self._max_spacing, longest / (n * points))
             limits = self.phase_limits(longest / (n * points))
             if p.reactionless:
                 T, t_slice = nominal, None
@@ -168,9 +166,20 @@ class Builder:
                 tr = Transcription([PhaseSpec(p.name, nominal, int(n), False, bounds)], self.m, ca.SX)
                 shifted = lambda t, t0=p.t0: guess(t0 + t)  # noqa: E731 (the phase's own time)
                 v = conventional.add_phase(self.nlp, tr, shifted, limits, (True, True))
+                self._torque_rows(p.name, v)
                 T = tr.T[0]
             out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T, g))
         return out
+
+    def _torque_rows(self, name: str, cv) -> None:
+        """Torque limits at a conventional phase's nodes and interior points (:mod:`planner.nlp.torque`)."""
+        if "torque" not in self.functions:
+            return
+        tr = cv.tr
+        torque.add_rows(self.nlp, tr.Q, tr.V, tr.Acc, self.effort, self.s.torque_margin, name)
+        for s in conventional.INTERIOR:
+            Qs, Vs = cv.samples[s]
+            torque.add_rows(self.nlp, Qs, Vs, tr.at(s, 2), self.effort, self.s.torque_margin, name)
 
     @staticmethod
     def _ends(ph: Phase):
@@ -354,6 +363,7 @@ class Builder:
         hg = self._value_at_guess(H).ravel()
         relax = self.nlp.param("relax", 0.0)
         rows = self.cl.add_rows(self.nlp, Q, V, H, (qg, vg, hg), relax)
+        angle_limits.add_rows(self.nlp, Q, H, self.limits, self.alim, self._end_angles(), self._max_spacing)
         nlp, bounds, functions = self.nlp.assemble(cost)
         names = tuple(sym.name() for sym, _ in self.nlp.params)
         return Built(

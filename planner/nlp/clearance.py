@@ -15,7 +15,10 @@ interval, ``d(t) >= (d_k + d_k+1) / 2 - L . travel / 2``, the travel estimated f
 rates at both points (:meth:`ClearanceModel.travel_margin`). Each interval gets that
 row as well as its points.
 
-The checked pairs are the validity check's; a body pair's clearance is a smooth minimum
+The checked pairs are the validity check's, less those that keep the clearance at every
+configuration within the joint limits (certified by coal on a grid with the Lipschitz
+bound, :meth:`planner.collision.CollisionModel.always_clear`: on ets7-7dof link1-link3,
+whose distance does not change, and three more); a body pair's clearance is a smooth minimum
 (Kreisselmeier-Steinhauser, below the true one) over its capsule pairs, all of it (the
 kinematics, the distances, the minimum) one compiled function of q, so that the NLP sees
 a few rows per point that depend on that point's q alone; every pair has its rows at every
@@ -154,7 +157,18 @@ class ClearanceModel:
     compiled point function of q (:attr:`function`).
     """
 
-    def __init__(self, robot, cmodel: CollisionModel, driven: np.ndarray, q_hold: np.ndarray, clearance_m: float):
+    def __init__(
+        self,
+        robot,
+        cmodel: CollisionModel,
+        driven: np.ndarray,
+        q_hold: np.ndarray,
+        clearance_m: float,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ):
+        """``bounds``: the arm's joint angle limits (lower, upper) (n,) [rad]; given, a pair that
+        keeps the clearance at every configuration within them (the held joints at
+        ``q_hold``) gets no rows (:meth:`CollisionModel.always_clear`, :attr:`certified`)."""
         self.robot, self.cmodel, self.driven, self.q_hold = robot, cmodel, np.asarray(driven), q_hold
         self.clearance_m = float(clearance_m)
         arm = set(robot.arm_ids)
@@ -171,8 +185,11 @@ class ClearanceModel:
         self.box_center = np.asarray(base[0].placement.translation)
         self.box_half = np.asarray(base[0].geometry.halfSide, dtype=float)
         base_body = cmodel.body_name[ROOT_JOINT]
+        self.certified = self._certified(bounds)
         self.capsule_pairs: list[CapsulePair] = []
         for k, p in enumerate(cmodel.pairs):
+            if k in self.certified:
+                continue
             ia = [i for i, c in enumerate(self.capsules) if c.body == p.a]
             ib = [i for i, c in enumerate(self.capsules) if c.body == p.b]
             if p.a == base_body or p.b == base_body:
@@ -183,6 +200,17 @@ class ClearanceModel:
         self.is_base = np.array([base_body in (cmodel.pairs[k].a, cmodel.pairs[k].b) for k in self.pairs])
         self.lipschitz = cmodel.pair_lipschitz[np.ix_(self.pairs, self.driven)]
         self.function = self._clearance_function()
+
+    def _certified(self, bounds) -> tuple[int, ...]:
+        """Pairs (indices into ``cmodel.pairs``) clear at every configuration within ``bounds``."""
+        if bounds is None:
+            return ()
+        held = np.setdiff1d(np.arange(self.robot.n), self.driven)
+        lower, upper = (np.array(b, dtype=float) for b in bounds)
+        lower[held] = upper[held] = self.q_hold[held]
+        return tuple(
+            k for k in range(len(self.cmodel.pairs)) if self.cmodel.always_clear(k, lower, upper, self.clearance_m)
+        )
 
     # ------------------------------------------------------------- functions
     def _endpoint_function(self) -> tuple[ca.Function, dict]:

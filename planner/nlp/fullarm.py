@@ -28,6 +28,8 @@ from .problem import solve_nlp, worst_violation
 from .reactionless import NullSpace, momentum_function
 from .readback import read_solution
 from .settings import ArmSettings, ipopt_options
+from .torque import needed as torque_needed
+from .torque import torque_function
 from .warm_start import WarmStart, choose
 
 
@@ -80,10 +82,12 @@ def make_builder(problem, robot, settings: ArmSettings, ws: WarmStart, cmodel: C
     driven = driven_joints(robot, settings, str(problem.path))
     q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
     ns = NullSpace(robot, driven, q_hold)
-    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m)
+    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m, (limits.lower, limits.upper))
     functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
     if settings.objective == "energy":
         functions["energy"] = energy_function(robot, driven, q_hold)
+    if torque_needed(limits.effort):
+        functions["torque"] = torque_function(robot, driven, q_hold)
     return Builder(robot, ws, settings, limits, functions, ns, cl, driven)
 
 
@@ -142,6 +146,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
         "switch_mismatch_rad": sol.switch_mismatch_rad,
         "rl_integration_defect_rad": sol.rl_defect_rad,
         "clearance_rows": built.clearance_rows,
+        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in builder.cl.certified],
         "nlp_node_t": sol.node_t.tolist(),
         "mesh_history": history,
         "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])

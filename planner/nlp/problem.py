@@ -29,13 +29,19 @@ class PointFunctions:
     energy: u = (q, qdot) (2m,), y = qdot^T (Lambda_m + Lambda_r) qdot / 2000 (1,) [kJ]:
         the kinetic energy with the wheels holding the base (eq. 15).
 
+    torque: u = (q, qdot, qddot) (3m,), y = tau / 100 (n,) [hN m]: the arm's joint
+        torques (:func:`planner.momentum.free_floating_torque`), without curvature.
+
     value : u -> y; jacobian : u -> dy/du (k, nu); hessian : (u, mu (k,)) -> sum_i mu_i
-    d2 y_i / du2 (nu, nu). Compiled to C together (:func:`planner.codegen.compiled_functions`).
+    d2 y_i / du2 (nu, nu), or None: the NLP's Hessian of the Lagrangian then leaves this
+    function's curvature out (its rows enter through their exact Jacobian only), for a
+    function whose second derivatives cost more to compile and evaluate than the Newton
+    steps they sharpen. Compiled to C together (:func:`planner.codegen.compiled_functions`).
     """
 
     value: ca.Function
     jacobian: ca.Function
-    hessian: ca.Function
+    hessian: ca.Function | None
 
     @property
     def nu(self) -> int:
@@ -61,6 +67,14 @@ def _derivatives(f: ca.Function) -> list[ca.Function]:
     ]
 
 
+def _first_derivative(f: ca.Function) -> list[ca.Function]:
+    """The Jacobian of a point function whose curvature the NLP leaves out (and CasADi's
+    own, as in :func:`_derivatives`)."""
+    sym = ca.MX if f.is_a("MXFunction") else ca.SX
+    uu = sym.sym("u", f.size1_in(0))
+    return [ca.Function(f"{f.name()}_jac", [uu], [ca.jacobian(f(uu), uu)]), f.jacobian()]
+
+
 def symbolic_point(value: ca.Function) -> PointFunctions:
     """``value`` with the same exact derivatives as :func:`compile_point`, not compiled
     (CasADi's virtual machine evaluates them: for checks, where compiling costs more than
@@ -68,9 +82,12 @@ def symbolic_point(value: ca.Function) -> PointFunctions:
     return PointFunctions(value, *_derivatives(value)[:2])
 
 
-def compile_point(value: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> PointFunctions:
+def compile_point(value: ca.Function, flags: tuple[str, ...] = ("-O1",), curvature: bool = True) -> PointFunctions:
     """``value`` (one input u, one output y; SX, or MX of SX functions) with its exact
-    derivatives, compiled (C compiler ``flags``) and cached."""
+    derivatives, compiled (C compiler ``flags``) and cached; ``curvature`` False: the
+    first derivative only (see :class:`PointFunctions`)."""
+    if not curvature:
+        return PointFunctions(*compiled_functions(value, _first_derivative, flags)[:2], None)
     compiled = compiled_functions(value, _derivatives, flags)
     return PointFunctions(*compiled[:3])
 
@@ -184,11 +201,12 @@ class NLPProblem:
         lag = lam_f * f_t + ca.dot(lam_g[nl], g_t[nl])
         f_e, g_e = ca.substitute(f, E, fs_all), ca.substitute(g, E, fs_all)  # the NLP at the computed values
         lag_e = lam_f * f_e + ca.dot(lam_g[nl], g_e[nl])
-        quad = sum((gr.quadratic(x, p) for gr in groups), ca.SX(x.shape[0], x.shape[0]))
+        curved = [gr for gr in groups if gr.pf.hessian is not None]
+        quad = sum((gr.quadratic(x, p) for gr in curved), ca.SX(x.shape[0], x.shape[0]))
         hess = ca.triu(ca.hessian(lag, x)[0] + quad)
         fsyms = [gr.fs for gr in groups]
         dsyms = [s for gr in groups for s in (gr.zs, gr.fs, gr.js)]
-        wsyms = [gr.ws for gr in groups]
+        wsyms = [gr.ws for gr in curved]
         # the cost needs few point functions (the energy, none for the attitude): its
         # value and gradient evaluate only those (IPOPT calls the gradient twice an iteration)
         in_f = [ca.depends_on(f, ca.vec(gr.E)) for gr in groups]
@@ -200,7 +218,7 @@ class NLPProblem:
         grad_s = ca.Function("grad_s", [x, p, *dsyms_f], [ca.gradient(f_t, x)])
         jac = ca.jacobian(g_t, x)
         jac_s = ca.Function("jac_s", [x, p, *dsyms], [jac])
-        mus = [ca.jacobian(lag_e, ca.vec(gr.fs)).reshape(gr.fs.shape) for gr in groups]
+        mus = [ca.jacobian(lag_e, ca.vec(gr.fs)).reshape(gr.fs.shape) for gr in curved]
         mu_s = ca.Function("mu_s", [x, p, *fsyms, lam_f, lam_g], mus)
         hess_s = ca.Function("hess_s", [x, p, *dsyms, *wsyms, lam_f, lam_g], [hess])
 
@@ -216,7 +234,8 @@ class NLPProblem:
         f_val = cost_s(xm, pm, *[fv for fv, used in zip(fms, in_f) if used])
         mu_m = mu_s(xm, pm, *fms, lfm, lgm)
         mu_m = mu_m if isinstance(mu_m, (list, tuple)) else [mu_m]
-        wms = [gr.pf.hessian.map(gr.npts)(z, mu) for gr, z, mu in zip(groups, zms, mu_m)]
+        z_curved = [z for gr, z in zip(groups, zms) if gr.pf.hessian is not None]
+        wms = [gr.pf.hessian.map(gr.npts)(z, mu) for gr, z, mu in zip(curved, z_curved, mu_m)]
         opts = {
             "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, *dm_f)]),
             "jac_g": ca.Function("jac_g", [xm, pm], [g_val, jac_s(xm, pm, *dm)]),
@@ -247,7 +266,9 @@ class _Group:
         m, nf, npts = pf.nu, pf.size, Z.shape[1]
         # per-point Hessian blocks with the point function's own sparsity (the balance is
         # bilinear: no rate-rate blocks), as the compiled function returns them
-        w_blocks = tuple(ca.SX.sym(f"W{kind}{k}", pf.hessian.sparsity_out(0)) for k in range(npts))
+        w_blocks = ()
+        if pf.hessian is not None:
+            w_blocks = tuple(ca.SX.sym(f"W{kind}{k}", pf.hessian.sparsity_out(0)) for k in range(npts))
         return cls(
             pf,
             Z,

@@ -82,6 +82,8 @@ class ArmSettings:
         smallest singular value of M~_wm over the driven joints stays above it
     rate_margin, accel_margin : fractions by which the rate and acceleration limits are
         tightened at the NLP's evaluation points (the executed samples lie between them)
+    torque_margin : fraction by which the torque limits are tightened at the conventional
+        phases' evaluation points (:mod:`planner.nlp.torque`)
     ipopt : IPOPT options (``options.ipopt`` pairs override them)
     """
 
@@ -103,6 +105,7 @@ class ArmSettings:
     min_singular_value: float = field(default=1.0, metadata={"min": 0.0})
     rate_margin: float = field(default=0.03, metadata={"min": 0.0, "max": 0.5})
     accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
+    torque_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 0.5})
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
