@@ -60,6 +60,14 @@ def _off_axis(point: np.ndarray, axis: np.ndarray) -> float:
     return float(np.linalg.norm(point - (point @ axis) * axis))
 
 
+def _checked(d: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Distances ``d`` [m] of one configuration ``q``; a failed coal query (beyond
+    DISTANCE_SANITY_M) is an error, not a clearance."""
+    if not np.all(np.abs(d) < DISTANCE_SANITY_M):
+        raise PlannerError(f"coal returned a distance of {d[np.abs(d) >= DISTANCE_SANITY_M][0]:.3g} m at q = {q}")
+    return d
+
+
 CERTIFY_BUDGET = 5000  # grid nodes per pair for always_clear (about 1 ms of coal each)
 
 
@@ -194,11 +202,7 @@ class CollisionModel:
         groups = [list(p.geometry_pairs) for p in self.pairs]
         for i, x in enumerate(configurations(self.robot, Q)):
             pin.computeDistances(self.model, self.data, self.geom, self.gdata, x)
-            d = np.array([r.min_distance for r in self.gdata.distanceResults])
-            if not np.all(np.abs(d) < DISTANCE_SANITY_M):
-                raise PlannerError(
-                    f"coal returned a distance of {d[np.abs(d) >= DISTANCE_SANITY_M][0]:.3g} m at q = {Q[i]}"
-                )
+            d = _checked(np.array([r.min_distance for r in self.gdata.distanceResults]), Q[i])
             out[i] = [d[g].min() for g in groups]
         return out
 
@@ -207,11 +211,8 @@ class CollisionModel:
         out = np.empty(len(Q))
         for i, x in enumerate(configurations(self.robot, Q)):
             pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, x)
-            out[i] = min(
-                pin.computeDistance(self.geom, self.gdata, g).min_distance for g in self.pairs[k].geometry_pairs
-            )
-        if not np.all(np.abs(out) < DISTANCE_SANITY_M):
-            raise PlannerError(f"coal returned a distance of {out[np.abs(out) >= DISTANCE_SANITY_M][0]:.3g} m")
+            d = [pin.computeDistance(self.geom, self.gdata, g).min_distance for g in self.pairs[k].geometry_pairs]
+            out[i] = _checked(np.array(d), Q[i]).min()
         return out
 
     def always_clear(self, k: int, lower, upper, clearance: float, budget: int = CERTIFY_BUDGET) -> bool:
@@ -226,15 +227,17 @@ class CollisionModel:
         (or a node is closer than ``clearance``).
         """
         L = self.pair_lipschitz[k]
-        joints = np.flatnonzero(L)
-        lo, hi = np.asarray(lower, dtype=float)[joints], np.asarray(upper, dtype=float)[joints]
-        if not np.all(np.isfinite(lo) & np.isfinite(hi)):
+        lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        if not np.all(np.isfinite(lower[L > 0]) & np.isfinite(upper[L > 0])):
             return False
+        joints = np.flatnonzero((L > 0) & (upper > lower))  # a joint held at one angle needs no grid
+        lo, hi = lower[joints], upper[joints]
         nodes = 5
         while nodes ** len(joints) <= budget:
-            axes = [np.linspace(a, b, nodes) for a, b in zip(lo, hi)]
-            Q = np.zeros((nodes ** len(joints), self.robot.n))
-            Q[:, joints] = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(joints))
+            Q = np.tile(lower, (nodes ** len(joints), 1))
+            if len(joints):
+                axes = [np.linspace(a, b, nodes) for a, b in zip(lo, hi)]
+                Q[:, joints] = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(joints))
             dmin = float(self.single_pair_distances(k, Q).min())
             loss = float(L[joints] @ ((hi - lo) / (nodes - 1))) / 2
             if dmin < clearance:

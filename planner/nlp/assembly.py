@@ -138,18 +138,20 @@ class Builder:
         """The plan's start and end angles (m, 2) of the driven joints."""
         return np.column_stack([self.q_start[self.driven], self.q_end[self.driven]])
 
+    def _longest_spacing(self, p, n: int) -> float:
+        """The largest spacing [s] of a phase's evaluation points (at its longest duration)."""
+        longest = (p.t1 - p.t0) * (self.s.duration_range[1] if self.s.free_durations else 1.0)
+        points = self.s.substeps if p.reactionless else len(conventional.INTERIOR) + 1
+        return longest / (n * points)
+
     def _add_phases(self, intervals) -> list[Phase]:
         lo, hi = self.s.duration_range
         out = []
-        self._max_spacing = 0.0
         guess = _sample_guess(self.ws.traj, self.driven)
         for p, n in zip(self.ws.phases, intervals):
             nominal = p.t1 - p.t0
             bounds = (nominal * lo, nominal * hi) if self.s.free_durations else None
-            longest = bounds[1] if bounds else nominal
-            points = self.s.substeps if p.reactionless else len(conventional.INTERIOR) + 1
-            self._max_spacing = max(self._max_spacing, longest / (n * points))
-            limits = self.phase_limits(longest / (n * points))
+            limits = self.phase_limits(self._longest_spacing(p, n))
             if p.reactionless:
                 T, t_slice = nominal, None
                 if bounds:
@@ -363,7 +365,8 @@ class Builder:
         hg = self._value_at_guess(H).ravel()
         relax = self.nlp.param("relax", 0.0)
         rows = self.cl.add_rows(self.nlp, Q, V, H, (qg, vg, hg), relax)
-        angle_limits.add_rows(self.nlp, Q, H, self.limits, self.alim, self._end_angles(), self._max_spacing)
+        spacing = max(self._longest_spacing(p, n) for p, n in zip(self.ws.phases, intervals))
+        angle_limits.add_rows(self.nlp, Q, H, self.limits, self.alim, self._end_angles(), spacing)
         nlp, bounds, functions = self.nlp.assemble(cost)
         names = tuple(sym.name() for sym, _ in self.nlp.params)
         return Built(
