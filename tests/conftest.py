@@ -26,3 +26,9 @@ def cont3():
     return planner.load_robot(
         DATA / "continuous3dof.urdf", arm_joints=["a1", "a2", "a3"], wheel_joints=["wheel_a", "wheel_b", "wheel_c"]
     )
+
+
+@pytest.fixture(scope="session")
+def orbiter():
+    """The third-party-style robot: continuous joints, no wheels, a cylindrical bus."""
+    return planner.load_robot("orbiter-7dof")

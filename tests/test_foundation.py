@@ -11,7 +11,7 @@ from planner.attitude import cumulative_product, deviation_deg, quat_exp, quat_m
 from planner.errors import PlannerError
 from planner.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate
 
-ROBOTS = ["ets7", "cont3", "planar"]
+ROBOTS = ["ets7", "cont3", "planar", "orbiter"]
 
 
 def crba_reduced(robot, q):

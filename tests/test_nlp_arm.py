@@ -205,13 +205,48 @@ def test_box_bound_is_below_the_true_distance():
     assert tight > 100  # near a face the bound is the distance
 
 
-def test_capsules_are_conservative_against_coal(ets7):
+def test_cylinder_bound_is_below_the_true_distance():
+    """The cylinder base's bound (orbiter-7dof's bus) against a brute-force distance: below it
+    everywhere outside, negative inside, tight near the curved side and the flat ends."""
+    rng = np.random.default_rng(16)
+    radius, half_length = 0.8, 1.0
+    f_seg, f_pt = (
+        ca.Function("c", [x], [clearance.cylinder_distance_bound(x[:3], x[-3:], radius, half_length, n == 3)])
+        for n in (6, 3)
+        for x in [ca.SX.sym("x", n)]
+    )
+    tight = 0
+    for k in range(400):
+        a = rng.uniform(-1.8, 1.8, 3)
+        # every fourth segment along the axis: its projection is a point
+        b = a + (np.array([0.0, 0.0, rng.normal(scale=0.4)]) if k % 4 == 0 else rng.normal(scale=0.4, size=3))
+        s = np.linspace(0, 1, 401)[:, None]
+        P = a + s * (b - a)
+        radial = np.maximum(np.hypot(P[:, 0], P[:, 1]) - radius, 0.0)
+        axial = np.maximum(np.abs(P[:, 2]) - half_length, 0.0)
+        true = np.hypot(radial, axial).min()
+        inside = ((radial == 0) & (axial == 0)).any()
+        bound = float(f_seg(np.r_[a, b]))
+        point = float(f_pt(a))
+        true_point = np.hypot(max(np.hypot(a[0], a[1]) - radius, 0.0), max(abs(a[2]) - half_length, 0.0))
+        assert point <= true_point + 1e-9
+        if not inside:
+            assert bound <= true + 1e-9
+            tight += true - bound < 0.01
+        else:
+            assert bound < 0.0
+    assert tight > 150  # near the side or an end the bound is the distance
+
+
+@pytest.mark.parametrize("name", ["ets7", "orbiter"])
+def test_capsules_are_conservative_against_coal(name, request):
     """Per body pair, the NLP's clearance (a soft minimum over capsules) never exceeds coal's
-    distance of the URDF geometry."""
+    distance of the URDF geometry (ets7-7dof's base a box, orbiter-7dof's a cylinder)."""
+    robot = request.getfixturevalue(name)
     rng = np.random.default_rng(7)
-    cm = CollisionModel(ets7)
-    Q = random_q(ets7, rng, 200)
-    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.0)
+    cm = CollisionModel(robot)
+    Q = random_q(robot, rng, 200)
+    cl = clearance.ClearanceModel(robot, cm, np.arange(robot.n), Q[0], 0.0)
     slack = cl.clearance(Q.T)
     assert cl.pairs == list(range(len(cm.pairs))), "every checked pair has capsules"
     caps = slack.T + clearance.CONTACT_MARGIN_M
@@ -223,15 +258,17 @@ def test_capsules_are_conservative_against_coal(ets7):
     assert np.median(true[separated] - caps[separated]) < 0.08
 
 
-def test_clearance_rows_see_an_arm_inside_the_base(ets7):
+@pytest.mark.parametrize("name", ["ets7", "orbiter"])
+def test_clearance_rows_see_an_arm_inside_the_base(name, request):
     """Wherever coal finds an arm body inside the base, the NLP's rows of that pair are negative."""
-    cm = CollisionModel(ets7)
-    Q = random_q(ets7, np.random.default_rng(8), 400)
+    robot = request.getfixturevalue(name)
+    cm = CollisionModel(robot)
+    Q = random_q(robot, np.random.default_rng(8), 400)
     true = cm.pair_distances(Q)
     base = [k for k, p in enumerate(cm.pairs) if p.a == cm.body_name[1]]
     inside = np.flatnonzero((true[:, base] < 0).any(axis=1))
     assert inside.size > 5
-    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), Q[0], 0.02)
+    cl = clearance.ClearanceModel(robot, cm, np.arange(robot.n), Q[0], 0.02)
     slack = cl.clearance(Q[inside].T)
     for i, k in enumerate(inside):
         for pair in base:

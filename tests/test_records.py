@@ -30,13 +30,23 @@ CASES = [
     ("deploy-partial", "joint-interp", False),
     ("ptp-3phase", "joint-interp", True),
     ("inspection", "wrist-inverse-jacobian", True),
+    ("ptp-orbiter", "rns-3phase", False),
+    ("deploy-orbiter", "rns-deploy-partial", False),
 ]
 TOL_DEG = 1e-3
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return load_problem("ptp-3phase").load_robot()
+def robots():
+    """Each problem's robot, loaded once."""
+    cache = {}
+
+    def get(problem):
+        if problem not in cache:
+            cache[problem] = load_problem(problem).load_robot()
+        return cache[problem]
+
+    return get
 
 
 def _crba_base_rate(robot, q, qdot, phidot):
@@ -83,7 +93,8 @@ def _reintegrate(robot, rec):
 
 
 @pytest.mark.parametrize("problem, planner, wheels", CASES)
-def test_record_attitude_reintegrates(robot, problem, planner, wheels):
+def test_record_attitude_reintegrates(robots, problem, planner, wheels):
+    robot = robots(problem)
     rec = solve(problem, planner, Options(wheels=wheels))
     assert rec["mode"] == ("rw" if wheels else "free-floating")
     t = np.asarray(rec["t"])

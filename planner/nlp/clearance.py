@@ -4,10 +4,12 @@ Every collision element of an arm body becomes a capsule that contains it (a cyl
 its axis and radius; a sphere: a point and its radius; a box: a grid of capsules
 along its longest side, each containing a cell of the cross-section), so a capsule
 distance never exceeds the distance of the geometry the validity check measures with
-coal. The base's box keeps its faces: the lower bound of a segment's distance to it is
+coal. The base keeps its faces. A box: the lower bound of a segment's distance to it is
 ``max_i (min over the segment of |x_i|) - h_i`` (the max of the per-axis minima is below
 the minimum of the max), with smooth absolute values placed so that the bound stays
-conservative.
+conservative. A cylinder (radius R, half-height h along its z): ``max(min over the segment
+of the distance from the axis - R, min |z| - h)``, the first the exact distance from the
+axis line to the segment, by the same argument.
 
 Between two evaluation points a distance can fall by at most its Lipschitz bound in q
 (:attr:`planner.collision.CollisionModel.pair_lipschitz`) times the joint travel: on an
@@ -44,6 +46,7 @@ CONTACT_MARGIN_M = 5e-4  # [m] asked beyond the clearance: IPOPT meets rows to i
 RATE_SMOOTHING = 0.01  # [rad/s] smooth |qdot| in the margin (sqrt(v^2 + eps^2) >= |v|)
 KS_RHO_PER_M = 500.0  # [1/m] soft minimum over a body pair's capsule rows (log(4)/500 = 3 mm below the min)
 RELAX_EXTRA_M = 1e-3  # [m] a relaxed row starts this far inside its bound
+AXIS_EPS_M2 = 1e-12  # [m^2] regularises the closest point of a segment to the cylinder axis
 BOX_CELLS = 2  # a box becomes BOX_CELLS x BOX_CELLS capsules along its longest side
 
 
@@ -133,10 +136,59 @@ def segment_distance(p1, q1, p2, q2, point1: bool, point2: bool):
     return _norm(p1 + s * d1 - (p2 + t * d2))
 
 
+def _axis_min_abs(a, b, i):
+    """A lower bound (smooth) of min over segment a-b of |x_i|."""
+    return (_abs_lower(a[i]) + _abs_lower(b[i]) - _abs_upper(a[i] - b[i])) / 2
+
+
 def box_distance_bound(a, b, half):
     """A lower bound (smooth, conservative) of the distance from segment a-b to the box |x_i| <= half_i."""
-    per_axis = [(_abs_lower(a[i]) + _abs_lower(b[i]) - _abs_upper(a[i] - b[i])) / 2 - half[i] for i in range(3)]
-    return ca.mmax(ca.vertcat(*per_axis))
+    return ca.mmax(ca.vertcat(*[_axis_min_abs(a, b, i) - half[i] for i in range(3)]))
+
+
+def cylinder_distance_bound(a, b, radius: float, half_length: float, point: bool):
+    """A lower bound (conservative) of the distance from segment a-b to the solid cylinder
+    x^2 + y^2 <= radius^2, |z| <= half_length; ``point``: a = b is a sphere's centre."""
+    u = a[:2]
+    if point:
+        return ca.fmax(_norm(u) - radius, _abs_lower(a[2]) - half_length)
+    d = b[:2] - u
+    # a segment along the axis projects to a point: the regularised t is then 0 (exact);
+    # elsewhere it moves the closest point by < AXIS_EPS_M2 / |d|^2, below round-off
+    t = _clamp(-ca.dot(u, d) / (ca.dot(d, d) + AXIS_EPS_M2))
+    return ca.fmax(_norm(u + t * d) - radius, _axis_min_abs(a, b, 2) - half_length)
+
+
+@dataclass(frozen=True)
+class BaseShape:
+    """The base's collision element in its own frame: a box (``half`` its half sides) or a
+    cylinder along its z (``half`` = [radius, radius, half length]) [m]."""
+
+    kind: str  # "box" or "cylinder"
+    rot: np.ndarray  # (3, 3) element frame in the base frame
+    center: np.ndarray  # (3,) [m]
+    half: np.ndarray  # (3,) [m]
+
+    @classmethod
+    def of(cls, robot, objs) -> BaseShape:
+        """The single box or cylinder of the base (an error naming the URDF otherwise)."""
+        if len(objs) == 1 and isinstance(objs[0].geometry, (coal.Box, coal.Cylinder)):
+            go, geo = objs[0], objs[0].geometry
+            rot, center = np.asarray(go.placement.rotation), np.asarray(go.placement.translation)
+            if isinstance(geo, coal.Box):
+                return cls("box", rot, center, np.asarray(geo.halfSide, dtype=float))
+            r = float(geo.radius)
+            return cls("cylinder", rot, center, np.array([r, r, float(geo.halfLength)]))
+        got = ", ".join(type(go.geometry).__name__ for go in objs) or "none"
+        raise PlannerError(
+            f"{robot.urdf.name}: the NLP's clearance needs the base as one box or one cylinder (got {got})"
+        )
+
+    def distance_bound(self, a, b, point: bool):
+        """Conservative smooth lower bound of the distance from segment a-b (element frame) to the shape."""
+        if self.kind == "box":
+            return box_distance_bound(a, b, self.half)
+        return cylinder_distance_bound(a, b, self.half[0], self.half[2], point)
 
 
 @dataclass(frozen=True)
@@ -176,14 +228,7 @@ class ClearanceModel:
         self.capsules = [
             c for go in objs if go.parentJoint in arm for c in _capsules(cmodel.body_name[go.parentJoint], go)
         ]
-        base = [go for go in objs if go.parentJoint == ROOT_JOINT]
-        if len(base) != 1 or not isinstance(base[0].geometry, coal.Box):
-            raise PlannerError(
-                f"{robot.urdf.name}: the NLP's clearance needs the base as one box (got {len(base)} element(s))"
-            )
-        self.box_rot = np.asarray(base[0].placement.rotation)
-        self.box_center = np.asarray(base[0].placement.translation)
-        self.box_half = np.asarray(base[0].geometry.halfSide, dtype=float)
+        self.base = BaseShape.of(robot, [go for go in objs if go.parentJoint == ROOT_JOINT])
         base_body = cmodel.body_name[ROOT_JOINT]
         self.certified = self._certified(bounds)
         self.capsule_pairs: list[CapsulePair] = []
@@ -214,14 +259,15 @@ class ClearanceModel:
 
     # ------------------------------------------------------------- functions
     def _endpoint_function(self) -> tuple[ca.Function, dict]:
-        """q (m,) -> every capsule's endpoints in the base box's frame (SX), and per capsule
+        """q (m,) -> every capsule's endpoints in the base element's frame (SX), and per capsule
         the indices of its endpoint coordinates (3 for a point, 6 for a segment)."""
         sym = self.robot.sym
         qa = ca.SX.sym("q", len(self.driven))
         joints = sorted({c.joint for c in self.capsules})
         outs = []
         for j in joints:
-            outs += [self.box_rot.T @ sym.joint_rot[j], self.box_rot.T @ (sym.joint_origin[j] - ca.DM(self.box_center))]
+            rot, center = self.base.rot, ca.DM(self.base.center)
+            outs += [rot.T @ sym.joint_rot[j], rot.T @ (sym.joint_origin[j] - center)]
         values = ca.Function("fk", [sym.q], outs)(embed(self.q_hold, self.driven, qa))
         frames = {j: (values[2 * i], values[2 * i + 1]) for i, j in enumerate(joints)}
         ends, index = [], {}
@@ -246,7 +292,7 @@ class ClearanceModel:
         if kind[0] == "b":
             n = 3 if kind[1] == "p" else 6
             x = ca.SX.sym("x", n)
-            return ca.Function(f"cl_{kind}", [x], [box_distance_bound(x[:3], x[n - 3 :], self.box_half)])
+            return ca.Function(f"cl_{kind}", [x], [self.base.distance_bound(x[:3], x[n - 3 :], n == 3)])
         n1, n2 = (3 if k == "p" else 6 for k in kind)
         x = ca.SX.sym("x", n1 + n2)
         p1, q1 = x[:3], x[n1 - 3 : n1]

@@ -57,6 +57,26 @@ def driven_joints(robot, settings: ArmSettings, where: str) -> np.ndarray:
     return np.array(sorted(robot.arm_joints.index(j) for j in settings.joints))
 
 
+def check_guard(problem, robot, settings: ArmSettings, ws: WarmStart, driven: np.ndarray) -> None:
+    """Refuse a plan whose reactionless phase must start or end where the singularity guard
+    already fails: IPOPT would only report the fixed end configuration as infeasible."""
+    if settings.min_singular_value <= 0:
+        return
+    phases = ws.phases
+    ends = [(phases[0], ws.traj.t0, "start"), (phases[-1], ws.traj.t1, "end")]
+    for phase, t, what in ends:
+        if not phase.reactionless:
+            continue
+        q = ws.traj.sample(np.array([t]))[0][0]
+        smallest = np.linalg.svd(robot.momentum_matrices(q)[1][:, driven], compute_uv=False).min()
+        if smallest < settings.min_singular_value:
+            raise PlannerError(
+                f"{problem.path}: nlp.min_singular_value: expected at most the smallest singular value of "
+                f"M~_wm at the plan's {what} configuration ({smallest:.3g} kg m^2, where reactionless phase "
+                f"'{phase.name}' {what}s), got {settings.min_singular_value:g}"
+            )
+
+
 def _solve(built, settings, ipopt, name):
     """IPOPT on the built NLP (after the clearance continuation, if any); SolverError if it fails."""
     res = solve_nlp(built, ipopt, settings.clearance_homotopy, "relax")
@@ -111,6 +131,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     cmodel = CollisionModel(robot, limits.exclude_pairs)
     driven = driven_joints(robot, settings, str(problem.path))
     ws = choose(problem, robot, options, warm, driven, cmodel, limits.clearance_m)
+    check_guard(problem, robot, settings, ws, driven)
     intervals = mesh_intervals(settings, ws.phases)
     builder = make_builder(problem, robot, settings, ws, cmodel)
     ipopt = ipopt_options(settings, options)
