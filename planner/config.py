@@ -15,7 +15,7 @@ import types
 import typing
 from pathlib import Path
 
-from .errors import PlannerError
+from .errors import FieldError, PlannerError
 
 
 def _type_name(tp) -> str:
@@ -115,6 +115,8 @@ def build(cls, data: dict, where: str):
         raise PlannerError(f"{where}: missing key(s) {', '.join(missing)}")
     try:
         return cls(**values)
+    except FieldError as exc:
+        raise PlannerError(f"{where}.{exc.key}: {exc.message}") from None
     except PlannerError:
         raise
     except (TypeError, ValueError) as exc:

@@ -24,7 +24,7 @@ from .errors import PlannerError
 from .maneuvers import validate_params
 from .problems import load_problem
 from .record import relative_path
-from .registry import APPLICABLE, Options, get_planner
+from .registry import APPLICABLE, Options, check_finite, get_planner
 from .simulate import MAX_SIM_STEPS
 from .validity import check, check_configuration
 
@@ -85,7 +85,9 @@ def _run_variant(base, planner: str, overrides: dict, options):
     variant = dataclasses.replace(base, params=params)
     robot = variant.load_robot()
     run_opts = Options(wheels=True, dt=options.dt, progress=False)
-    record = get_planner(planner)(variant, robot, run_opts)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # check_finite says it in one line
+        record = get_planner(planner)(variant, robot, run_opts)
+    check_finite(record, f"{base.path} (condition {overrides})", planner)
     record["validity"] = check(record, robot, variant.resolved_limits(robot))
     return record, robot
 

@@ -14,3 +14,21 @@ class SolverError(PlannerError):
     def __init__(self, message: str, status: str):
         super().__init__(f"{message} (solver status: {status})")
         self.status = status
+
+
+class JointGroupError(PlannerError):
+    """A joint group of the robot (``arm``, ``wheels``, ...) names joints the URDF cannot
+    take in that role; ``group`` lets a problem file's ``[joints]`` table claim the error."""
+
+    def __init__(self, message: str, group: str):
+        super().__init__(message)
+        self.group = group
+
+
+class FieldError(PlannerError, ValueError):
+    """A dataclass's own check (``__post_init__``) refusing one of its fields: the table
+    builder (:func:`planner.config.build`) prefixes the file and table, ``where.key: message``."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key, self.message = key, message

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import build, read_toml
-from .errors import PlannerError
+from .errors import JointGroupError, PlannerError
 from .ipopt_options import check_options
 from .limits import Limits, LimitsTable, resolve
 from .nlp.settings import ArmSettings
@@ -122,7 +122,12 @@ class Problem:
     def load_robot(self):
         """The problem's robot, with its joint mapping applied."""
         j = self.joints
-        return load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
+        try:
+            return load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
+        except JointGroupError as exc:
+            if getattr(j, exc.group) is None:  # the URDF's own default groups: not this file's
+                raise
+            raise PlannerError(f"{self.path}.joints.{exc.group}: {exc}") from None
 
     def resolved_limits(self, robot) -> Limits:
         """The robot's URDF limits tightened by this problem's ``[limits]`` table."""

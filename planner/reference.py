@@ -8,6 +8,7 @@ with its own relative tolerance, absolute floor and a one-line reason::
     variant = ""                      # "" or e.g. "grid=20" (a reduced sweep)
     slow = false                      # solve took longer than SLOW_S at update time
     solve_time_s = 1.23
+    digest = "..."                    # SHA-256 of the rest (entry_digest): hand edits show
     [options]
     wheels = false
     [[value]]
@@ -25,6 +26,8 @@ the value and both numbers.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import re
 import sys
@@ -100,6 +103,7 @@ class Entry:
     solve_time_s: float
     values: tuple[RefValue, ...]
     path: Path | None = None
+    digest: str = ""  # as stored in the file; :func:`entry_digest` recomputes it
 
     @property
     def id(self) -> str:
@@ -299,6 +303,23 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot store {type(v).__name__} in a reference file")
 
 
+def entry_digest(entry: Entry) -> str:
+    """SHA-256 of what an entry asserts (run, slow flag, options, every value with its
+    tolerances and reason): the writer stores it, and a hand edit that loosens, drops or
+    changes a value, or marks the entry slow, no longer matches it."""
+    canonical = json.dumps(
+        [
+            entry.problem,
+            entry.planner,
+            entry.variant,
+            entry.slow,
+            sorted((k, v) for k, v in entry.options.items() if v is not None),
+            [[v.path, repr(float(v.value)), repr(float(v.rtol)), repr(float(v.atol)), v.reason] for v in entry.values],
+        ]
+    )
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
 def entry_toml(entry: Entry) -> str:
     """The TOML text of an entry (the format in the module docstring)."""
     lines = [
@@ -310,6 +331,7 @@ def entry_toml(entry: Entry) -> str:
         f"variant = {_toml_value(entry.variant)}",
         f"slow = {_toml_value(entry.slow)}",
         f"solve_time_s = {_toml_value(round(entry.solve_time_s, 3))}",
+        f"digest = {_toml_value(entry_digest(entry))}",
         "",
         "[options]",
     ]
@@ -344,6 +366,7 @@ def read_entry(path: Path) -> Entry:
             solve_time_s=float(data.get("solve_time_s", 0.0)),
             values=values,
             path=Path(path),
+            digest=str(data.get("digest", "")),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise PlannerError(f"{path}: malformed reference entry: {exc!r}") from None

@@ -15,6 +15,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .errors import PlannerError
 from .ipopt_options import check_pairs
 from .simulate import MAX_SIM_STEPS
@@ -160,6 +162,28 @@ def check_steps(problem, options: Options) -> None:
     )
 
 
+TRAJECTORY_KEYS = ("q", "qdot", "base_quat", "wheel_rate")
+
+
+def check_finite(record: dict, where: str, name: str) -> None:
+    """Refuse a plan that diverged (an overflow from, e.g., a huge gain or angle): the first
+    non-finite sample of ``name``'s record, ``where`` naming the problem, instead of a record
+    of NaNs reported as a success."""
+    t = np.asarray(record.get("t", ()), dtype=float)
+    for key in TRAJECTORY_KEYS:
+        if key not in record:
+            continue
+        values = np.asarray(record[key], dtype=float).reshape(len(t), -1) if len(t) else np.asarray(record[key])
+        bad = ~np.isfinite(values).all(axis=-1) if values.ndim > 1 else ~np.isfinite(values)
+        if bad.any():
+            first = int(np.argmax(bad))
+            when = f" from t = {t[first]:.3f} s" if len(t) > first else ""
+            raise PlannerError(
+                f"{where}: {name} diverged: {key} is not finite{when}; expected parameters that keep the "
+                "motion finite (check the gains, angles and durations in [params])"
+            )
+
+
 def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:
     """Run one planner on a problem and return its record.
 
@@ -182,8 +206,10 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     check_steps(prob, options)
     robot = prob.load_robot()
     start = time.perf_counter()
-    record = fn(prob, robot, options)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # check_finite says it in one line
+        record = fn(prob, robot, options)
     record["solver"]["solve_time_s"] = time.perf_counter() - start
+    check_finite(record, str(prob.path), name)
     if record.get("mode") == ANALYSIS_MODE:
         record.setdefault("validity", not_applicable())
     else:

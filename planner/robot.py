@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .codegen import BatchFunction
-from .errors import PlannerError
+from .errors import JointGroupError, PlannerError
 from .momentum import build_symbolic, energy_inertia, reduced_blocks
 from .urdf_check import check_urdf_physics
 
@@ -115,15 +115,24 @@ class Robot:
             wheel_joints = [j for j in movable if j.startswith("rw_")]
         if arm_joints is None:
             arm_joints = [j for j in movable if j not in wheel_joints]
-        for group, names in (("arm", arm_joints), ("wheel", wheel_joints)):
+        for group, names in (("arm", arm_joints), ("wheels", wheel_joints)):
             missing = [j for j in names if j not in movable]
             if missing:
-                raise PlannerError(
-                    f"{self.urdf}: {group} joint(s) {', '.join(missing)} not found; movable joints: {', '.join(movable)}"
+                raise JointGroupError(
+                    f"{self.urdf}: {group.rstrip('s')} joint(s) {', '.join(missing)} not found; movable joints: {', '.join(movable)}",
+                    group,
                 )
         if not arm_joints:
             raise PlannerError(f"{self.urdf}: no arm joints")
         _check_groups(self.urdf, arm_joints, wheel_joints, positioning_joints, wrist_joints)
+        for j in wheel_joints:  # a wheel must spin on the base: one on the arm cannot hold it
+            parent = self.model.names[self.model.parents[self.model.getJointId(j)]]
+            if parent != self.model.names[1]:
+                raise JointGroupError(
+                    f"{self.urdf}: wheel joint {j} is not mounted on the base (it moves with joint {parent}); "
+                    "expected a joint whose parent link is the root link or fixed to it",
+                    "wheels",
+                )
         self.arm_joints = tuple(arm_joints)
         self.wheel_joints = tuple(wheel_joints)
         self.positioning_joints = tuple(positioning_joints if positioning_joints is not None else arm_joints[:4])

@@ -387,6 +387,50 @@ def test_joint_groups_must_not_overlap(tmp_path, joints, needle):
         load_problem(path)
 
 
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        ("intervals = [8, 20, 8]", "intervals = [100000, 100000, 100000]", "nlp.intervals: expected 2 to 200"),
+        ("intervals = [8, 20, 8]", "intervals = [8, 1, 8]", "nlp.intervals: expected 2 to 200"),
+        ("peak_norm = 4", "peak_norm = 3", "nlp.peak_norm: expected 0 or an even power"),
+    ],
+)
+def test_nlp_mesh_checks_name_file_and_key(tmp_path, old, new, key):
+    """A mesh too large to allocate (298 GiB at 100000) is refused at load, naming the key."""
+    path = _copy(tmp_path, "ptp-3phase", old, new)
+    with pytest.raises(PlannerError, match="^" + re.escape(f"{path}.{key}")):
+        load_problem(path)
+
+
+@pytest.mark.parametrize(
+    "name, old, new, planner",
+    [
+        ("inspection", "angle_deg = 180.0 ", "angle_deg = 1e300 ", "rns-inspection"),
+        ("ptp-3phase", "tj_gain = 20.0 ", "tj_gain = 1e300 ", "transpose-jacobian"),
+    ],
+)
+def test_a_diverging_plan_is_an_error_not_a_record_of_nans(tmp_path, capsys, name, old, new, planner):
+    path = _copy(tmp_path, name, old, new)
+    out = tmp_path / "rec.json"
+    code = main(["solve", str(path), "--planner", planner, "--out", str(out), "--quiet"])
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert code == 2 and len(err) == 1, captured.err
+    assert err[0].startswith(f"planner: error: {path}: {planner} diverged: ") and "not finite" in err[0]
+    assert not out.exists()
+
+
+def test_a_wheel_on_the_arm_is_refused(tmp_path):
+    """[joints] wheels naming an arm joint (the arm then takes rw_z): one line naming the key,
+    not a singular matrix in RW mode."""
+    path = _copy(tmp_path, "deploy-full", "[params]", '[joints]\nwheels = ["rw_x", "rw_y", "joint7"]\n\n[params]')
+    with pytest.raises(
+        PlannerError,
+        match="^" + re.escape(f"{path}.joints.wheels: ") + ".*wheel joint joint7 is not mounted on the base",
+    ):
+        load_problem(path).load_robot()
+
+
 def test_robot_refuses_overlapping_groups_through_the_api():
     from planner import load_robot
 

@@ -100,6 +100,29 @@ def test_policy_check_catches_a_loosened_or_deleted_value():
     assert [m for m in policy_mismatches(fewer, record) if first.path in m and "missing" in m]
 
 
+def test_every_entry_is_as_its_writer_left_it():
+    """No solve, slow entries included: the stored digest covers the slow flag, the options and
+    every value, so a value edited, loosened or deleted by hand fails here (a slow entry's
+    values are otherwise compared only by ``pytest -m slow``)."""
+    bad = [e.id for e in ENTRIES if e.digest != ref.entry_digest(e)]
+    assert not bad, f"edited outside `planner reference update`: {', '.join(bad)}"
+
+
+def test_digest_sees_each_kind_of_hand_edit():
+    entry = ENTRIES[0]
+    first, *rest = entry.values
+    edits = [
+        dataclasses.replace(entry, values=tuple(rest)),
+        dataclasses.replace(entry, values=(dataclasses.replace(first, rtol=1.0), *rest)),
+        dataclasses.replace(
+            entry, values=(dataclasses.replace(first, value=first.value * (1 + 1e-12) + 1e-300), *rest)
+        ),
+        dataclasses.replace(entry, slow=not entry.slow),
+    ]
+    assert all(ref.entry_digest(e) != ref.entry_digest(entry) for e in edits)
+    assert ref.entry_digest(dataclasses.replace(entry, solve_time_s=entry.solve_time_s + 1)) == ref.entry_digest(entry)
+
+
 def test_reference_covers_every_run():
     planned = {(p, pl, v) for p, pl, v, _ in ref.planned_runs()}
     stored = {(e.problem, e.planner, e.variant) for e in ENTRIES}

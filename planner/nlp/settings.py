@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ..errors import PlannerError
+from ..errors import FieldError
 
 
 @dataclass(frozen=True)
@@ -30,15 +30,23 @@ class IpoptSettings:
         return dataclasses.asdict(self)
 
 
+MIN_INTERVALS = 2
+MAX_INTERVALS = 200  # per phase: 10 x the named problems' meshes (100000 asked for 298 GiB)
+
+
 def check_mesh_settings(settings) -> None:
-    """The checks every NLP settings table shares: intervals, peak norm, duration range."""
-    if any(i < 2 for i in settings.intervals or ()):
-        raise PlannerError(f"[nlp].intervals: need at least 2 intervals per phase, got {list(settings.intervals)}")
+    """The checks every NLP settings table shares: intervals, peak norm, duration range
+    (a :class:`~planner.errors.FieldError` naming the key)."""
+    if any(not MIN_INTERVALS <= i <= MAX_INTERVALS for i in settings.intervals or ()):
+        raise FieldError(
+            "intervals",
+            f"expected {MIN_INTERVALS} to {MAX_INTERVALS} intervals per phase, got {list(settings.intervals)}",
+        )
     if settings.peak_norm % 2:  # an odd power of a signed deviation is no norm
-        raise PlannerError(f"[nlp].peak_norm: expected 0 or an even power, got {settings.peak_norm}")
+        raise FieldError("peak_norm", f"expected 0 or an even power, got {settings.peak_norm}")
     lo, hi = settings.duration_range
     if not 0.0 < lo <= 1.0 <= hi:
-        raise PlannerError(f"[nlp].duration_range: expected 0 < min <= 1 <= max, got {list(settings.duration_range)}")
+        raise FieldError("duration_range", f"expected 0 < min <= 1 <= max, got {list(settings.duration_range)}")
 
 
 def ipopt_options(settings, options) -> dict:
@@ -111,4 +119,4 @@ class ArmSettings:
     def __post_init__(self):
         check_mesh_settings(self)
         if len(set(self.joints)) != len(self.joints):
-            raise PlannerError(f"[nlp].joints: a joint is listed twice in {list(self.joints)}")
+            raise FieldError("joints", f"a joint is listed twice in {list(self.joints)}")
