@@ -33,9 +33,12 @@ def _options(args):
 
 
 def _check_plot_dir(path) -> None:
-    """Refuse a ``--plot`` directory that is an existing non-directory (before any work)."""
-    if path and (Path(path).is_symlink() or (Path(path).exists() and not Path(path).is_dir())):
-        raise PlannerError(f"--plot {path}: exists and is not a directory")
+    """Refuse, before any work, a ``--plot`` directory that is an existing non-directory or
+    symlink, below a file or in an unwritable place."""
+    if path:
+        from .record import check_output_dir
+
+        check_output_dir(path, "--plot")
 
 
 def _plot(fn, path, *args) -> list:
@@ -46,46 +49,28 @@ def _plot(fn, path, *args) -> list:
         raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
-SINGULAR_RTOL = 1e-6  # sigma_min / sigma_max below this: M~_wm is singular (rank < 3)
-INFO_SEED = 0
-INFO_TRIES = 100
-
-
-def _singular(sv: np.ndarray) -> bool:
-    return len(sv) < 3 or sv[0] == 0 or sv[-1] < SINGULAR_RTOL * sv[0]
-
-
-def _regular_configuration(robot) -> np.ndarray:
-    """q = 0 when M~_wm has full rank there, else the first seeded configuration within the limits that does."""
-    q = np.zeros(robot.n)
-    rng = np.random.default_rng(INFO_SEED)
-    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
-    for _ in range(INFO_TRIES):
-        if not _singular(np.linalg.svd(robot.momentum_matrices(q)[1], compute_uv=False)):
-            return q
-        q = rng.uniform(lo, hi)
-    return np.zeros(robot.n)
-
-
 def cmd_info(args) -> int:
+    from .info import generic_rank, mwm_rank, regular_configuration
     from .robot import load_robot
 
     robot = load_robot(args.robot)
     if args.q is not None and args.q_deg is not None:
         raise PlannerError("give either --q or --q-deg, not both")
     given = args.q is not None or args.q_deg is not None
+    generic = generic_rank(robot)
     if args.q is not None:
         q = robot.check_q(args.q, "--q")
     elif args.q_deg is not None:
         q = np.deg2rad(robot.check_q(args.q_deg, "--q-deg"))
     else:
-        q = _regular_configuration(robot)
+        q = regular_configuration(robot, generic)
     mw, mwm = robot.momentum_matrices(q)
     sv = np.linalg.svd(mwm, compute_uv=False)
-    if _singular(sv):
+    if mwm_rank(sv) < generic:
         print(
             f"planner: warning: M~_wm is singular at q = {np.round(np.rad2deg(q), 3).tolist()} deg "
-            f"(singular values {np.array2string(sv, precision=3)} kg m^2): the RNS dimension there is not the generic n - 3",
+            f"(singular values {np.array2string(sv, precision=3)} kg m^2): the RNS dimension there is not "
+            f"the generic n - {generic}",
             file=sys.stderr,
         )
     svp = np.linalg.svd(mwm[:, robot.positioning_index], compute_uv=False)
@@ -138,19 +123,20 @@ def cmd_solve(args) -> int:
         check_output_file(args.out)
     _check_plot_dir(args.plot)
     record = solve(prob, args.planner, options)
-    if args.out:
-        write_record(record, args.out)
-    if args.plot:
+    paths = []
+    if args.plot:  # the figures first: a failed plot must leave an earlier --out file as it was
         from .plots import plot_record
 
+        paths = _plot(plot_record, args.plot, record, prob)
+    if args.out:
         try:
-            paths = _plot(plot_record, args.plot, record, prob)
+            write_record(record, args.out)
         except BaseException:
-            if args.out:  # no record without its figures
-                Path(args.out).unlink(missing_ok=True)
+            for path in paths:  # no figures without their record
+                Path(path).unlink(missing_ok=True)
             raise
-        for path in paths:
-            print(f"wrote {path}")
+    for path in paths:
+        print(f"wrote {path}")
     print_table([record])
     if args.out:
         print(f"wrote {args.out}")
@@ -342,10 +328,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# what a string argument names, for the message refusing it empty (argparse takes '' as given)
+_EXPECTED = {
+    "robot": "a robot name or URDF path",
+    "problem": "a problem name or TOML path",
+    "suite": "a suite name or TOML path",
+    "planner": "a planner name",
+    "out": "a file path",
+    "plot": "a directory",
+    "scheduler": "a scheduler address",
+    "ipopt": "KEY=VALUE",
+    "only": "a problem/planner entry",
+}
+_POSITIONAL = ("robot", "problem", "suite")
+_DIR_OUT = ("suite", "report")  # commands whose --out is a directory
+
+
+def _refuse_empty(args) -> None:
+    """Refuse an empty string argument: it would silently mean the default (or the current directory)."""
+    for dest, what in _EXPECTED.items():
+        value = getattr(args, dest, None)
+        if "" in (value if isinstance(value, list) else [value]):
+            if dest == "out" and args.command in _DIR_OUT:
+                what = "a directory"
+            name = dest if dest in _POSITIONAL else f"--{dest}"
+            raise PlannerError(f"{name}: expected {what}, got ''")
+
+
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
     try:
+        _refuse_empty(args)
         return args.func(args)
     except PlannerError as exc:
         print(f"planner: error: {exc}", file=sys.stderr)

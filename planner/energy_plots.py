@@ -14,16 +14,14 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from .errors import PlannerError
+from .record import save_figure
 
 RW_COLOR = "tab:red"
 RL_COLOR = "tab:green"
 
 
 def _save(fig: Figure, outdir: Path, name: str) -> Path:
-    path = Path(outdir) / name
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    return path
+    return save_figure(fig, Path(outdir) / name, dpi=110, bbox_inches="tight")
 
 
 def _map(ax, x, y, z, title: str, label: str, norm=None, cmap="viridis"):

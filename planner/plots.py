@@ -20,6 +20,7 @@ import numpy as np  # noqa: E402
 
 from .attitude import deviation_deg  # noqa: E402
 from .controllers import arm_points, base_box, frame_positions  # noqa: E402
+from .record import save_figure  # noqa: E402
 
 _AXES = ("roll", "pitch", "yaw")
 
@@ -66,10 +67,10 @@ def _phase_handles(records: list[dict]) -> list:
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    try:
+        return save_figure(fig, path, dpi=110, bbox_inches="tight")
+    finally:
+        plt.close(fig)  # pyplot keeps every open figure: close it even when the save failed
 
 
 def _stem(record: dict) -> str:

@@ -147,27 +147,54 @@ def check_output_file(path: str | Path, what: str = "--out") -> Path:
     if path.is_symlink() or (path.exists() and not path.is_file()):
         kind = "a symlink" if path.is_symlink() else ("a directory" if path.is_dir() else "not a regular file")
         raise PlannerError(f"{what} {path}: is {kind}; expected a regular file to write (it is not replaced)")
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise PlannerError(f"{what} {path}: {parent} is not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise PlannerError(f"{what} {path}: {parent} is not writable")
+    _check_place(path.parent, path, what)
     return path
 
 
-def write_text_atomic(path: str | Path, text: str, what: str = "--out") -> Path:
-    """Write ``text`` to ``path`` atomically, with the permissions of a plain file under the
-    umask (0644 under umask 022); a failed write leaves no partial file and is a PlannerError."""
+def check_output_dir(path: str | Path, what: str = "--plot") -> Path:
+    """Refuse an output directory path before any work: an existing symlink or non-directory,
+    an ancestor that is not a directory, an unwritable place."""
+    path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_dir()):
+        raise PlannerError(f"{what} {path}: exists and is not a directory")
+    _check_place(path, path, what)
+    return path
+
+
+def _check_place(place: Path, path: Path, what: str) -> None:
+    """The nearest existing one of ``place`` and its ancestors must be a writable directory
+    (it is where ``path`` or its missing parents get created)."""
+    while not place.exists() and place != place.parent:
+        place = place.parent
+    if not place.is_dir():
+        raise PlannerError(f"{what} {path}: {place} is not a directory")
+    if not os.access(place, os.W_OK | os.X_OK):
+        raise PlannerError(f"{what} {path}: {place} is not writable")
+
+
+# an atomic write's temporary file: ``.NAME.XXXXXXXX.tmp`` beside NAME (tempfile.mkstemp)
+TMP_SUFFIX = ".tmp"
+
+
+def temp_glob(name: str) -> str:
+    """Glob of the temporary files an atomic write of ``name`` (itself a glob) leaves when killed."""
+    return f".{name}.*{TMP_SUFFIX}"
+
+
+def _write_atomic(path: str | Path, write, what: str, binary: bool) -> Path:
+    """Call ``write(fh)`` on a temporary file beside ``path``, then rename it onto ``path``.
+
+    The rename replaces a directory entry, never the file a symlink points to, and
+    :func:`check_output_file` refuses a symlink, FIFO or device node before that.
+    """
     path = check_output_file(path, what)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp creates 0600
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8") as fh:
+            write(fh)
         os.replace(tmp, path)
     except OSError as exc:
         raise PlannerError(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
@@ -175,6 +202,60 @@ def write_text_atomic(path: str | Path, text: str, what: str = "--out") -> Path:
         if tmp is not None and Path(tmp).exists():
             Path(tmp).unlink(missing_ok=True)
     return path
+
+
+def write_text_atomic(path: str | Path, text: str, what: str = "--out") -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically, with the permissions of a plain file
+    under the umask (0644 under umask 022).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; an existing symlink, FIFO, device node or directory is refused.
+    text : str
+        The contents.
+    what : str
+        How the messages name the file (``--out``, ``report``, ...).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    PlannerError
+        A bad or unwritable place, a failed write (no partial file is left).
+    """
+    return _write_atomic(path, lambda fh: fh.write(text), what, binary=False)
+
+
+def save_figure(fig, path: str | Path, what: str = "figure", **savefig_kw) -> Path:
+    """Save a matplotlib figure atomically, like :func:`write_text_atomic`.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; its format follows the suffix of ``path`` (``.png``).
+    path : str or Path
+        The file; an existing symlink, FIFO, device node or directory is refused.
+    what : str
+        How the messages name the file.
+    **savefig_kw
+        Passed to ``fig.savefig`` (``dpi``, ``bbox_inches``, ...).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    PlannerError
+        A bad or unwritable place, a failed write (no partial file is left).
+    """
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    return _write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **savefig_kw), what, binary=True)
 
 
 def write_record(record: dict, path: str | Path, what: str = "--out") -> Path:

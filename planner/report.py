@@ -38,6 +38,14 @@ from .errors import PlannerError
 from .paper import PaperValue, paper_values
 from .record import read_record, relative_path, write_record, write_text_atomic
 from .registry import restrict
+from .report_files import (
+    FIGURES_MANIFEST,
+    RECORDS_MANIFEST,
+    STALE_TMP_S,  # noqa: F401 (report.STALE_TMP_S: its home before report_files)
+    check_places,
+    read_manifest,
+)
+from .report_files import remove_stale_tmp as _remove_stale_tmp
 from .report_views import FAILED_NOTE as VIEW_FAILED
 from .report_views import section_view, summary_links, view_html
 from .validity import clearance_text, verdict
@@ -53,12 +61,6 @@ REDUCED_GRID = 20
 # and its swept joints (one lower bound per joint): the schema of planner.analyses
 _GRID_FIELD = "grid"
 _AXES_FIELD = "lower"
-
-# the report's list of the records it wrote (DIR/records/RECORDS_MANIFEST): only those are
-# ever pruned, never a file someone else put there
-RECORDS_MANIFEST = ".report-written"
-# a temporary file of an interrupted write (record.write_text_atomic) older than this is stale
-STALE_TMP_S = 600.0
 
 _STANDARD = ("max_dev_deg", "final_dev_deg", "T_sum", "T_max", "max_rw_torque", "max_reactionless_residual")
 _AXIS = ("roll", "pitch", "yaw")
@@ -263,20 +265,15 @@ def plot_section(records: list[dict], problem, outdir: Path) -> list[Path]:
 def _figures(section: Section, out: Path, progress: bool) -> None:
     name = section.problem.name
     outdir = out / "figures" / name
-    manifest = outdir / "manifest.json"
+    manifest = outdir / FIGURES_MANIFEST
     recs = [r.record for r in section.runs if r.record is not None]
     key = _sha256(*(r["report"]["cache_key"].encode() for r in recs))
-    if manifest.is_file():
-        try:
-            old = json.loads(manifest.read_text())
-        except ValueError:
-            old = {}
-        old = old if isinstance(old, dict) else {}
-        files = [outdir / f for f in old.get("files", []) if isinstance(f, str)]
-        section.written = files  # figures an earlier report wrote: the only ones _prune may delete
-        if old.get("key") == key and files and all(f.is_file() for f in files):
-            section.figures = files
-            return
+    old, names = read_manifest(manifest, "files", ".png")  # plain names: a path could point anywhere
+    files = [outdir / f for f in names]
+    section.written = files  # figures an earlier report wrote: the only ones _prune may delete
+    if old.get("key") == key and files and all(f.is_file() and not f.is_symlink() for f in files):
+        section.figures = files
+        return
     manifest.unlink(missing_ok=True)
     if not recs:
         return
@@ -285,12 +282,12 @@ def _figures(section: Section, out: Path, progress: bool) -> None:
         paths = plot_section(recs, section.problem, outdir)
     except Exception as exc:  # figures are optional to the tables: say what failed
         section.notes.append(f"figures failed: {_one_line(exc)}")
-        if progress:
+        if progress and not isinstance(exc, PlannerError):  # a bug: show where
             traceback.print_exc(file=sys.stderr)
         return
-    section.figures = [p for p in paths if p.suffix.lower() == ".png" and p.is_file()]
-    rel = [str(p.resolve().relative_to(outdir.resolve())) for p in section.figures]
-    manifest.write_text(json.dumps({"key": key, "files": rel}))
+    section.figures = [p for p in paths if p.suffix.lower() == ".png" and p.parent == outdir and p.is_file()]
+    files = [p.name for p in section.figures]
+    write_text_atomic(manifest, json.dumps({"key": key, "files": files}), "report figure manifest")
     _log(progress, f"    figures {name}: {len(section.figures)} in {time.perf_counter() - start:.1f} s")
 
 
@@ -586,9 +583,7 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
         parts.append(view_html(s, out))
         parts.append("</section>")
     parts.append("</body></html>")
-    path = out / "index.html"
-    path.write_text("\n".join(parts))
-    return path
+    return write_text_atomic(out / "index.html", "\n".join(parts), "report")
 
 
 def write_summary(sections: list[Section], out: Path, header: list[str], full: bool) -> Path:
@@ -612,9 +607,7 @@ def write_summary(sections: list[Section], out: Path, header: list[str], full: b
             lines += ["Paper vs ours:", "", _md_table(head, rows), ""]
         for title, head, rows in (t for r in s.runs if r.record for t in row_tables(r.record)):
             lines += [f"{title}:", "", _md_table(head, rows), ""]
-    path = out / "summary.md"
-    path.write_text("\n".join(lines))
-    return path
+    return write_text_atomic(out / "summary.md", "\n".join(lines), "report")
 
 
 # ---------------------------------------------------------------- entry point
@@ -654,7 +647,8 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     if not names:
         raise PlannerError("no problems to report: problems/ holds no *.toml")
     loaded = [load_problem(n) for n in names]
-    _remove_stale_tmp(out)
+    check_places(out, [p.name for p in loaded])
+    _remove_stale_tmp(out, [p.name for p in loaded])
     sections = [Section(p, [Run(p, name) for name in p.planners]) for p in loaded]
     total = sum(len(s.runs) for s in sections)
     i = 0
@@ -707,32 +701,6 @@ def _output_dir(out: Path) -> Path:
     return out
 
 
-def _remove_stale_tmp(out: Path) -> None:
-    """Remove temporary files of the report's own record writes that an interrupted run left
-    in ``DIR/records/`` (``.NAME.json.XXXX.tmp`` of :func:`planner.record.write_text_atomic`,
-    and the manifest's), once older than ``STALE_TMP_S``."""
-    records = out / "records"
-    if not records.is_dir():
-        return
-    now = time.time()
-    for pattern in (".*.json.*.tmp", f".{RECORDS_MANIFEST}.*.tmp"):
-        for tmp in records.glob(pattern):
-            try:
-                if tmp.is_file() and not tmp.is_symlink() and now - tmp.stat().st_mtime > STALE_TMP_S:
-                    tmp.unlink()
-            except OSError:
-                pass  # removed meanwhile
-
-
-def _read_manifest(path: Path) -> list[str]:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return []
-    names = data.get("records") if isinstance(data, dict) else None
-    return [n for n in names if isinstance(n, str) and "/" not in n] if isinstance(names, list) else []
-
-
 def _prune(out: Path, sections: list[Section]) -> None:
     """Remove records and figures the report wrote earlier that are no longer part of it.
 
@@ -742,7 +710,7 @@ def _prune(out: Path, sections: list[Section]) -> None:
     records = out / "records"
     manifest = records / RECORDS_MANIFEST
     keep = {_record_path(out, s.problem.name, r.planner).name for s in sections for r in s.runs}
-    listed = _read_manifest(manifest)
+    listed = read_manifest(manifest, "records", ".json")[1]
     for name in set(listed) - keep:
         path = records / name
         if path.is_file() and not path.is_symlink():

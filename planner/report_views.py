@@ -17,6 +17,9 @@ import time
 import traceback
 from pathlib import Path
 
+from .errors import PlannerError
+from .record import write_text_atomic
+
 VIEWS_DIR = "views"
 FAILED_NOTE = "3D view failed"
 
@@ -48,6 +51,11 @@ def _key(records: list[dict]) -> str:
     return h.hexdigest()
 
 
+def _regular(path: Path) -> bool:
+    """A regular file, not a symlink: the view is reused only from files the report wrote."""
+    return not path.is_symlink() and path.is_file()
+
+
 def section_view(section, out: Path, progress: bool = False) -> Path | None:
     """Write (or reuse) the section's view; None when it has no trajectory or the view failed.
 
@@ -60,7 +68,7 @@ def section_view(section, out: Path, progress: bool = False) -> Path | None:
     if not records:
         return None
     key = _key(records)
-    if path.is_file() and stamp.is_file() and stamp.read_text() == key:
+    if _regular(path) and _regular(stamp) and stamp.read_text() == key:
         return path
     start = time.perf_counter()
     try:
@@ -74,15 +82,16 @@ def section_view(section, out: Path, progress: bool = False) -> Path | None:
             path,
             title=f"{section.problem.name}: {planners}",
             limits=section.problem.resolved_limits(robot),
+            what="report view",
         )
+        write_text_atomic(stamp, key, "report view key")
     except Exception as exc:  # the view is optional to the tables: say what failed
         stamp.unlink(missing_ok=True)
         first = (str(exc).strip().splitlines() or [""])[0]
         section.notes.append(f"{FAILED_NOTE}: {type(exc).__name__}: {first}")
-        if progress:
+        if progress and not isinstance(exc, PlannerError):  # a bug: show where
             traceback.print_exc(file=sys.stderr)
         return None
-    stamp.write_text(key)
     if progress:
         print(f"    3D view {section.problem.name}: {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
     return path

@@ -16,14 +16,13 @@ shapes and poses by :mod:`planner.viewer_geometry`.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .attitude import deviation_deg
 from .errors import PlannerError
+from .record import check_output_file, write_text_atomic
 from .validity import verdict
 from .viewer_geometry import (
     FRAME_DT,
@@ -152,7 +151,9 @@ def view_data(records: list[dict], robot, title: str, *, limits=None, dt: float 
     }
 
 
-def write_view(records: list[dict], robot, path, title: str = "maneuver", *, limits=None, dt: float = FRAME_DT) -> Path:
+def write_view(
+    records: list[dict], robot, path, title: str = "maneuver", *, limits=None, dt: float = FRAME_DT, what: str = "--out"
+) -> Path:
     """Write one self-contained HTML file showing the plans of ``records`` side by side.
 
     Parameters
@@ -163,7 +164,8 @@ def write_view(records: list[dict], robot, path, title: str = "maneuver", *, lim
     robot : planner.robot.Robot
         The robot the records move (drawn from its URDF's visual primitives).
     path : str or Path
-        Output file; written atomically (a failed write leaves no file).
+        Output file; written atomically (a failed write leaves no file; an existing
+        symlink, FIFO or device node there is refused, never replaced).
     title : str
         Page title.
     limits : planner.limits.Limits, optional
@@ -172,6 +174,8 @@ def write_view(records: list[dict], robot, path, title: str = "maneuver", *, lim
         0.02 m).
     dt : float
         Spacing of the computed frames [s] (the page interpolates between them).
+    what : str
+        How a message names ``path`` (``--out``, ``report view``).
 
     Returns
     -------
@@ -181,25 +185,14 @@ def write_view(records: list[dict], robot, path, title: str = "maneuver", *, lim
     Raises
     ------
     PlannerError
-        No records, a record without a trajectory or of another robot, no drawable geometry.
+        No records, a record without a trajectory or of another robot, no drawable geometry,
+        a bad or unwritable ``path``.
     """
     from .viewer_page import page_html
 
+    check_output_file(path, what)  # before the work of drawing every frame
     html_text = page_html(view_data(records, robot, title, limits=limits, dt=dt))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the page private to its writer
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(html_text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, html_text, what)
 
 
 def animate(problem, planners, out, *, wheels: bool = False, progress: bool = False) -> Path:
@@ -238,8 +231,7 @@ def animate(problem, planners, out, *, wheels: bool = False, progress: bool = Fa
     out = Path(out)
     if out.suffix.lower() not in (".html", ".htm"):
         raise PlannerError(f"--out {out}: expected an .html file name")
-    if out.is_dir():
-        raise PlannerError(f"--out {out}: is a directory")
+    check_output_file(out)  # as solve --out: before solving, never onto a symlink, FIFO or device
     prob = problem if hasattr(problem, "planners") else load_problem(problem)
     names = list(planners or [prob.default_planner])
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -249,7 +241,4 @@ def animate(problem, planners, out, *, wheels: bool = False, progress: bool = Fa
     records = [solve(prob, name, options) for name in names]
     robot = prob.load_robot()
     title = f"{prob.name}: {', '.join(names)}" + (" (RW mode)" if wheels else "")
-    try:
-        return write_view(records, robot, out, title=title, limits=prob.resolved_limits(robot))
-    except OSError as exc:
-        raise PlannerError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+    return write_view(records, robot, out, title=title, limits=prob.resolved_limits(robot))
