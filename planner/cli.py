@@ -49,6 +49,16 @@ def _plot(fn, path, *args) -> list:
         raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
+def _check_within_limits(robot, q: np.ndarray, what: str) -> None:
+    """One line for a configuration outside the URDF's joint limits (angles shown in degrees)."""
+    for k in np.flatnonzero((q < robot.lower) | (q > robot.upper)):
+        lo, hi = np.rad2deg([robot.lower[k], robot.upper[k]])
+        raise PlannerError(
+            f"{what}: joint {robot.arm_joints[k]} = {np.rad2deg(q[k]):.6g} deg is outside its limits "
+            f"[{lo:.6g}, {hi:.6g}] deg"
+        )
+
+
 def cmd_info(args) -> int:
     from .info import generic_rank, mwm_rank, regular_configuration
     from .robot import load_robot
@@ -64,6 +74,8 @@ def cmd_info(args) -> int:
         q = np.deg2rad(robot.check_q(args.q_deg, "--q-deg"))
     else:
         q = regular_configuration(robot, generic)
+    if given:
+        _check_within_limits(robot, q, "--q" if args.q is not None else "--q-deg")
     mw, mwm = robot.momentum_matrices(q)
     sv = np.linalg.svd(mwm, compute_uv=False)
     if mwm_rank(sv) < generic:
@@ -252,10 +264,15 @@ def cmd_reference(args) -> int:
     return 0
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with one line on stderr for a usage error (its subcommands inherit it)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="planner", description="Reactionless motion planning for free-floating space robots."
-    )
+    p = _OneLineParser(prog="planner", description="Reactionless motion planning for free-floating space robots.")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("info", help="robot masses, joint groups, RNS dimension, M~_wm singular values")

@@ -104,6 +104,8 @@ def build(cls, data: dict, where: str):
         for v in conv if isinstance(conv, tuple) else (conv,):
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 if (lo is not None and v < lo) or (hi is not None and v > hi):
+                    if key != name:  # a _deg key: its bounds in degrees too
+                        lo, hi = (None if b is None else float(f"{math.degrees(b):.6g}") for b in (lo, hi))
                     raise PlannerError(f"{where}.{key}: {raw!r} out of range [{lo}, {hi}]")
         values[name] = conv
     missing = [

@@ -20,16 +20,14 @@ from tqdm import tqdm
 from .analyses import analysis_record
 from .collision import CollisionModel
 from .energy import record_energy
-from .errors import PlannerError
+from .errors import FieldError, PlannerError
 from .maneuvers import validate_params
 from .problems import load_problem
 from .record import relative_path
-from .registry import APPLICABLE, Options, check_finite, get_planner
+from .registry import HOLDS_BASE, Options, check_finite, get_planner
 from .simulate import MAX_SIM_STEPS
 from .validity import check, check_configuration
 
-# the run option a planner of the comparison must take: every plan runs in RW mode
-_RW_OPTION = "wheels"
 # condition tables of the energy-compare file, by task
 _CONDITION_KEYS = {"inspection": "inspection", "ptp": "ptp"}
 
@@ -75,6 +73,17 @@ class CompareParams:
     ptp_planners: tuple[str, str] = ("rns-3phase", "joint-interp")
     ptp_durations: tuple[float, float, float] = field(default=(20.0, 60.0, 20.0), metadata={"min": 1e-3})
 
+    def __post_init__(self):
+        for key in ("inspection_planners", "ptp_planners"):
+            a, b = getattr(self, key)
+            if a == b:  # a comparison of a planner with itself is a typo, not a result
+                raise FieldError(key, f"expected two different planners (reactionless, conventional), got {a!r} twice")
+        for key in _CONDITION_KEYS.values():
+            names = [c.name for c in getattr(self, key)]
+            twice = sorted({n for n in names if names.count(n) > 1})
+            if twice:  # rows and figures are labelled by name
+                raise FieldError(key, f"condition name(s) {', '.join(map(repr, twice))} used more than once")
+
 
 def _run_variant(base, planner: str, overrides: dict, options):
     """Run ``planner`` on ``base`` with params fields replaced; returns (record, robot)."""
@@ -100,11 +109,11 @@ def _check_planners(problem, key: str, planners, base) -> None:
             raise PlannerError(
                 f"{where}: planner '{name}' does not apply to problem '{base.name}' (applicable: {', '.join(base.planners)})"
             )
-        if _RW_OPTION not in APPLICABLE.get(name, ()):
-            rw = [p for p in base.planners if _RW_OPTION in APPLICABLE.get(p, ())]
+        if name not in HOLDS_BASE:
+            rw = [p for p in base.planners if p in HOLDS_BASE]
             raise PlannerError(
-                f"{where}: planner '{name}' has no RW mode (every energy-compare run holds the base with the "
-                f"wheels); RW planners of '{base.name}': {', '.join(rw) or 'none'}"
+                f"{where}: planner '{name}' has no RW mode of eq. (26) (every energy-compare run holds the base "
+                f"with the wheels); such planners of '{base.name}': {', '.join(rw) or 'none'}"
             )
 
 

@@ -8,6 +8,7 @@ by ``kind``::
     robot = "ets7-7dof"          # a name under problems/robots/ or a path relative to the file
     default_planner = "rns-3phase"
     planners = ["rns-3phase", "joint-interp", ...]
+    rw_planners = ["joint-interp", ...]   # optional: also run in RW mode by `planner report`
     description = "..."
     [joints]                     # optional: joint-name mapping for other URDFs
     [frames]                     # optional: task = "Link_EE", wrist = "..." (robot links)
@@ -99,6 +100,7 @@ class Header:
     default_planner: str
     planners: tuple[str, ...]
     description: str = ""
+    rw_planners: tuple[str, ...] = ()
     joints: JointMap = field(default_factory=JointMap)
     frames: FrameMap = field(default_factory=FrameMap)
 
@@ -118,6 +120,7 @@ class Problem:
     path: Path
     nlp: Any = None
     limits: LimitsTable = field(default_factory=LimitsTable)
+    rw_planners: tuple[str, ...] = ()  # the planners `planner report` also runs in RW mode
 
     def load_robot(self):
         """The problem's robot, with its joint mapping applied."""
@@ -136,6 +139,22 @@ class Problem:
     def robot_path(self) -> Path | str:
         cand = (self.path.parent / self.robot) if self.robot.endswith(".urdf") else None
         return cand if cand is not None else self.robot
+
+
+def _check_rw_planners(header: Header, where: str) -> None:
+    """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``."""
+    from .registry import takers
+
+    rw = takers("wheels")
+    for i, pname in enumerate(header.rw_planners):
+        if pname not in header.planners:
+            raise PlannerError(f"{where}.rw_planners[{i}]: '{pname}' is not listed in planners")
+        if pname not in rw:
+            raise PlannerError(
+                f"{where}.rw_planners[{i}]: planner '{pname}' has no RW mode; RW planners: {', '.join(rw)}"
+            )
+    if len(set(header.rw_planners)) != len(header.rw_planners):
+        raise PlannerError(f"{where}.rw_planners: a planner is listed twice")
 
 
 def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
@@ -191,6 +210,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
             raise PlannerError(f"{where}.planners: unknown planner '{pname}'; valid planners: {', '.join(valid)}")
     if header.default_planner not in header.planners:
         raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
+    _check_rw_planners(header, where)
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = None
     if nlp_raw is not None:
@@ -208,4 +228,5 @@ def load_problem(name_or_path: str | Path) -> Problem:
         path=path,
         nlp=nlp,
         limits=limits,
+        rw_planners=header.rw_planners,
     )

@@ -187,7 +187,8 @@ def solve_entry(entry: Entry, problem=None, progress: bool = False) -> dict:
 def planned_runs() -> list[tuple[str, str, str, dict]]:
     """Every run the reference holds: (problem, planner, variant, options), over the registry.
 
-    One run per (problem, planner) with the problem's own settings; a problem whose full
+    One run per (problem, planner) with the problem's own settings, and one in RW mode
+    (variant ``wheels``) per planner of the problem's ``rw_planners``; a problem whose full
     sweep is large (see :func:`planner.report.reduced_grid`) gets a second, reduced-grid
     run, so that CI checks the sweep code on a grid it can afford.
     """
@@ -202,6 +203,7 @@ def planned_runs() -> list[tuple[str, str, str, dict]]:
             runs.append((name, planner, "", {}))
             if grid is not None:
                 runs.append((name, planner, f"grid={grid}", {"grid": grid}))
+        runs += [(name, planner, "wheels", {"wheels": True}) for planner in prob.rw_planners]
     return runs
 
 

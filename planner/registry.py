@@ -35,7 +35,7 @@ FLAGS = {
 }
 _NLP = frozenset({"objective", "ipopt"})
 _SWEEP = frozenset({"grid", "scheduler"})
-_RW = frozenset({"wheels"})  # RW mode: the closed-form trajectory planners of planner.maneuvers
+_RW = frozenset({"wheels"})  # RW mode: eq. (26) for the trajectory planners, planned wheels for the NLP
 # the run options each planner takes; any other one given is refused (not ignored)
 APPLICABLE: dict[str, frozenset] = {
     "rns-inspection": _RW,
@@ -49,9 +49,12 @@ APPLICABLE: dict[str, frozenset] = {
     "cerr-map": _SWEEP,
     "cerr-param-variation": _SWEEP,
     "energy-compare": frozenset(),
-    "nlp-3phase": _NLP,
-    "nlp-deploy": _NLP,
+    "nlp-3phase": _NLP | _RW,  # --wheels: the wheel torques as decision variables (planner.nlp.wheels)
+    "nlp-deploy": _NLP | _RW,
 }
+
+# the planners whose RW mode is eq. (26), the wheels holding the base (energy-compare's premise)
+HOLDS_BASE = frozenset(name for name, taken in APPLICABLE.items() if taken == _RW)
 
 
 @dataclass(frozen=True)

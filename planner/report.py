@@ -160,7 +160,7 @@ def cache_key(problem, planner: str, options, code: str) -> str:
 
 @dataclass
 class Run:
-    """One (problem, planner) run of a report."""
+    """One (problem, planner) run of a report; ``wheels``: in RW mode (the problem's ``rw_planners``)."""
 
     problem: object
     planner: str
@@ -168,6 +168,17 @@ class Run:
     error: str | None = None
     cached: bool = False
     wall_s: float = 0.0
+    wheels: bool = False
+
+    @property
+    def label(self) -> str:
+        """The run's name in tables and logs: the planner, ``+ wheels`` in RW mode."""
+        return f"{self.planner} + wheels" if self.wheels else self.planner
+
+    @property
+    def stem(self) -> str:
+        """The run's record file name without the problem and suffix."""
+        return f"{self.planner}__rw" if self.wheels else self.planner
 
 
 @dataclass
@@ -182,7 +193,8 @@ class Section:
     view: Path | None = None  # DIR/views/PROBLEM.html (planner.report_views)
 
     def records(self) -> dict[str, dict]:
-        return {r.planner: r.record for r in self.runs if r.record is not None}
+        """The free-floating runs' records by planner (figures, the paper's numbers)."""
+        return {r.planner: r.record for r in self.runs if r.record is not None and not r.wheels}
 
 
 def _record_path(out: Path, problem: str, planner: str) -> Path:
@@ -214,7 +226,7 @@ def _one_line(exc: BaseException) -> str:
 def _run(run: Run, options, key: str, out: Path, progress: bool) -> None:
     from .registry import solve
 
-    path = _record_path(out, run.problem.name, run.planner)
+    path = _record_path(out, run.problem.name, run.stem)
     start = time.perf_counter()
     cached = _cached(path, key)
     if cached is not None:
@@ -266,7 +278,7 @@ def _figures(section: Section, out: Path, progress: bool) -> None:
     name = section.problem.name
     outdir = out / "figures" / name
     manifest = outdir / FIGURES_MANIFEST
-    recs = [r.record for r in section.runs if r.record is not None]
+    recs = [r.record for r in section.runs if r.record is not None and not r.wheels]  # figures: free-floating plans
     key = _sha256(*(r["report"]["cache_key"].encode() for r in recs))
     old, names = read_manifest(manifest, "files", ".png")  # plain names: a path could point anywhere
     files = [outdir / f for f in names]
@@ -398,15 +410,15 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     ]
     rows = []
     for run in section.runs:
-        paper = paper_column(section.problem, run.planner)
+        paper = "" if run.wheels else paper_column(section.problem, run.planner)
         if run.record is None:
-            rows.append([run.planner] + ["-"] * 9 + [_status(run), "-", "-", "", "", paper])
+            rows.append([run.label] + ["-"] * 9 + [_status(run), "-", "-", "", "", paper])
             continue
         v = run.record.get("validity")
         m, s = run.record.get("metrics", {}), run.record.get("solver", {})
         rows.append(
             [
-                run.planner,
+                run.label,
                 str(run.record.get("mode", "-")),
                 _vec(m.get("max_dev_deg")),
                 _vec(m.get("final_dev_deg")),
@@ -464,9 +476,9 @@ def figure_caption(section: Section, fig: Path) -> str:
     for run in section.runs:
         block = (run.record or {}).get("validity") or {}
         if block.get("valid") is True:
-            plans.append(f"{run.planner} valid")
+            plans.append(f"{run.label} valid")
         elif block.get("valid") is False:
-            plans.append(f"{run.planner} NOT VALID ({block['violations'][0]}{_more(block['violations'])})")
+            plans.append(f"{run.label} NOT VALID ({block['violations'][0]}{_more(block['violations'])})")
     return fig.name + (f"; plans: {'; '.join(plans)}" if plans else "")
 
 
@@ -494,7 +506,7 @@ def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
 
 def other_metrics(section: Section) -> list[str]:
     """Markdown list of every planner's metrics beyond the summary table's (all of them, uncut)."""
-    items = [(run.planner, _extras(run.record)) for run in section.runs if run.record is not None]
+    items = [(run.label, _extras(run.record)) for run in section.runs if run.record is not None]
     lines = [f"- {name}: " + ", ".join(f"{k} {_num(x)}" for k, x in extra) for name, extra in items if extra]
     return ["Other metrics:", "", *lines, ""] if lines else []
 
@@ -600,7 +612,7 @@ def write_summary(sections: list[Section], out: Path, header: list[str], full: b
         for run in s.runs:
             block = (run.record or {}).get("validity") or {}
             if block.get("valid") is False:
-                lines += [f"{run.planner} is NOT physically valid:", ""]
+                lines += [f"{run.label} is NOT physically valid:", ""]
                 lines += [f"- {line}" for line in block["violations"]] + [""]
         head, rows = claim_rows(s)
         if rows:
@@ -649,24 +661,29 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     loaded = [load_problem(n) for n in names]
     check_places(out, [p.name for p in loaded])
     _remove_stale_tmp(out, [p.name for p in loaded])
-    sections = [Section(p, [Run(p, name) for name in p.planners]) for p in loaded]
+    sections = [
+        Section(p, [Run(p, name) for name in p.planners] + [Run(p, name, wheels=True) for name in p.rw_planners])
+        for p in loaded
+    ]
     total = sum(len(s.runs) for s in sections)
     i = 0
     for s in sections:
         for run in s.runs:
             i += 1
-            options = restrict(run_options(s.problem, full, progress), run.planner)
-            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.planner} ...")
+            options = dataclasses.replace(
+                restrict(run_options(s.problem, full, progress), run.planner), wheels=run.wheels
+            )
+            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
             _run(run, options, cache_key(s.problem, run.planner, options, code), out, progress)
             what = "cached" if run.cached else (f"FAILED: {run.error}" if run.error else "solved")
-            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.planner}: {what} ({run.wall_s:.2f} s)")
+            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label}: {what} ({run.wall_s:.2f} s)")
         _figures(s, out, progress)
         s.view = section_view(s, out, progress)
     _prune(out, sections)
     wall = time.perf_counter() - start
     solved = sum(1 for s in sections for r in s.runs if r.record is not None and not r.cached)
     cached = sum(1 for s in sections for r in s.runs if r.cached)
-    failed = [f"{s.problem.name}/{r.planner}" for s in sections for r in s.runs if r.error]
+    failed = [f"{s.problem.name}/{r.label}" for s in sections for r in s.runs if r.error]
     failed += [f"{s.problem.name} (figures)" for s in sections if any(n.startswith("figures failed") for n in s.notes)]
     failed += [f"{s.problem.name} (3D view)" for s in sections if any(n.startswith(VIEW_FAILED) for n in s.notes)]
     header = [
@@ -709,7 +726,7 @@ def _prune(out: Path, sections: list[Section]) -> None:
     """
     records = out / "records"
     manifest = records / RECORDS_MANIFEST
-    keep = {_record_path(out, s.problem.name, r.planner).name for s in sections for r in s.runs}
+    keep = {_record_path(out, s.problem.name, r.stem).name for s in sections for r in s.runs}
     listed = read_manifest(manifest, "records", ".json")[1]
     for name in set(listed) - keep:
         path = records / name

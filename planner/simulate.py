@@ -259,8 +259,50 @@ def saturated_momenta(demand, G, g, h: float, effort, speed):
     return s, tau, sat
 
 
+def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentum):
+    """RW mode: base rates at the nodes (N + 1, 3) and step midpoints (N, 3), wheel rates,
+    torques (N, nr) and saturated steps (N,), from a planned ``wheel_momentum`` or from
+    eq. (26)'s demand within ``wheel_limits`` (see :func:`simulate`). ``nodes``, ``mids``:
+    (reduced inertias, joint rates) at the nodes and at the midpoints."""
+    (A, qd), (Am, qdm) = nodes, mids
+    n, nr, h = robot.n, robot.nr, t[1] - t[0]
+    saturated = np.zeros(len(t) - 1, dtype=bool)
+    if wheel_momentum is not None:
+        if wheel_limits is not None:
+            raise PlannerError("simulate: wheel_limits apply to eq. (26)'s demand, not to a planned wheel_momentum")
+        s_nodes = np.asarray(wheel_momentum(t), dtype=float).reshape(len(t), nr)
+    else:
+        if wheel_limits is None:
+            wheel_limits = (robot.wheel_effort_limit, robot.wheel_velocity_limit)
+        effort, speed = (np.broadcast_to(np.asarray(x, dtype=float), (nr,)) for x in wheel_limits)
+        if not (np.all(effort > 0) and np.all(speed > 0)):  # NaN fails too
+            raise PlannerError(
+                f"wheel_limits: expected positive torque [N m] and speed [rad/s] limits (np.inf: none), "
+                f"got {effort.tolist()} and {speed.tolist()}"
+            )
+        s_nodes = wheel_momentum_demand(A, qd, n, nr)
+        torque = np.diff(s_nodes, axis=0) / h
+        _, phid = base_rates(A, qd, n, nr, s_nodes)
+        if np.any(np.abs(torque) > effort) or np.any(np.abs(phid) > speed):
+            # the wheel-rate map (an inverse per node) only where the demand exceeds a limit
+            G, g = _wheel_rate_map(A, qd, n, nr)
+            s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
+    if wheel_momentum is not None or not saturated.any():
+        torque = np.diff(s_nodes, axis=0) / h
+    w, phid = base_rates(A, qd, n, nr, s_nodes)
+    s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
+    wm, _ = base_rates(Am, qdm, n, nr, s_mid)
+    return w, phid, wm, torque, saturated
+
+
 def simulate(
-    robot, traj: Trajectory, dt: float = 1e-3, wheels: bool = False, quat0=(0.0, 0.0, 0.0, 1.0), wheel_limits=None
+    robot,
+    traj: Trajectory,
+    dt: float = 1e-3,
+    wheels: bool = False,
+    quat0=(0.0, 0.0, 0.0, 1.0),
+    wheel_limits=None,
+    wheel_momentum: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Simulation:
     """Simulate the base attitude (and wheels) along a joint trajectory.
 
@@ -276,6 +318,9 @@ def simulate(
     wheel_limits : (effort [N m], speed [rad/s]), each (nr,) or a number; default the
         URDF's (``robot.wheel_effort_limit``, ``robot.wheel_velocity_limit``);
         ``(np.inf, np.inf)`` for ideal wheels
+    wheel_momentum : RW mode with a planned wheel motion instead of eq. (26): ``ts (K,) ->
+        (K, nr)`` generalized wheel momenta dT/dphidot [N m s] (an NLP plan's); each step's
+        torque is its difference quotient, not limited (the validity check judges it)
     """
     if wheels and robot.nr == 0:
         raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
@@ -290,30 +335,14 @@ def simulate(
     n, nr = robot.n, robot.nr
     (A,) = robot.reduced_batch(q)
     (Am,) = robot.reduced_batch(qm)
-    torque = np.zeros((nsteps, nr))
-    saturated = np.zeros(nsteps, dtype=bool)
     if wheels:
-        if wheel_limits is None:
-            wheel_limits = (robot.wheel_effort_limit, robot.wheel_velocity_limit)
-        effort, speed = (np.broadcast_to(np.asarray(x, dtype=float), (nr,)) for x in wheel_limits)
-        if not (np.all(effort > 0) and np.all(speed > 0)):  # NaN fails too
-            raise PlannerError(
-                f"wheel_limits: expected positive torque [N m] and speed [rad/s] limits (np.inf: none), "
-                f"got {effort.tolist()} and {speed.tolist()}"
-            )
-        s_nodes = wheel_momentum_demand(A, qd, n, nr)
-        torque = np.diff(s_nodes, axis=0) / h
-        w, phid = base_rates(A, qd, n, nr, s_nodes)
-        if np.any(np.abs(torque) > effort) or np.any(np.abs(phid) > speed):
-            # the wheel-rate map (an inverse per node) only where the demand exceeds a limit
-            G, g = _wheel_rate_map(A, qd, n, nr)
-            s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
-            w, phid = base_rates(A, qd, n, nr, s_nodes)
-        s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
-        wm, _ = base_rates(Am, qdm, n, nr, s_mid)
+        w, phid, wm, torque, saturated = _wheel_motion(robot, (A, qd), (Am, qdm), t, wheel_limits, wheel_momentum)
+    elif wheel_momentum is not None:
+        raise PlannerError("simulate: a planned wheel_momentum needs wheels=True (RW mode)")
     else:
         w, phid = base_rates(A, qd, n, nr)
         wm, _ = base_rates(Am, qdm, n, nr)
+        torque, saturated = np.zeros((nsteps, nr)), np.zeros(nsteps, dtype=bool)
     # RKMK4 on SO(3): R_{k+1} = R_k exp(Omega_k)
     k1 = w[:-1]
     k2 = dexpinv_body(0.5 * h * k1, wm)

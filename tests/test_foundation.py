@@ -9,7 +9,7 @@ import planner
 from planner import rns
 from planner.attitude import cumulative_product, deviation_deg, quat_exp, quat_mul
 from planner.errors import PlannerError
-from planner.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate
+from planner.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate, wheel_momentum_demand
 
 ROBOTS = ["ets7", "cont3", "planar", "orbiter"]
 
@@ -131,6 +131,32 @@ def test_momentum_conserved_and_quaternion_unit(ets7, mode):
     else:  # the real wheels give what they can: saturated, the base moves, less than free-floating
         assert np.abs(sim.wheel_torque).max() == pytest.approx(ets7.wheel_effort_limit.max(), rel=1e-12)
         assert sim.saturated.any() and dev > 1e-3
+
+
+def test_planned_wheel_momentum_conserves_momentum(ets7):
+    """RW mode with a planned wheel momentum (an NLP plan's): Pinocchio's total momentum stays
+    zero, the torques are its derivative, and the demand of eq. (26) as the plan reproduces
+    ideal wheels."""
+    traj = smooth_motion(np.deg2rad([-20, -40, 0, -60, 180, 180, 0]))
+    amp = np.array([1.0, -0.5, 0.3])  # [N m s]
+
+    def planned(ts):
+        return np.sin(0.3 * ts)[:, None] * amp
+
+    sim = simulate(ets7, traj, dt=1e-3, wheels=True, wheel_momentum=planned)
+    idx = np.linspace(0, len(sim.t) - 1, 41).astype(int)
+    lin, ang, scale = pinocchio_momentum(ets7, sim, idx)
+    assert max(np.abs(lin).max(), np.abs(ang).max()) / scale.max() < 1e-9
+    mid = 0.5 * (sim.t[:-1] + sim.t[1:])
+    assert np.abs(sim.wheel_torque - 0.3 * np.cos(0.3 * mid)[:, None] * amp).max() < 1e-6
+    assert not sim.saturated.any()
+    ideal = simulate(ets7, traj, dt=1e-3, wheels=True, wheel_limits=(np.inf, np.inf))
+    (A,) = ets7.reduced_batch(ideal.q)
+    demand = wheel_momentum_demand(A, ideal.qdot, ets7.n, ets7.nr)
+    same = simulate(ets7, traj, dt=1e-3, wheels=True, wheel_momentum=lambda ts: demand)
+    assert np.abs(same.quat - ideal.quat).max() < 1e-12 and np.abs(same.wheel_rate - ideal.wheel_rate).max() < 1e-9
+    with pytest.raises(PlannerError, match="needs wheels=True"):
+        simulate(ets7, traj, wheel_momentum=planned)
 
 
 def test_pure_rns_motion_keeps_attitude(ets7):

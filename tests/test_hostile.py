@@ -420,6 +420,44 @@ def test_a_diverging_plan_is_an_error_not_a_record_of_nans(tmp_path, capsys, nam
     assert not out.exists()
 
 
+def test_degree_key_out_of_range_shows_degree_bounds(tmp_path):
+    path = _copy(tmp_path, "ptp-3phase", "trace_step_deg = 0.05 ", "trace_step_deg = 1e-6 ")
+    with pytest.raises(
+        PlannerError, match=re.escape(f"{path}.params.rns.trace_step_deg: 1e-06 out of range [5.72958e-05, 5.72958]")
+    ):
+        load_problem(path)
+
+
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        (
+            'ptp_planners = ["rns-3phase", "joint-interp"]',
+            'ptp_planners = ["rns-3phase", "rns-3phase"]',
+            "ptp_planners",
+        ),
+        ('name = "I2 turn about y"', 'name = "I1 paper"', "inspection"),
+    ],
+)
+def test_energy_compare_refuses_duplicates(tmp_path, old, new, key):
+    path = _copy(tmp_path, "energy-compare", old, new)
+    with pytest.raises(PlannerError, match="^" + re.escape(f"{path}.params.{key}: ")):
+        load_problem(path)
+
+
+def test_info_refuses_a_configuration_outside_the_limits(capsys):
+    assert main(["info", "--q-deg", "1e308", "0", "0", "0", "0", "0", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["planner: error: --q-deg: joint joint1 = 1e+308 deg is outside its limits [-360.001, 360.001] deg"]
+
+
+def test_usage_error_is_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["solve", "ptp-3phase", "--grid", "abc"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "invalid int value: 'abc'" in err[0]
+
+
 def test_a_wheel_on_the_arm_is_refused(tmp_path):
     """[joints] wheels naming an arm joint (the arm then takes rw_z): one line naming the key,
     not a singular matrix in RW mode."""
@@ -520,7 +558,7 @@ def test_compare_shows_the_other_rows_when_one_planner_fails(capsys, tmp_path, m
         ("ptp-3phase", "joint-interp", ["--ipopt", "tol=1e-6"], "--ipopt"),
         ("ptp-3phase", "rns-3phase", ["--grid", "10"], "--grid"),
         ("ptp-3phase", "rns-3phase", ["--scheduler", "tcp://127.0.0.1:8786"], "--scheduler"),
-        ("ptp-3phase", "nlp-3phase", ["--wheels"], "--wheels"),
+        ("ptp-3phase", "nlp-3phase", ["--grid", "5"], "--grid"),
         ("energy-planar-2dof", "cerr-map", ["--wheels"], "--wheels"),
         ("energy-planar-2dof", "cerr-map", ["--objective", "energy"], "--objective"),
         ("energy-compare", "energy-compare", ["--wheels"], "--wheels"),
@@ -558,7 +596,7 @@ def test_compare_passes_each_planner_only_its_options(capsys, monkeypatch):
     code, _, _ = _cli(capsys, "compare", "deploy-partial", "--wheels", "--objective", "energy", "--quiet")
     assert code == 0
     assert seen["joint-interp"].wheels and seen["joint-interp"].objective is None
-    assert seen["nlp-deploy"].objective == "energy" and not seen["nlp-deploy"].wheels
+    assert seen["nlp-deploy"].objective == "energy" and seen["nlp-deploy"].wheels
 
 
 def test_compare_refuses_an_option_no_planner_takes(capsys, monkeypatch):
@@ -572,9 +610,7 @@ def test_report_passes_each_planner_only_its_options():
     opts = report.run_options(prob, full=False, progress=False)
     assert registry.restrict(opts, "cerr-map").grid == report.REDUCED_GRID
     assert registry.restrict(opts, "joint-interp") == dataclasses.replace(opts, grid=None)
-    assert registry.restrict(Options(wheels=True, ipopt=(("tol", 1e-6),)), "nlp-3phase") == Options(
-        ipopt=(("tol", 1e-6),)
-    )
+    assert registry.restrict(Options(wheels=True, ipopt=(("tol", 1e-6),)), "rns-3phase") == Options(wheels=True)
 
 
 # ------------------------------------------------------------------ 13. an independent reactionless residual

@@ -452,3 +452,25 @@ def test_a_joint_starting_on_its_limit_keeps_the_margin_between_points():
     k = np.arange(1, points - 2)
     expect = np.r_[qg[1, k] - lower, qg[1, k + 1] - lower] - alim * np.r_[hg[k], hg[k]] ** 2 / 8
     assert np.allclose(g[rows].ravel(), expect, atol=1e-9)
+
+
+@pytest.mark.slow  # one NLP solve with the wheels, about 2-3 min on 2 cores
+def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plans):
+    """nlp-3phase --wheels on ptp-3phase: RW mode, valid with both wheel ratios <= 1 (the
+    validity block, from the record's wheel rates and torques), no wheel torque in the
+    reactionless phases, and a peak deviation below the free-floating NLP plan's and below
+    JS-C's with the URDF's (saturating) wheels."""
+    problem, robot, free, _ = plans["ptp-3phase"]
+    rec = solve(problem, "nlp-3phase", Options(wheels=True))
+    js = solve(problem, "joint-interp", Options(wheels=True))
+    assert rec["mode"] == "rw" and rec["solver"]["return_status"] == "Solve_Succeeded"
+    block = rec["validity"]
+    assert block["valid"], block["violations"]
+    assert block["max_rw_torque_ratio"] <= 1.0 and block["max_rw_speed_ratio"] <= 1.0
+    t, tau = np.asarray(rec["t"]), np.asarray(rec["rw_torque"])
+    for p in (p for p in rec["phases"] if p["reactionless"]):
+        inside = (t > p["t0"] + 0.01) & (t < p["t1"] - 0.01)
+        assert np.abs(tau[inside]).max() < 1e-9
+    assert np.abs(tau).max() > 1e-3, "the wheels should work in the conventional phase"
+    print(f"\nnlp-3phase --wheels {peak(rec):.4f} deg, free-floating {peak(free):.4f}, JS-C RW {peak(js):.4f}")
+    assert peak(rec) < peak(free) and peak(rec) < peak(js)

@@ -30,6 +30,7 @@ CASES = [
     ("deploy-partial", "joint-interp", False),
     ("ptp-3phase", "joint-interp", True),
     ("inspection", "wrist-inverse-jacobian", True),
+    pytest.param("ptp-3phase", "nlp-3phase", True, marks=pytest.mark.slow),  # planned wheels, 2-3 min
     ("ptp-orbiter", "rns-3phase", False),
     ("deploy-orbiter", "rns-deploy-partial", False),
 ]

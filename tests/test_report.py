@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from planner import paper, report
+from planner.errors import PlannerError
 from planner.problems import list_problems, load_problem
 from planner.record import read_record
 from planner.reference import load_entries
@@ -338,3 +339,31 @@ def test_paper_value_arithmetic():
     assert w.ours({"a": recs["a"]}, "a") is None
     assert paper.metric_value({"metrics": {"x": None}}, "x") is None
     assert paper.metric_value({"solver": {"cost": 2}}, "solver.cost") == 2.0
+
+
+def test_rw_planners_run_beside_the_free_floating_ones(tmp_path):
+    """A problem's ``rw_planners`` run a second time in RW mode: their own rows (``+ wheels``,
+    mode rw) and records, and the figures and the paper's numbers keep the free-floating plans."""
+    src = load_problem("deploy-full").path
+    dst = tmp_path / src.name
+    text = src.read_text()
+    assert "\nplanners = " in text
+    dst.write_text(text.replace("\nplanners = ", '\nrw_planners = ["rns-deploy"]\nplanners = ', 1))
+    out = tmp_path / "out"
+    (section,) = report.run_report(out, full=False, progress=False, problems=[dst])
+    assert [r.label for r in section.runs] == ["rns-deploy", "rns-deploy + wheels"]
+    free, rw = (read_record(out / "records" / f"deploy-full__{stem}.json") for stem in ("rns-deploy", "rns-deploy__rw"))
+    assert free["mode"] == "free-floating" and rw["mode"] == "rw"
+    assert section.records() == {"rns-deploy": section.runs[0].record}
+    head, rows = report.main_rows(section)
+    mode = head.index("mode")
+    assert [(row[0], row[mode]) for row in rows] == [("rns-deploy", "free-floating"), ("rns-deploy + wheels", "rw")]
+    assert "rns-deploy + wheels" in (out / "summary.md").read_text()
+
+
+def test_rw_planners_must_take_the_wheels(tmp_path):
+    src = load_problem("ptp-3phase").path.read_text()
+    path = tmp_path / "p.toml"
+    path.write_text(src.replace('rw_planners = ["rns-3phase"', 'rw_planners = ["bogus", "rns-3phase"', 1))
+    with pytest.raises(PlannerError, match=r"p\.toml\.rw_planners\[0\]: 'bogus' is not listed in planners"):
+        load_problem(path)

@@ -30,7 +30,7 @@ import numpy as np
 from ..attitude import cumulative_product, quat_exp
 from ..errors import PlannerError
 from ..simulate import base_rates
-from . import angle_limits, conventional, reactionless, torque
+from . import angle_limits, conventional, reactionless, torque, wheels
 from .clearance import ClearanceModel
 from .problem import NLPProblem
 from .transcription import PhaseSpec, Transcription, attitude_defects
@@ -75,6 +75,7 @@ class Built:
     q_hold: np.ndarray
     clearance_rows: int
     labels: tuple[str, ...]
+    wheel_vars: tuple = ()  # per phase: wheels.WheelVariables (--wheels, conventional) or None
 
 
 def mesh_intervals(settings, phases) -> tuple[int, ...]:
@@ -105,8 +106,9 @@ def _sample_guess(traj, cols):
 class Builder:
     """Assembles the NLP of one warm-started plan (see the module docstring)."""
 
-    def __init__(self, robot, ws, settings, limits, functions: dict, ns, cl: ClearanceModel, driven):
-        self.robot, self.ws, self.s = robot, ws, settings
+    def __init__(self, robot, ws, settings, limits, functions: dict, ns, cl: ClearanceModel, driven, wheels=None):
+        """``wheels``: a :class:`planner.nlp.wheels.WheelModel` to plan the wheels with (RW mode), or None."""
+        self.robot, self.ws, self.s, self.wheels = robot, ws, settings, wheels
         self.driven, self.m = np.asarray(driven), len(driven)
         self.q_start = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
         self.q_end = ws.traj.sample(np.array([ws.traj.t1]))[0][0]
@@ -241,6 +243,9 @@ class Builder:
         w, wg = {}, {}
         pts = {0.0: (tr.Q, tr.V, *cv.guesses[0.0])}
         pts.update({s: (*cv.samples[s], *cv.guesses[s]) for s in conventional.INTERIOR})
+        wv = None
+        if self.wheels is not None:
+            wv = wheels.add_phase(self.nlp, ph.name, K, tr.h, self.wheels, self.s.torque_margin)
         for key, (q, v, q0, v0) in pts.items():
             sym = ca.SX.sym(f"w{key}", 3, q.shape[1])
             full_q = reactionless.embed(self.q_hold, self.driven, q0.T)
@@ -250,7 +255,12 @@ class Builder:
             self.nlp.var(sym, wg[key] / DEG, -np.inf, np.inf)  # deg/s: O(0.01..1) for IPOPT
             w[key] = sym * DEG
             E = self.nlp.point_at(q, "momentum")
-            self.nlp.con(conventional.balance_rows(E, v, w[key], self.m), label=f"{ph.name}: momentum balance")
+            balance = conventional.balance_rows(E, v, w[key], self.m)
+            if wv is not None:
+                balance += self.wheels.balance_term(w[key], wv.points[key])
+                label = f"{ph.name}: wheel speed"
+                wheels.add_rate_rows(self.nlp, self.wheels, w[key], wv.points[key], self.s.rate_margin, label)
+            self.nlp.con(balance, label=f"{ph.name}: momentum balance")
         Xi, Xm = ca.SX.sym("xi", 4, K), ca.SX.sym("xim", 4, K - 1)
         xig, xmg = attitude_guess(xi_guess, np.diff(t), wg)
         qs = self.nlp.var(Xi, xig, -1.5, 1.5)
@@ -261,22 +271,25 @@ class Builder:
         self.nlp.con(attitude_defects(half, Xm, Xi[:, 1:], w[0.5], w[0.75], w[0.0][:, 1:]), label=lab)
         sq = [ca.sum1(x**2) for x in (w[0.0][:, :-1], w[0.25], w[0.5], w[0.75], w[0.0][:, 1:])]
         rate2 = ca.sum2(tr.simpson(*sq)) / DEG**2
-        return Xi, Xm, qs, rate2, xig[:, -1]
+        return Xi, Xm, qs, rate2, xig[:, -1], wv
 
     def _attitude(self, phases):
-        """The attitude cost and, per phase, the slice of its node quaternions (or None)."""
+        """The attitude cost and, per phase, the slice of its node quaternions (or None) and
+        its wheel variables (or None)."""
         s, p = self.s, self.s.peak_norm
         xi, xi_guess = ca.DM([0.0, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.0, 1.0])
-        rate2, peaks, quat_slices, integrands = 0, [], [], []
+        rate2, peaks, quat_slices, integrands, wheel_vars = 0, [], [], [], []
         for ph in phases:
             if ph.kind == "rl":  # the attitude holds
                 held = 2.0 * xi[:3] / DEG
                 peaks.append(held)
                 integrands.append(ph.T * ca.sum1(held**p) if p else None)
                 quat_slices.append(None)
+                wheel_vars.append(None)
                 continue
-            Xi, Xm, qs, r2, xi_guess = self._conv_attitude(ph, xi, xi_guess)
+            Xi, Xm, qs, r2, xi_guess, wv = self._conv_attitude(ph, xi, xi_guess)
             quat_slices.append(qs)
+            wheel_vars.append(wv)
             rate2 += r2
             dev_n, dev_m = 2.0 * Xi[:3, :] / DEG, 2.0 * Xm[:3, :] / DEG  # small-angle ZYX [deg]
             peaks.extend([dev_n, dev_m])
@@ -295,7 +308,7 @@ class Builder:
             self.nlp.con(allp - eps, -np.inf, 0.0, label="attitude objective")
             self.nlp.con(allp + eps, 0.0, np.inf, label="attitude objective")
         cost = s.w_peak * (scale * eps) ** 2 + s.w_rate * rate2 / total + s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
-        return cost, quat_slices
+        return cost, quat_slices, wheel_vars
 
     def _lp_mean(self, phases, integrands, eps, total):
         """eps (in units of ``scale`` deg) with eps^p T = int sum dev^p dt, and the scale.
@@ -356,11 +369,11 @@ class Builder:
         self._links(phases)
         cost = self._smoothness(phases)
         if self.s.objective == "attitude":
-            att, quat_slices = self._attitude(phases)
+            att, quat_slices, wheel_vars = self._attitude(phases)
             cost += att
         else:
             cost += self.s.w_energy * self._energy(phases)
-            quat_slices = (None,) * len(phases)
+            quat_slices = wheel_vars = (None,) * len(phases)
         Q, V, H, qg, vg = self._clearance_points(phases)
         hg = self._value_at_guess(H).ravel()
         relax = self.nlp.param("relax", 0.0)
@@ -380,6 +393,7 @@ class Builder:
             self.q_hold,
             rows,
             tuple(self.nlp.labels),
+            tuple(wheel_vars),
         )
 
 

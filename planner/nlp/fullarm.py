@@ -31,6 +31,7 @@ from .settings import ArmSettings, ipopt_options
 from .torque import needed as torque_needed
 from .torque import torque_function
 from .warm_start import WarmStart, choose
+from .wheels import WheelModel
 
 
 def _settings(settings: ArmSettings, options) -> ArmSettings:
@@ -94,10 +95,24 @@ def _solve(built, settings, ipopt, name):
     return res
 
 
-def make_builder(problem, robot, settings: ArmSettings, ws: WarmStart, cmodel: CollisionModel) -> Builder:
+def wheel_model(robot, settings: ArmSettings, options, limits) -> WheelModel | None:
+    """The wheels the NLP plans (``--wheels``), or None for a free-floating plan."""
+    if not options.wheels:
+        return None
+    if settings.objective != "attitude":
+        raise PlannerError(
+            "--wheels: expected the attitude objective; the energy objective (T_sum, eq. 24) already "
+            "assumes wheels that hold the base, so there is no wheel motion to plan"
+        )
+    return WheelModel.of(robot, limits)
+
+
+def make_builder(
+    problem, robot, settings: ArmSettings, ws: WarmStart, cmodel: CollisionModel, wheels: WheelModel | None = None
+) -> Builder:
     """The NLP builder of a warm-started problem: driven joints, null space, clearance (on
-    ``cmodel``, the problem's collision model) and the compiled point functions its
-    objective needs."""
+    ``cmodel``, the problem's collision model), the compiled point functions its
+    objective needs and, with ``wheels``, the wheels as decision variables."""
     limits = problem.resolved_limits(robot)
     driven = driven_joints(robot, settings, str(problem.path))
     q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
@@ -108,7 +123,28 @@ def make_builder(problem, robot, settings: ArmSettings, ws: WarmStart, cmodel: C
         functions["energy"] = energy_function(robot, driven, q_hold)
     if torque_needed(limits.effort):
         functions["torque"] = torque_function(robot, driven, q_hold)
-    return Builder(robot, ws, settings, limits, functions, ns, cl, driven)
+    return Builder(robot, ws, settings, limits, functions, ns, cl, driven, wheels)
+
+
+def _extra(settings, ws, robot, builder, built, sol, cmodel, history) -> dict:
+    """The record's NLP metrics: warm start, switches, clearance rows, mesh history."""
+    return {
+        "objective": settings.objective,
+        "warm_start": ws.name,
+        "warm_start_reason": ws.reason,
+        "warm_start_min_clearance_m": ws.min_clearance_m,
+        "driven_joints": [robot.arm_joints[i] for i in built.driven],
+        "switch_configurations_rad": sol.switches,
+        "switch_mismatch_rad": sol.switch_mismatch_rad,
+        "rl_integration_defect_rad": sol.rl_defect_rad,
+        "clearance_rows": built.clearance_rows,
+        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in builder.cl.certified],
+        "nlp_node_t": sol.node_t.tolist(),
+        "mesh_history": history,
+        "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])
+        if settings.refine
+        else None,
+    }
 
 
 def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
@@ -130,10 +166,12 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     limits = problem.resolved_limits(robot)
     cmodel = CollisionModel(robot, limits.exclude_pairs)
     driven = driven_joints(robot, settings, str(problem.path))
-    ws = choose(problem, robot, options, warm, driven, cmodel, limits.clearance_m)
+    wheels = wheel_model(robot, settings, options, limits)
+    # the warm start is a free-floating plan (zero wheel momentum) in either mode
+    ws = choose(problem, robot, dataclasses.replace(options, wheels=False), warm, driven, cmodel, limits.clearance_m)
     check_guard(problem, robot, settings, ws, driven)
     intervals = mesh_intervals(settings, ws.phases)
-    builder = make_builder(problem, robot, settings, ws, cmodel)
+    builder = make_builder(problem, robot, settings, ws, cmodel, wheels)
     ipopt = ipopt_options(settings, options)
     history, label = [], f"{name} on {problem.name}"
     for level in range(settings.refine + 1):
@@ -144,7 +182,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
             {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
         )
     sol = read_solution(built, builder.ns, res.x, options.dt)
-    sim = simulate(robot, sol.traj, dt=options.dt)
+    sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
     solver = solver_info(
         status="success",
         return_status=res.status,
@@ -157,23 +195,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
         variables=int(built.nlp["x"].numel()),
         constraints=int(built.nlp["g"].numel()),
     )
-    extra = {
-        "objective": settings.objective,
-        "warm_start": ws.name,
-        "warm_start_reason": ws.reason,
-        "warm_start_min_clearance_m": ws.min_clearance_m,
-        "driven_joints": [robot.arm_joints[i] for i in built.driven],
-        "switch_configurations_rad": sol.switches,
-        "switch_mismatch_rad": sol.switch_mismatch_rad,
-        "rl_integration_defect_rad": sol.rl_defect_rad,
-        "clearance_rows": built.clearance_rows,
-        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in builder.cl.certified],
-        "nlp_node_t": sol.node_t.tolist(),
-        "mesh_history": history,
-        "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])
-        if settings.refine
-        else None,
-    }
+    extra = _extra(settings, ws, robot, builder, built, sol, cmodel, history)
     if sol.node_quat is not None:
         extra["nlp_base_quat"] = sol.node_quat.tolist()
     return make_record(problem.name, name, robot, sim, sol.phases, solver, extra)

@@ -18,7 +18,7 @@ import numpy as np
 from ..controllers import shifted
 from ..record import Phase as RecordPhase
 from ..simulate import Trajectory
-from . import reactionless
+from . import reactionless, wheels
 from .assembly import Built
 
 
@@ -33,6 +33,7 @@ class Solution:
     switches: list
     switch_mismatch_rad: float
     rl_defect_rad: float
+    wheel_momentum: object = None  # ts -> (len(ts), nr) planned wheel momenta (--wheels), or None
 
 
 def _smoothstep(s, deriv: int = 0):
@@ -79,7 +80,7 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
     """The optimum ``xopt`` as the executed plan (see the module docstring)."""
     durations = [ph.nominal if (k := _T_index(ph)) is None else float(xopt[k]) for ph in built.phases]
     rl = _rl_tables(built, ns, xopt, durations, dt)
-    parts, phases, node_t, quats, switches = [], [], [], [], []
+    parts, phases, node_t, quats, switches, wheel_pieces = [], [], [], [], [], []
     t0, xi, mismatch = 0.0, np.array([0.0, 0.0, 0.0, 1.0]), 0.0
     m = len(built.driven)
     for k, ph in enumerate(built.phases):
@@ -105,6 +106,11 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
             mismatch = max(mismatch, float(np.abs(d0).max()), float(np.abs(d1).max()))
             traj = _blended(traj, d0, d1, built.driven)
             t = tr.node_times([dur])
+            wv = built.wheel_vars[k] if built.wheel_vars else None
+            if wv is not None:  # vec() is column-major: (nr, K) from K blocks of nr
+                nr = wv.S.shape[0]
+                node = (xopt[sl].reshape(tr.K, nr).T for sl in (wv.s_slice, wv.tau_slice))
+                wheel_pieces.append((t0 + t, *node))
             qs = built.quat_slices[k]
             q_nodes = np.tile(xi, (tr.K, 1)) if qs is None else xopt[qs].reshape(tr.K, 4)
             xi = q_nodes[-1]
@@ -124,6 +130,7 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
         switches,
         mismatch,
         max((r[4] for r in rl.values()), default=0.0),
+        wheels.momentum_profile(wheel_pieces, wheel_pieces[0][1].shape[0]) if wheel_pieces else None,
     )
 
 
