@@ -39,6 +39,11 @@ def _one_line(code, err, *needles):
     return lines[0]
 
 
+def _without_rw(text: str) -> str:
+    """A problem file's text without its ``rw_planners`` line (for copies with fewer planners)."""
+    return re.sub(r"^rw_planners = .*\n", "", text, flags=re.M)
+
+
 def _copy(tmp_path, name, old, new, dst=None):
     src = (PROBLEMS_DIR / f"{name}.toml").read_text()
     assert old in src
@@ -169,7 +174,7 @@ def test_report_prunes_only_the_files_it_wrote(tmp_path, monkeypatch):
     planners = 'planners = ["rns-3phase", "joint-interp", "inverse-jacobian", "transpose-jacobian", "nlp-3phase"]'
     two = 'planners = ["joint-interp", "inverse-jacobian"]\ndefault_planner = "joint-interp"'
     path = _copy(src, "ptp-3phase", planners, two)
-    path.write_text(path.read_text().replace('default_planner = "rns-3phase"\n', "", 1))
+    path.write_text(_without_rw(path.read_text().replace('default_planner = "rns-3phase"\n', "", 1)))
     out = tmp_path / "out"
     monkeypatch.setattr(report, "plot_section", _fake_figures(["a.png", "b.png"]))
     report.run_report(out, progress=False, problems=[path])
@@ -532,6 +537,7 @@ def test_compare_shows_the_other_rows_when_one_planner_fails(capsys, tmp_path, m
         'planners = ["rns-deploy-partial", "joint-interp", "nlp-deploy"]',
         'planners = ["rns-deploy-partial", "joint-interp"]',
     )
+    path.write_text(_without_rw(path.read_text()))
     real = registry.solve
 
     def solve(problem, planner=None, options=None):
@@ -571,6 +577,15 @@ def test_option_that_does_not_apply_is_refused(capsys, monkeypatch, problem, pla
     line = _one_line(code, err, f"planner '{planner}' does not take {flag}", "it applies to:")
     takers = line.split("it applies to: ")[1].rstrip(")").split(", ")
     assert takers == registry.takers(flag.lstrip("-")) and planner not in takers
+
+
+def test_wheels_with_the_energy_objective_is_one_line(capsys, tmp_path):
+    out = tmp_path / "r.json"
+    code, _, err = _cli(
+        capsys, "solve", "ptp-3phase", "--planner", "nlp-3phase", "--wheels", "--objective", "energy", "--out", str(out)
+    )
+    _one_line(code, err, "--wheels: expected the attitude objective")
+    assert not out.exists()
 
 
 def test_api_refuses_an_option_that_does_not_apply(monkeypatch):

@@ -8,6 +8,7 @@ nothing outside the output directory is touched.
 
 import json
 import os
+import re
 import stat
 import time
 
@@ -31,7 +32,8 @@ def _small(tmp_path):
     src.mkdir(exist_ok=True)
     planners = 'planners = ["rns-3phase", "joint-interp", "inverse-jacobian", "transpose-jacobian", "nlp-3phase"]'
     path = _copy(src, PROBLEM, planners, f'planners = ["{PLANNER}"]\ndefault_planner = "{PLANNER}"')
-    path.write_text(path.read_text().replace('default_planner = "rns-3phase"\n', "", 1))
+    text = path.read_text().replace('default_planner = "rns-3phase"\n', "", 1)
+    path.write_text(re.sub(r"^rw_planners = .*\n", "", text, flags=re.M))  # RW runs of the removed planners
     return path
 
 
