@@ -110,6 +110,9 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
     bad = np.flatnonzero(lower > upper)
     if bad.size:
         raise PlannerError(f"{where}: joint {arm[bad[0]]} has lower {lower[bad[0]]:g} > upper {upper[bad[0]]:g} rad")
+    for key in ("wheel_effort", "wheel_velocity"):
+        if getattr(t, key) is not None and not wheels:
+            raise PlannerError(f"{where}.{key}: {robot.name} has no reaction wheels; expected no wheel limit")
     links = set(robot.model.names) | {f.name for f in robot.model.frames}
     for pair in t.exclude_pairs:
         unknown = [n for n in pair if n not in links]

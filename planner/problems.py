@@ -184,7 +184,7 @@ def list_problems() -> list[str]:
 
 def load_problem(name_or_path: str | Path) -> Problem:
     """Load and validate a problem file; every error names the file and the key."""
-    from .registry import planner_names, problem_kinds
+    from .registry import planner_names, problem_kinds, takers
 
     path = problem_path(name_or_path)
     data = read_toml(path)
@@ -216,6 +216,12 @@ def load_problem(name_or_path: str | Path) -> Problem:
     if nlp_raw is not None:
         nlp = build(ArmSettings, nlp_raw, f"{where}.nlp")
         check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
+    objective = nlp.objective if nlp is not None else ArmSettings().objective
+    for i, pname in enumerate(header.rw_planners):
+        if pname in takers("objective") and objective != "attitude":  # --wheels plans the wheels for the attitude
+            raise PlannerError(
+                f'{where}.rw_planners[{i}]: \'{pname}\' in RW mode needs [nlp] objective = "attitude", got "{objective}"'
+            )
     return Problem(
         name=header.name,
         kind=header.kind,

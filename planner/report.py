@@ -483,7 +483,7 @@ def figure_caption(section: Section, fig: Path) -> str:
 
 
 def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
-    """The summary.md table: planners x (max and final deviation, T_sum, T_max, solve time) + paper."""
+    """The summary.md table: planners x (mode, max and final deviation, T_sum, T_max, RW torque, solve time) + paper."""
     head, rows = main_rows(section)
     keep = [
         head.index(h)
@@ -491,10 +491,12 @@ def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
         if h.split(" [")[0]
         in (
             "planner",
+            "mode",
             "max dev r/p/y",
             "final dev r/p/y",
             "T_sum",
             "T_max",
+            "max RW torque",
             "solve time",
             "status",
             "valid",
@@ -659,6 +661,9 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     if not names:
         raise PlannerError("no problems to report: problems/ holds no *.toml")
     loaded = [load_problem(n) for n in names]
+    for p in loaded:  # before any work: an RW run needs wheels
+        if p.rw_planners and p.load_robot().nr == 0:
+            raise PlannerError(f"{p.path}.rw_planners: robot {p.robot} has no reaction wheels; expected no RW runs")
     check_places(out, [p.name for p in loaded])
     _remove_stale_tmp(out, [p.name for p in loaded])
     sections = [

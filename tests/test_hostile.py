@@ -579,6 +579,29 @@ def test_option_that_does_not_apply_is_refused(capsys, monkeypatch, problem, pla
     assert takers == registry.takers(flag.lstrip("-")) and planner not in takers
 
 
+def test_rw_planners_need_wheels_and_the_attitude_objective(tmp_path):
+    """Both refused before any work: at load (the objective), and by the report before its first run (the robot)."""
+    path = _copy(tmp_path, "ptp-3phase", 'objective = "attitude"', 'objective = "energy"')
+    with pytest.raises(
+        PlannerError, match=re.escape(f"{path}.rw_planners[4]: 'nlp-3phase' in RW mode needs [nlp] objective")
+    ):
+        load_problem(path)
+    orb = _copy(
+        tmp_path, "ptp-orbiter", 'planners = ["rns-3phase"', 'rw_planners = ["joint-interp"]\nplanners = ["rns-3phase"'
+    )
+    with pytest.raises(PlannerError, match=re.escape(f"{orb}.rw_planners: robot orbiter-7dof has no reaction wheels")):
+        report.run_report(tmp_path / "out", progress=False, problems=[orb])
+    assert not (tmp_path / "out" / "records").exists()
+
+
+def test_wheel_limits_on_a_robot_without_wheels(tmp_path):
+    path = _copy(tmp_path, "ptp-orbiter", "acceleration = 1.5 ", "acceleration = 1.5\nwheel_effort = 0.1 ")
+    with pytest.raises(
+        PlannerError, match=re.escape(f"{path}.limits.wheel_effort: orbiter-7dof has no reaction wheels")
+    ):
+        registry.solve(load_problem(path), "joint-interp")
+
+
 def test_wheels_with_the_energy_objective_is_one_line(capsys, tmp_path):
     out = tmp_path / "r.json"
     code, _, err = _cli(

@@ -65,8 +65,9 @@ class WheelModel:
         spread = max(np.ptp(mwr, axis=0).max(), np.ptp(mr, axis=0).max(), np.abs(mrm).max())
         if spread > WHEEL_BLOCK_TOL * np.abs(mr).max():
             raise PlannerError(
-                f"{robot.urdf.name}: --wheels in the NLP needs wheels on the base (constant wheel inertia "
-                f"blocks); they vary by {spread:.3g} kg m^2 with the configuration"
+                f"{robot.urdf.name}: --wheels in the NLP needs balanced wheels on the base (constant wheel "
+                f"inertia blocks); they vary by {spread:.3g} kg m^2 with the configuration (a rotor's mass off "
+                "its spin axis, or a wheel that moves with the arm)"
             )
         mwr, mr = mwr[0], mr[0]
         mr_inv = np.linalg.inv(mr)
