@@ -37,6 +37,7 @@ from pathlib import Path
 from .errors import PlannerError
 from .paper import PaperValue, paper_values
 from .record import read_record, relative_path, write_record, write_text_atomic
+from .reference import load_entries
 from .registry import restrict
 from .report_files import (
     FIGURES_MANIFEST,
@@ -46,6 +47,7 @@ from .report_files import (
     read_manifest,
 )
 from .report_files import remove_stale_tmp as _remove_stale_tmp
+from .report_pool import Outcome, one_line, solve_all
 from .report_views import FAILED_NOTE as VIEW_FAILED
 from .report_views import section_view, summary_links, view_html
 from .validity import clearance_text, verdict
@@ -218,32 +220,53 @@ def _log(progress: bool, text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}"
-
-
-def _run(run: Run, options, key: str, out: Path, progress: bool) -> None:
-    from .registry import solve
-
+def _store(run: Run, outcome: Outcome, options, key: str, out: Path, progress: bool) -> None:
+    """Keep a solved run's record (written, then read back in its JSON form) or its error."""
     path = _record_path(out, run.problem.name, run.stem)
-    start = time.perf_counter()
-    cached = _cached(path, key)
-    if cached is not None:
-        run.record, run.cached = cached, True
-    else:
-        try:
-            rec = solve(run.problem, run.planner, options)
-        except Exception as exc:  # a failed run is reported in its row; the report goes on
-            run.error = _one_line(exc)
-            path.unlink(missing_ok=True)  # no stale record of an earlier run stands in for it
-            if progress and not isinstance(exc, PlannerError):  # a bug: show where
-                traceback.print_exc(file=sys.stderr)
-        else:
-            rec["report"] = {"cache_key": key, "options": dataclasses.asdict(options) | {"progress": None}}
-            write_record(rec, path, "report record")
-            run.record = read_record(path)  # the JSON form (NaN -> None), as a cached run sees it
-    run.wall_s = time.perf_counter() - start
+    run.wall_s = outcome.wall_s
+    if outcome.record is None:
+        run.error = outcome.error
+        path.unlink(missing_ok=True)  # no stale record of an earlier run stands in for it
+        if progress and outcome.trace:  # a bug: show where
+            print(outcome.trace, file=sys.stderr, end="")
+        return
+    rec = outcome.record
+    rec["report"] = {"cache_key": key, "options": dataclasses.asdict(options) | {"progress": None}}
+    write_record(rec, path, "report record")
+    run.record = read_record(path)  # the JSON form (NaN -> None), as a cached run sees it
+
+
+def _variant(options) -> str:
+    """The reference variant of a run's options (``planner.reference.planned_runs``)."""
+    return "wheels" if options.wheels else (f"grid={options.grid}" if options.grid is not None else "")
+
+
+def _run_all(sections: list[Section], full: bool, progress: bool, code: str, out: Path) -> None:
+    """Every run of the report: cached records reused, the others solved (on several cores)."""
+    total = sum(len(s.runs) for s in sections)
+    jobs, costs, pending = [], [], []
+    # the reference's solve times order the work (the longest first); unknown runs last
+    expected = {(e.problem, e.planner, e.variant): e.solve_time_s for e in load_entries()}
+    for i, (s, run) in enumerate(((sec, r) for sec in sections for r in sec.runs), start=1):
+        options = dataclasses.replace(restrict(run_options(s.problem, full, progress), run.planner), wheels=run.wheels)
+        key = cache_key(s.problem, run.planner, options, code)
+        cached = _cached(_record_path(out, s.problem.name, run.stem), key)
+        if cached is not None:
+            run.record, run.cached = cached, True
+            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label}: cached")
+            continue
+        _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
+        jobs.append((str(s.problem.path), run.planner, options))
+        costs.append(expected.get((s.problem.name, run.planner, _variant(options)), 0.0))
+        pending.append((i, s, run, options, key))
+
+    def done(k: int, outcome: Outcome) -> None:
+        i, s, run, options, key = pending[k]
+        _store(run, outcome, options, key, out, progress)
+        what = f"FAILED: {run.error}" if run.error else "solved"
+        _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label}: {what} ({run.wall_s:.2f} s)")
+
+    solve_all(jobs, costs, done)
 
 
 # ---------------------------------------------------------------- figures
@@ -293,7 +316,7 @@ def _figures(section: Section, out: Path, progress: bool) -> None:
     try:
         paths = plot_section(recs, section.problem, outdir)
     except Exception as exc:  # figures are optional to the tables: say what failed
-        section.notes.append(f"figures failed: {_one_line(exc)}")
+        section.notes.append(f"figures failed: {one_line(exc)}")
         if progress and not isinstance(exc, PlannerError):  # a bug: show where
             traceback.print_exc(file=sys.stderr)
         return
@@ -671,17 +694,8 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
         for p in loaded
     ]
     total = sum(len(s.runs) for s in sections)
-    i = 0
+    _run_all(sections, full, progress, code, out)
     for s in sections:
-        for run in s.runs:
-            i += 1
-            options = dataclasses.replace(
-                restrict(run_options(s.problem, full, progress), run.planner), wheels=run.wheels
-            )
-            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
-            _run(run, options, cache_key(s.problem, run.planner, options, code), out, progress)
-            what = "cached" if run.cached else (f"FAILED: {run.error}" if run.error else "solved")
-            _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label}: {what} ({run.wall_s:.2f} s)")
         _figures(s, out, progress)
         s.view = section_view(s, out, progress)
     _prune(out, sections)

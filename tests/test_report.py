@@ -14,6 +14,7 @@ import time
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from planner import paper, report
@@ -367,3 +368,24 @@ def test_rw_planners_must_take_the_wheels(tmp_path):
     path.write_text(src.replace('rw_planners = ["rns-3phase"', 'rw_planners = ["bogus", "rns-3phase"', 1))
     with pytest.raises(PlannerError, match=r"p\.toml\.rw_planners\[0\]: 'bogus' is not listed in planners"):
         load_problem(path)
+
+
+def test_pool_solves_in_worker_processes_like_this_one():
+    """Two runs on two spawned workers give the records a solve in this process gives; a
+    failure comes back as its one line, not as an exception."""
+    from planner import report_pool
+    from planner.registry import Options, solve
+
+    jobs = [
+        (str(load_problem("ptp-3phase").path), "joint-interp", Options()),
+        (str(load_problem("deploy-full").path), "rns-deploy", Options()),
+        (str(load_problem("deploy-full").path), "joint-interp", Options()),
+    ]
+    got = {}
+    report_pool.solve_all(jobs, [1.0, 2.0, 0.0], lambda k, outcome: got.setdefault(k, outcome))
+    assert sorted(got) == [0, 1, 2]
+    for k in (0, 1):
+        ref = solve(load_problem(jobs[k][0]), jobs[k][1])
+        assert got[k].error is None and np.array_equal(got[k].record["q"], ref["q"])
+    assert got[2].record is None and got[2].error.startswith("PlannerError: planner 'joint-interp' does not apply")
+    assert report_pool.worker_count(1) == 1 and report_pool.worker_count(10) <= report_pool.MAX_WORKERS
