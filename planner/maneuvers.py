@@ -23,7 +23,7 @@ import numpy as np
 from . import controllers as ctl
 from .attitude import deviation_deg
 from .collision import CollisionModel
-from .errors import PlannerError
+from .errors import FieldError, PlannerError
 from .record import Phase, make_record, solver_info
 from .simulate import Trajectory, integrate_law, simulate
 from .validity import check_configuration
@@ -235,11 +235,19 @@ class Plan:
     paths: tuple = ()
 
 
-def _fold_path(robot, params, q0, target, duration, dt) -> ctl.FoldPath:
+def _fold_path(robot, params, q0, target, duration, dt, key: str) -> ctl.FoldPath:
+    """The RNS fold path from ``q0`` (the params field ``key``); a path that cannot start
+    names that field and the guards that stopped it."""
     r = params.rns
-    return ctl.fold_path(
-        robot, q0, r.fold_joint, target, duration, r.k_p, r.min_singular_value, r.max_path_gain, r.trace_step, dt
-    )
+    try:
+        return ctl.fold_path(
+            robot, q0, r.fold_joint, target, duration, r.k_p, r.min_singular_value, r.max_path_gain, r.trace_step, dt
+        )
+    except PlannerError as exc:
+        raise FieldError(
+            f"params.{key}",
+            f"{exc} (params.rns: min_singular_value {r.min_singular_value:g} kg m^2, max_path_gain {r.max_path_gain:g})",
+        ) from None
 
 
 def plan_rns_inspection(params: InspectionParams, robot, options) -> Plan:
@@ -284,8 +292,8 @@ def plan_wrist_inverse_jacobian(params: InspectionParams, robot, options) -> Pla
 def plan_rns_3phase(params: PTPParams, robot, options) -> Plan:
     """3-phase method (4.2.1): RNS path q_i -> FA-1, joint interpolation FA-1 -> FA-2, reversed RNS path FA-2 -> q_f."""
     t1, t2, t3 = params.durations
-    ph1 = _fold_path(robot, params, params.q_i, params.fold_angle, t1, options.dt)
-    ph3 = _fold_path(robot, params, params.q_f, params.fold_angle, t3, options.dt)
+    ph1 = _fold_path(robot, params, params.q_i, params.fold_angle, t1, options.dt, "q_i")
+    ph3 = _fold_path(robot, params, params.q_f, params.fold_angle, t3, options.dt, "q_f")
     fa1 = ph1.traj.sample(np.array([t1]))[0][0]
     fa2 = ph3.traj.sample(np.array([t3]))[0][0]
     traj = Trajectory.concatenate(
@@ -339,14 +347,14 @@ def plan_transpose_jacobian(params: PTPParams, robot, options) -> Plan:
 
 def plan_rns_deploy(params: DeployFullParams, robot, options) -> Plan:
     """Fully reactionless deployment along the 1-D RNS path of the positioning subchain (4.3.1)."""
-    path = _fold_path(robot, params, params.q0, params.fold_target, params.duration, options.dt)
+    path = _fold_path(robot, params, params.q0, params.fold_target, params.duration, options.dt, "q0")
     return Plan(path.traj, [Phase("reactionless deployment", 0.0, params.duration, True)], path.info("deploy"))
 
 
 def plan_rns_deploy_partial(params: DeployPartialParams, robot, options) -> Plan:
     """4.3.2: joint interpolation stowed -> switch, then the reversed RNS path switch -> q_f."""
     t1, t2 = params.durations
-    back = _fold_path(robot, params, params.q_f, params.fold_angle, t2, options.dt)
+    back = _fold_path(robot, params, params.q_f, params.fold_angle, t2, options.dt, "q_f")
     q_sw = back.traj.sample(np.array([t2]))[0][0]
     traj = Trajectory.concatenate(
         [ctl.joint_interpolation(params.q_i, q_sw, 0.0, t1), ctl.reversed_in_time(back.traj, t1)]
@@ -395,7 +403,15 @@ def make_plan(problem, robot, options, name: str) -> Plan:
     """The Plan of planner ``name`` on ``problem`` (validated), without simulating it."""
     if name not in PLANS:
         raise PlannerError(f"unknown closed-form planner '{name}'; valid: {', '.join(sorted(PLANS))}")
-    return PLANS[name](validate_params(problem, robot), robot, options)
+    return _call(problem, validate_params(problem, robot), robot, options, name)
+
+
+def _call(problem, params, robot, options, name: str) -> Plan:
+    """Planner ``name`` on validated ``params``; a params value it cannot use names the file too."""
+    try:
+        return PLANS[name](params, robot, options)
+    except FieldError as exc:
+        raise PlannerError(f"{problem.path}.{exc.key}: {exc.message}") from None
 
 
 def _planner(name: str) -> Callable:
@@ -404,7 +420,7 @@ def _planner(name: str) -> Callable:
 
     def run(problem, robot, options):
         params = validate_params(problem, robot)
-        plan = plan_fn(params, robot, options)
+        plan = _call(problem, params, robot, options, name)
         limits = problem.resolved_limits(robot) if options.wheels else None
         wheel_limits = (limits.wheel_effort, limits.wheel_velocity) if limits else None
         sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels, wheel_limits=wheel_limits)

@@ -351,9 +351,33 @@ def entry_toml(entry: Entry) -> str:
     return "\n".join(lines) + "\n"
 
 
+_ENTRY_KEYS = frozenset({"problem", "planner", "variant", "slow", "solve_time_s", "digest", "options", "value"})
+_VALUE_KEYS = frozenset({"path", "value", "rtol", "atol", "reason"})
+
+
+def _check_entry_types(path: Path, data: dict) -> None:
+    """Refuse what the writer never writes: unknown keys, a non-boolean ``slow``, a number as text."""
+    unknown = sorted(set(data) - _ENTRY_KEYS)
+    if unknown:
+        raise PlannerError(f"{path}.{unknown[0]}: unknown key in a reference entry")
+    if not isinstance(data.get("slow", False), bool):
+        raise PlannerError(f"{path}.slow: expected true or false, got {data['slow']!r}")
+    for i, v in enumerate(data.get("value", [])):
+        where = f"{path}.value[{i}]"
+        if not isinstance(v, dict):
+            raise PlannerError(f"{where}: expected a table")
+        extra = sorted(set(v) - _VALUE_KEYS)
+        if extra:
+            raise PlannerError(f"{where}.{extra[0]}: unknown key in a reference value")
+        for key in ("value", "rtol", "atol"):
+            if key in v and (isinstance(v[key], bool) or not isinstance(v[key], (int, float))):
+                raise PlannerError(f"{where}.{key}: expected a number, got {v[key]!r}")
+
+
 def read_entry(path: Path) -> Entry:
     """Load one reference file; a malformed file is a PlannerError naming it and the key."""
     data = read_toml(path)
+    _check_entry_types(path, data)
     try:
         values = tuple(
             RefValue(str(v["path"]), float(v["value"]), float(v["rtol"]), float(v["atol"]), str(v["reason"]))

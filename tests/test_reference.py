@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from planner import reference as ref
+from planner.errors import PlannerError
 from planner.problems import load_problem
 from planner.robot import resolve_urdf
 
@@ -224,3 +225,20 @@ def test_changed_link_mass_fails_with_entry_and_values(tmp_path):
         assert desired == pytest.approx(stored[path], rel=1e-9)
         assert fresh == pytest.approx(ref.metric_value(record, path), rel=1e-9)
         assert fresh != pytest.approx(desired, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        ("slow = false", 'slow = "no"', "slow: expected true or false"),
+        ("[options]", "extra = 1\n\n[options]", "extra: unknown key"),
+        ('reason = "', 'note = "x"\nreason = "', "value[0].note: unknown key"),
+    ],
+)
+def test_a_malformed_entry_names_file_and_key(tmp_path, old, new, key):
+    src = next(e for e in ENTRIES if not e.slow).path.read_text()
+    assert old in src
+    path = tmp_path / "entry.toml"
+    path.write_text(src.replace(old, new, 1))
+    with pytest.raises(PlannerError, match=re.escape(f"{path}.{key}")):
+        ref.read_entry(path)
