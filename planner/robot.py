@@ -76,6 +76,33 @@ def load_robot(
     return Robot(resolve_urdf(name_or_path), arm_joints, wheel_joints, positioning_joints, wrist_joints)
 
 
+ROTOR_TOL = 1e-6  # relative: a wheel's mass off its axis, or its inertia not symmetric about it
+
+
+def _check_rotors(urdf: Path, root, model, wheels) -> None:
+    """Refuse a wheel whose rotor is not balanced on its spin axis (centre of mass on the
+    axis, inertia symmetric about it): eq. (26) and the NLP's wheel model take its inertia
+    as independent of the wheel angle."""
+    axes = {j.get("name"): j.find("axis") for j in root.iter("joint")}
+    for name in wheels:
+        el = axes.get(name)
+        a = np.array([float(x) for x in el.get("xyz").split()]) if el is not None else np.array([1.0, 0.0, 0.0])
+        a = a / np.linalg.norm(a)
+        body = model.inertias[model.getJointId(name)]
+        inertia, lever = np.asarray(body.inertia), np.asarray(body.lever)
+        scale = max(np.trace(inertia), 1e-12)
+        perp = np.linalg.svd(np.eye(3) - np.outer(a, a))[0][:, :2]  # a basis of the plane normal to the axis
+        transverse = np.linalg.eigvalsh(perp.T @ inertia @ perp)
+        off_axis = np.linalg.norm(np.cross(a, lever))
+        coupled = np.linalg.norm(perp.T @ inertia @ a)
+        if off_axis > ROTOR_TOL or (transverse[1] - transverse[0]) + coupled > ROTOR_TOL * scale:
+            raise JointGroupError(
+                f"{urdf}: wheel joint {name}: expected a rotor balanced on its spin axis (centre of mass "
+                f"{off_axis:.3g} m off it, transverse inertias {transverse[0]:.4g} and {transverse[1]:.4g} kg m^2)",
+                "wheels",
+            )
+
+
 def _check_groups(urdf: Path, arm, wheels, positioning, wrist) -> None:
     """Refuse a joint listed twice in a group or in two groups that must be disjoint."""
     groups = {"arm": arm, "wheel": wheels, "positioning": positioning, "wrist": wrist}
@@ -133,6 +160,7 @@ class Robot:
                     "expected a joint whose parent link is the root link or fixed to it",
                     "wheels",
                 )
+        _check_rotors(self.urdf, tree.getroot(), self.model, wheel_joints)
         self.arm_joints = tuple(arm_joints)
         self.wheel_joints = tuple(wheel_joints)
         self.positioning_joints = tuple(positioning_joints if positioning_joints is not None else arm_joints[:4])

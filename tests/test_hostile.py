@@ -21,6 +21,7 @@ from planner.errors import PlannerError
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import write_record
 from planner.registry import Options
+from planner.robot import ROBOTS_DIR
 
 
 def _cli(capsys, *argv):
@@ -472,6 +473,29 @@ def test_a_wheel_on_the_arm_is_refused(tmp_path):
         match="^" + re.escape(f"{path}.joints.wheels: ") + ".*wheel joint joint7 is not mounted on the base",
     ):
         load_problem(path).load_robot()
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        ('iyy="0.06" iyz="0" izz="0.06"/></inertial>\n  </link>\n  <joint name="rw_y"',
+         'iyy="0.02" iyz="0" izz="0.09"/></inertial>\n  </link>\n  <joint name="rw_y"', "transverse inertias 0.02 and 0.09"),
+        ('<inertial><origin xyz="0 0 0"/><mass value="10.0"/>', '<inertial><origin xyz="0 0.05 0"/><mass value="10.0"/>',
+         "centre of mass 0.05 m off it"),
+    ],
+)  # fmt: skip
+def test_an_unbalanced_rotor_is_refused(tmp_path, old, new, needle):
+    """eq. (26) and the NLP's wheel model take a wheel's inertia as independent of its angle."""
+    from planner import load_robot
+
+    text = (ROBOTS_DIR / "ets7-7dof.urdf").read_text()
+    assert old in text
+    path = tmp_path / "rotor.urdf"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(
+        PlannerError, match=re.escape(f"{path}: wheel joint rw_x: expected a rotor balanced") + ".*" + re.escape(needle)
+    ):
+        load_robot(path)
 
 
 def test_robot_refuses_overlapping_groups_through_the_api():
