@@ -140,6 +140,11 @@ def _umask() -> int:
     return mask
 
 
+# an atomic write's temporary file: ``.NAME.XXXXXXXX.tmp`` beside NAME (tempfile.mkstemp)
+TMP_SUFFIX = ".tmp"
+PROBE_PREFIX = ".planner-probe."  # the file that proves a place writable, removed at once
+
+
 def check_output_file(path: str | Path, what: str = "--out") -> Path:
     """Refuse an output file path before any work: an existing directory, symlink, FIFO or
     device node (never replaced), a parent that is not a directory, an unwritable place."""
@@ -170,10 +175,12 @@ def _check_place(place: Path, path: Path, what: str) -> None:
         raise PlannerError(f"{what} {path}: {place} is not a directory")
     if not os.access(place, os.W_OK | os.X_OK):
         raise PlannerError(f"{what} {path}: {place} is not writable")
-
-
-# an atomic write's temporary file: ``.NAME.XXXXXXXX.tmp`` beside NAME (tempfile.mkstemp)
-TMP_SUFFIX = ".tmp"
+    try:  # os.access says yes to root everywhere: a real file tells (/sys, a read-only mount)
+        fd, probe = tempfile.mkstemp(dir=place, prefix=PROBE_PREFIX, suffix=TMP_SUFFIX)
+    except OSError as exc:
+        raise PlannerError(f"{what} {path}: {place} is not writable: {exc.strerror or exc}") from None
+    os.close(fd)
+    Path(probe).unlink(missing_ok=True)
 
 
 def temp_glob(name: str) -> str:

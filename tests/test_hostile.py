@@ -244,7 +244,7 @@ def test_out_below_a_file(capsys, tmp_path, monkeypatch):
 
 
 def test_out_in_an_unwritable_place(tmp_path):
-    with pytest.raises(PlannerError, match="cannot write") as info:
+    with pytest.raises(PlannerError, match="/proc is not writable") as info:
         write_record({"a": 1}, "/proc/planner-test/rec.json")
     assert "\n" not in str(info.value)
 
@@ -624,6 +624,13 @@ def test_wheel_limits_on_a_robot_without_wheels(tmp_path):
         PlannerError, match=re.escape(f"{path}.limits.wheel_effort: orbiter-7dof has no reaction wheels")
     ):
         registry.solve(load_problem(path), "joint-interp")
+
+
+def test_out_where_root_cannot_write_is_refused_before_solving(capsys, monkeypatch):
+    """/sys: os.access says writable to root, a real file says not; refused before any solve."""
+    _no_solve(monkeypatch)
+    code, _, err = _cli(capsys, "solve", "ptp-3phase", "--planner", "joint-interp", "--out", "/sys/planner-test.json")
+    _one_line(code, err, "--out /sys/planner-test.json: /sys is not writable")
 
 
 def test_wheels_with_the_energy_objective_is_one_line(capsys, tmp_path):
