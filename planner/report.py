@@ -199,8 +199,9 @@ class Section:
         return {r.planner: r.record for r in self.runs if r.record is not None and not r.wheels}
 
 
-def _record_path(out: Path, problem: str, planner: str) -> Path:
-    return out / "records" / f"{problem}__{planner}.json"
+def _record_path(out: Path, problem: str, stem: str) -> Path:
+    """A run's record file; ``stem`` is :attr:`Run.stem` (the planner, ``__rw`` in RW mode)."""
+    return out / "records" / f"{problem}__{stem}.json"
 
 
 def _cached(path: Path, key: str) -> dict | None:
@@ -301,7 +302,7 @@ def _figures(section: Section, out: Path, progress: bool) -> None:
     name = section.problem.name
     outdir = out / "figures" / name
     manifest = outdir / FIGURES_MANIFEST
-    recs = [r.record for r in section.runs if r.record is not None and not r.wheels]  # figures: free-floating plans
+    recs = list(section.records().values())  # the free-floating plans
     key = _sha256(*(r["report"]["cache_key"].encode() for r in recs))
     old, names = read_manifest(manifest, "files", ".png")  # plain names: a path could point anywhere
     files = [outdir / f for f in names]
@@ -496,12 +497,12 @@ def _more(lines: list[str]) -> str:
 def figure_caption(section: Section, fig: Path) -> str:
     """A figure's caption: its file name and the validity of every plan drawn in it."""
     plans = []
-    for run in section.runs:
-        block = (run.record or {}).get("validity") or {}
+    for planner, rec in section.records().items():  # the plans the figures draw
+        block = rec.get("validity") or {}
         if block.get("valid") is True:
-            plans.append(f"{run.label} valid")
+            plans.append(f"{planner} valid")
         elif block.get("valid") is False:
-            plans.append(f"{run.label} NOT VALID ({block['violations'][0]}{_more(block['violations'])})")
+            plans.append(f"{planner} NOT VALID ({block['violations'][0]}{_more(block['violations'])})")
     return fig.name + (f"; plans: {'; '.join(plans)}" if plans else "")
 
 

@@ -30,7 +30,7 @@ def _moving(rec: dict | None) -> bool:
 
 def view_records(section) -> list[dict]:
     """The section's free-floating records that carry a trajectory, in the problem's planner order."""
-    return [r.record for r in section.runs if _moving(r.record) and not r.wheels]
+    return [rec for rec in section.records().values() if _moving(rec)]
 
 
 def view_path(out: Path, problem_name: str) -> Path:

@@ -360,6 +360,11 @@ def test_rw_planners_run_beside_the_free_floating_ones(tmp_path):
     mode = head.index("mode")
     assert [(row[0], row[mode]) for row in rows] == [("rns-deploy", "free-floating"), ("rns-deploy + wheels", "rw")]
     assert "rns-deploy + wheels" in (out / "summary.md").read_text()
+    # the figures draw the free-floating plan only, and their captions say so
+    assert section.figures
+    for fig in section.figures:
+        caption = report.figure_caption(section, fig)
+        assert "rns-deploy valid" in caption and "wheels" not in caption
 
 
 def test_rw_planners_must_take_the_wheels(tmp_path):
