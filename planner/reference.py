@@ -184,6 +184,11 @@ def solve_entry(entry: Entry, problem=None, progress: bool = False) -> dict:
     )
 
 
+def variant_of(wheels: bool = False, grid: int | None = None) -> str:
+    """A run's variant name: ``wheels`` in RW mode, ``grid=N`` on a reduced sweep, else ``""``."""
+    return "wheels" if wheels else (f"grid={grid}" if grid is not None else "")
+
+
 def planned_runs() -> list[tuple[str, str, str, dict]]:
     """Every run the reference holds: (problem, planner, variant, options), over the registry.
 
@@ -202,8 +207,8 @@ def planned_runs() -> list[tuple[str, str, str, dict]]:
         for planner in prob.planners:
             runs.append((name, planner, "", {}))
             if grid is not None:
-                runs.append((name, planner, f"grid={grid}", {"grid": grid}))
-        runs += [(name, planner, "wheels", {"wheels": True}) for planner in prob.rw_planners]
+                runs.append((name, planner, variant_of(grid=grid), {"grid": grid}))
+        runs += [(name, planner, variant_of(wheels=True), {"wheels": True}) for planner in prob.rw_planners]
     return runs
 
 

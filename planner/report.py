@@ -37,7 +37,7 @@ from pathlib import Path
 from .errors import PlannerError
 from .paper import PaperValue, paper_values
 from .record import read_record, relative_path, write_record, write_text_atomic
-from .reference import load_entries
+from .reference import load_entries, variant_of
 from .registry import restrict
 from .report_files import (
     FIGURES_MANIFEST,
@@ -237,11 +237,6 @@ def _store(run: Run, outcome: Outcome, options, key: str, out: Path, progress: b
     run.record = read_record(path)  # the JSON form (NaN -> None), as a cached run sees it
 
 
-def _variant(options) -> str:
-    """The reference variant of a run's options (``planner.reference.planned_runs``)."""
-    return "wheels" if options.wheels else (f"grid={options.grid}" if options.grid is not None else "")
-
-
 def _run_all(sections: list[Section], full: bool, progress: bool, code: str, out: Path) -> None:
     """Every run of the report: cached records reused, the others solved (on several cores)."""
     total = sum(len(s.runs) for s in sections)
@@ -258,7 +253,7 @@ def _run_all(sections: list[Section], full: bool, progress: bool, code: str, out
             continue
         _log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
         jobs.append((str(s.problem.path), run.planner, options))
-        costs.append(expected.get((s.problem.name, run.planner, _variant(options)), 0.0))
+        costs.append(expected.get((s.problem.name, run.planner, variant_of(options.wheels, options.grid)), 0.0))
         pending.append((i, s, run, options, key))
 
     def done(k: int, outcome: Outcome) -> None:
