@@ -24,7 +24,7 @@ from .errors import FieldError, PlannerError
 from .maneuvers import validate_params
 from .problems import load_problem
 from .record import relative_path
-from .registry import HOLDS_BASE, Options, check_finite, get_planner
+from .registry import HOLDS_BASE, Options, get_planner, run_planner
 from .simulate import MAX_SIM_STEPS
 from .validity import check, check_configuration
 
@@ -94,9 +94,9 @@ def _run_variant(base, planner: str, overrides: dict, options):
     variant = dataclasses.replace(base, params=params)
     robot = variant.load_robot()
     run_opts = Options(wheels=True, dt=options.dt, progress=False)
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # check_finite says it in one line
-        record = get_planner(planner)(variant, robot, run_opts)
-    check_finite(record, f"{base.path} (condition {overrides})", planner)
+    record = run_planner(
+        get_planner(planner), variant, robot, run_opts, f"{base.path} (condition {overrides})", planner
+    )
     record["validity"] = check(record, robot, variant.resolved_limits(robot))
     return record, robot
 

@@ -171,20 +171,24 @@ TRAJECTORY_KEYS = ("q", "qdot", "base_quat", "wheel_rate")
 def check_finite(record: dict, where: str, name: str) -> None:
     """Refuse a plan that diverged (an overflow from, e.g., a huge gain or angle): the first
     non-finite sample of ``name``'s record, ``where`` naming the problem, instead of a record
-    of NaNs reported as a success."""
-    t = np.asarray(record.get("t", ()), dtype=float)
-    for key in TRAJECTORY_KEYS:
-        if key not in record:
-            continue
-        values = np.asarray(record[key], dtype=float).reshape(len(t), -1) if len(t) else np.asarray(record[key])
-        bad = ~np.isfinite(values).all(axis=-1) if values.ndim > 1 else ~np.isfinite(values)
+    of NaNs reported as a success. Records without samples (analyses) have nothing to check."""
+    t = np.asarray(record.get("t") or (), dtype=float)
+    for key in (k for k in TRAJECTORY_KEYS if k in record and len(t)):
+        bad = ~np.isfinite(np.asarray(record[key], dtype=float).reshape(len(t), -1)).all(axis=1)
         if bad.any():
-            first = int(np.argmax(bad))
-            when = f" from t = {t[first]:.3f} s" if len(t) > first else ""
             raise PlannerError(
-                f"{where}: {name} diverged: {key} is not finite{when}; expected parameters that keep the "
-                "motion finite (check the gains, angles and durations in [params])"
+                f"{where}: {name} diverged: {key} is not finite from t = {t[np.argmax(bad)]:.3f} s; expected "
+                "parameters that keep the motion finite (check the gains, angles and durations in [params])"
             )
+
+
+def run_planner(fn: Callable, problem, robot, options: Options, where: str, name: str) -> dict:
+    """``fn(problem, robot, options)``, refused by :func:`check_finite` if it diverged (numpy's
+    overflow warnings, which would only precede that one line, are silenced)."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        record = fn(problem, robot, options)
+    check_finite(record, where, name)
+    return record
 
 
 def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:
@@ -209,10 +213,8 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     check_steps(prob, options)
     robot = prob.load_robot()
     start = time.perf_counter()
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # check_finite says it in one line
-        record = fn(prob, robot, options)
+    record = run_planner(fn, prob, robot, options, str(prob.path), name)
     record["solver"]["solve_time_s"] = time.perf_counter() - start
-    check_finite(record, str(prob.path), name)
     if record.get("mode") == ANALYSIS_MODE:
         record.setdefault("validity", not_applicable())
     else:
