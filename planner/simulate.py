@@ -267,10 +267,12 @@ def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentu
     (A, qd), (Am, qdm) = nodes, mids
     n, nr, h = robot.n, robot.nr, t[1] - t[0]
     saturated = np.zeros(len(t) - 1, dtype=bool)
+    w = None  # base and wheel rates at the nodes, once the momenta are final
     if wheel_momentum is not None:
         if wheel_limits is not None:
             raise PlannerError("simulate: wheel_limits apply to eq. (26)'s demand, not to a planned wheel_momentum")
         s_nodes = np.asarray(wheel_momentum(t), dtype=float).reshape(len(t), nr)
+        torque = np.diff(s_nodes, axis=0) / h
     else:
         if wheel_limits is None:
             wheel_limits = (robot.wheel_effort_limit, robot.wheel_velocity_limit)
@@ -282,14 +284,14 @@ def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentu
             )
         s_nodes = wheel_momentum_demand(A, qd, n, nr)
         torque = np.diff(s_nodes, axis=0) / h
-        _, phid = base_rates(A, qd, n, nr, s_nodes)
+        w, phid = base_rates(A, qd, n, nr, s_nodes)
         if np.any(np.abs(torque) > effort) or np.any(np.abs(phid) > speed):
             # the wheel-rate map (an inverse per node) only where the demand exceeds a limit
             G, g = _wheel_rate_map(A, qd, n, nr)
             s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
-    if wheel_momentum is not None or not saturated.any():
-        torque = np.diff(s_nodes, axis=0) / h
-    w, phid = base_rates(A, qd, n, nr, s_nodes)
+            w = None
+    if w is None:
+        w, phid = base_rates(A, qd, n, nr, s_nodes)
     s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
     wm, _ = base_rates(Am, qdm, n, nr, s_mid)
     return w, phid, wm, torque, saturated
