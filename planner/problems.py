@@ -141,17 +141,22 @@ class Problem:
         return cand if cand is not None else self.robot
 
 
-def _check_rw_planners(header: Header, where: str) -> None:
-    """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``."""
+def _check_rw_planners(header: Header, objective: str, where: str) -> None:
+    """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``; an
+    NLP planner among them needs the attitude objective (``objective``: the ``[nlp]`` one)."""
     from .registry import takers
 
-    rw = takers("wheels")
+    rw, nlp = takers("wheels"), takers("objective")
     for i, pname in enumerate(header.rw_planners):
         if pname not in header.planners:
             raise PlannerError(f"{where}.rw_planners[{i}]: '{pname}' is not listed in planners")
         if pname not in rw:
             raise PlannerError(
                 f"{where}.rw_planners[{i}]: planner '{pname}' has no RW mode; RW planners: {', '.join(rw)}"
+            )
+        if pname in nlp and objective != "attitude":  # --wheels plans the wheels for the attitude
+            raise PlannerError(
+                f'{where}.rw_planners[{i}]: \'{pname}\' in RW mode needs [nlp] objective = "attitude", got "{objective}"'
             )
     if len(set(header.rw_planners)) != len(header.rw_planners):
         raise PlannerError(f"{where}.rw_planners: a planner is listed twice")
@@ -184,7 +189,7 @@ def list_problems() -> list[str]:
 
 def load_problem(name_or_path: str | Path) -> Problem:
     """Load and validate a problem file; every error names the file and the key."""
-    from .registry import planner_names, problem_kinds, takers
+    from .registry import planner_names, problem_kinds
 
     path = problem_path(name_or_path)
     data = read_toml(path)
@@ -210,18 +215,12 @@ def load_problem(name_or_path: str | Path) -> Problem:
             raise PlannerError(f"{where}.planners: unknown planner '{pname}'; valid planners: {', '.join(valid)}")
     if header.default_planner not in header.planners:
         raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
-    _check_rw_planners(header, where)
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = None
     if nlp_raw is not None:
         nlp = build(ArmSettings, nlp_raw, f"{where}.nlp")
         check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
-    objective = nlp.objective if nlp is not None else ArmSettings().objective
-    for i, pname in enumerate(header.rw_planners):
-        if pname in takers("objective") and objective != "attitude":  # --wheels plans the wheels for the attitude
-            raise PlannerError(
-                f'{where}.rw_planners[{i}]: \'{pname}\' in RW mode needs [nlp] objective = "attitude", got "{objective}"'
-            )
+    _check_rw_planners(header, (nlp or ArmSettings()).objective, where)
     return Problem(
         name=header.name,
         kind=header.kind,
