@@ -23,7 +23,13 @@ from .simulate import MAX_SIM_STEPS
 from .validity import ANALYSIS_MODE, check, not_applicable
 
 # modules that contribute planners and problem kinds, in registry order
-_MODULES = ("planner.maneuvers", "planner.analyses", "planner.energy_compare", "planner.nlp.fullarm")
+_MODULES = (
+    "planner.maneuvers",
+    "planner.analyses",
+    "planner.energy_compare",
+    "planner.nlp.fullarm",
+    "planner.nlp.pointtopoint",
+)
 
 # run options (Options fields set by CLI flags) and their flags
 FLAGS = {
@@ -51,6 +57,7 @@ APPLICABLE: dict[str, frozenset] = {
     "energy-compare": frozenset(),
     "nlp-3phase": _NLP | _RW,  # --wheels: the wheel torques as decision variables (planner.nlp.wheels)
     "nlp-deploy": _NLP | _RW,
+    "nlp-reactionless": frozenset({"ipopt"}),  # one objective (motion); no wheels to plan: the base stays at rest
 }
 
 # the planners whose RW mode is eq. (26), the wheels holding the base (energy-compare's premise)

@@ -16,6 +16,9 @@ Objectives (``[nlp] objective``):
 ``energy``
     ``w_energy * int T dt`` [kJ s], T the kinetic energy with the wheels holding the base
     (eq. 15), the T_sum of eq. (24).
+``motion``
+    ``(w_motion * int |qdot|^2 dt + w_coupling * int |c|^2 dt) / T`` over reactionless
+    phases, c the coupling continuation's momentum slack (``nlp-reactionless``).
 
 Both add the smoothness terms (``w_jerk``, ``w_null``).
 """
@@ -27,13 +30,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..attitude import cumulative_product, quat_exp
 from ..errors import PlannerError
 from ..simulate import base_rates
 from . import angle_limits, conventional, reactionless, torque, wheels
 from .clearance import ClearanceModel
 from .problem import NLPProblem
-from .transcription import PhaseSpec, Transcription, attitude_defects
+from .transcription import PhaseSpec, Transcription, attitude_defects, attitude_guess, sample_guess
 
 DEG = np.pi / 180.0
 DEFAULT_RL_INTERVALS = 8
@@ -90,19 +92,6 @@ def mesh_intervals(settings, phases) -> tuple[int, ...]:
     return tuple(int(n) for n in intervals)
 
 
-def _sample_guess(traj, cols):
-    """Warm start q, qdot, qddot (len(cols), len(t)) at times t (central differences for qddot)."""
-
-    def guess(t):
-        q, v = traj.sample(t)
-        eps = 1e-4
-        ta, tb = np.minimum(t + eps, traj.t1), np.maximum(t - eps, traj.t0)
-        a = (traj.sample(ta)[1] - traj.sample(tb)[1]) / (ta - tb)[:, None]
-        return q[:, cols].T, v[:, cols].T, a[:, cols].T
-
-    return guess
-
-
 class Builder:
     """Assembles the NLP of one warm-started plan (see the module docstring)."""
 
@@ -149,7 +138,8 @@ class Builder:
     def _add_phases(self, intervals) -> list[Phase]:
         lo, hi = self.s.duration_range
         out = []
-        guess = _sample_guess(self.ws.traj, self.driven)
+        guess = sample_guess(self.ws.traj, self.driven)
+        coupling = self.nlp.param("coupling", 0.0) if self.s.coupling_homotopy else None
         for p, n in zip(self.ws.phases, intervals):
             nominal = p.t1 - p.t0
             bounds = (nominal * lo, nominal * hi) if self.s.free_durations else None
@@ -161,7 +151,7 @@ class Builder:
                     t_slice = self.nlp.var(T, nominal, *bounds)
                 g = reactionless.guess_phase(self.ns, self.ws.traj, p.t0, nominal, n, self.s.substeps)
                 v = reactionless.add_phase(
-                    self.nlp, p.name, g, T, n, self.s.substeps, limits, self.s.min_singular_value
+                    self.nlp, p.name, g, T, n, self.s.substeps, limits, self.s.min_singular_value, coupling
                 )
                 if t_slice is not None:
                     v.slices["T"] = t_slice.start
@@ -234,6 +224,14 @@ class Builder:
                 e = self.nlp.point_at(ca.vertcat(v.Q, v.rates()), "energy")
                 total += v.h * ca.sum2(e[:, :-1] + e[:, 1:]) / 2
         return total
+
+    def _motion(self, phases):
+        """(w_motion int |qdot|^2 dt + w_coupling int |c|^2 dt) / T over the reactionless phases."""
+        total = sum(ph.T for ph in phases)
+        rl = [ph.vars for ph in phases if ph.kind == "rl"]
+        motion = sum(v.stage_integral(v.K) for v in rl)
+        slack = sum(v.stage_integral(v.C) for v in rl if v.C)
+        return (self.s.w_motion * motion + self.s.w_coupling * slack) / total
 
     def _conv_attitude(self, ph: Phase, xi, xi_guess):
         """Quaternion states and base-rate variables of a conventional phase."""
@@ -368,12 +366,14 @@ class Builder:
         phases = self._add_phases(intervals)
         self._links(phases)
         cost = self._smoothness(phases)
+        quat_slices = wheel_vars = (None,) * len(phases)
         if self.s.objective == "attitude":
             att, quat_slices, wheel_vars = self._attitude(phases)
             cost += att
-        else:
+        elif self.s.objective == "energy":
             cost += self.s.w_energy * self._energy(phases)
-            quat_slices = wheel_vars = (None,) * len(phases)
+        else:
+            cost += self._motion(phases)
         Q, V, H, qg, vg = self._clearance_points(phases)
         hg = self._value_at_guess(H).ravel()
         relax = self.nlp.param("relax", 0.0)
@@ -395,12 +395,3 @@ class Builder:
             tuple(self.nlp.labels),
             tuple(wheel_vars),
         )
-
-
-def attitude_guess(xi0: np.ndarray, h: np.ndarray, wg: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Node and midpoint quaternions (4, K), (4, K - 1) of the warm start: half steps at the quarter-point rates."""
-    steps = np.empty((2 * len(h), 4))
-    steps[0::2] = quat_exp((wg[0.25] * h / 2).T)
-    steps[1::2] = quat_exp((wg[0.75] * h / 2).T)
-    quats = cumulative_product(xi0, steps)
-    return quats[0::2].T, quats[1::2].T

@@ -217,10 +217,13 @@ class ClearanceModel:
         q_hold: np.ndarray,
         clearance_m: float,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        rate_smoothing: float = RATE_SMOOTHING,
     ):
         """``bounds``: the arm's joint angle limits (lower, upper) (n,) [rad]; given, a pair that
         keeps the clearance at every configuration within them (the held joints at
-        ``q_hold``) gets no rows (:meth:`CollisionModel.always_clear`, :attr:`certified`)."""
+        ``q_hold``) gets no rows (:meth:`CollisionModel.always_clear`, :attr:`certified`).
+        ``rate_smoothing`` [rad/s]: eps of the margins' smooth |qdot| (:meth:`travel_margins`)."""
+        self.rate_smoothing = float(rate_smoothing)
         self.robot, self.cmodel, self.driven, self.q_hold = robot, cmodel, np.asarray(driven), q_hold
         self.clearance_m = float(clearance_m)
         arm = set(robot.arm_ids)
@@ -339,12 +342,15 @@ class ClearanceModel:
         travel estimated by the trapezoidal rule on |qdot| (exact to second order):
         on an interval, d(t) >= (d_k + d_k+1) / 2 - L . travel / 2 (for each capsule
         pair, hence for their minimum). V (m, N), H (1, N) the spacing to the next point
-        (0 where the next point is the same configuration); SX or numpy.
+        (0 where the next point is the same configuration); SX or numpy. The smooth |qdot|
+        adds L eps H / 2 per joint even at rest (eps = ``rate_smoothing``): on long steps
+        a small eps keeps that from eating the clearance.
         """
+        eps2 = self.rate_smoothing**2
         if isinstance(V, np.ndarray):
-            absV = np.sqrt(V**2 + RATE_SMOOTHING**2)
+            absV = np.sqrt(V**2 + eps2)
             return (self.lipschitz @ (absV[:, :-1] + absV[:, 1:])) * np.ravel(H)[:-1] / 4
-        absV = ca.sqrt(V**2 + RATE_SMOOTHING**2)
+        absV = ca.sqrt(V**2 + eps2)
         return (
             ca.mtimes(ca.DM(self.lipschitz), absV[:, :-1] + absV[:, 1:]) * ca.repmat(H[:, :-1], len(self.pairs), 1) / 4
         )

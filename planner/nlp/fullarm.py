@@ -78,16 +78,18 @@ def check_guard(problem, robot, settings: ArmSettings, ws: WarmStart, driven: np
             )
 
 
-def _solve(built, settings, ipopt, name):
-    """IPOPT on the built NLP (after the clearance continuation, if any); SolverError if it fails."""
-    res = solve_nlp(built, ipopt, settings.clearance_homotopy, "relax")
+def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name: str):
+    """IPOPT on the built NLP after a continuation in ``parameter`` (see
+    :func:`planner.nlp.problem.solve_nlp`); SolverError, with IPOPT's status and the most
+    violated constraint group, if a stage fails."""
+    res = solve_nlp(built, ipopt, homotopy, parameter)
     if not res.success:
         stage = res.stages[-1]
         p = np.array(built.bounds["p"], dtype=float)
-        p[built.param_names.index("relax")] = stage["relax"]
+        p[built.param_names.index(parameter)] = stage[parameter]
         worst = worst_violation(built.nlp, {**built.bounds, "p": p}, built.labels, res.x)
         raise SolverError(
-            f"{name} (clearance relaxed {stage['relax']:g}, {built.clearance_rows} clearance rows): IPOPT "
+            f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
             f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
             f"{res.inf_pr:.3g}; {worst})",
             res.status,
@@ -117,7 +119,8 @@ def make_builder(
     driven = driven_joints(robot, settings, str(problem.path))
     q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
     ns = NullSpace(robot, driven, q_hold)
-    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m, (limits.lower, limits.upper))
+    bounds = (limits.lower, limits.upper)
+    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m, bounds, settings.rate_smoothing)
     functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
     if settings.objective == "energy":
         functions["energy"] = energy_function(robot, driven, q_hold)
@@ -177,10 +180,19 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
         built = builder.build(mesh)
-        res = _solve(built, settings, ipopt, f"{label} (mesh {list(mesh)})")
+        res = solve(built, ipopt, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
         history.append(
             {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
         )
+    return record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel, wheels)
+
+
+def record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel, wheels=None) -> dict:
+    """The SPEC record of a solved NLP: the plan read back (the reactionless phases
+    integrated again at ``options.dt``), simulated, with the solver block and NLP metrics.
+
+    history : per mesh, {'intervals', 'cost', 'iterations', 'ipopt_time_s'}
+    """
     sol = read_solution(built, builder.ns, res.x, options.dt)
     sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
     solver = solver_info(

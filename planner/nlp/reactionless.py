@@ -181,7 +181,8 @@ class RLVariables:
 
     Q : (m, S + 1) angles at the RK4 step ends; K : four (m, S) stage slopes [rad/s];
     U : (m, N + 1) control nodes [rad/s]; T : the duration (symbol or float);
-    h : the RK4 step (SX scalar) [s]; slices : of x, for the read-back (Q, U, T)
+    h : the RK4 step (SX scalar) [s]; slices : of x, for the read-back (Q, U, T);
+    C : four (3, S) momentum slacks of the coupling continuation, or () without it
     """
 
     Q: ca.SX
@@ -192,10 +193,15 @@ class RLVariables:
     intervals: int
     substeps: int
     slices: dict
+    C: tuple = ()
 
     def rates(self) -> ca.SX:
         """qdot (m, S + 1) at the step ends: the first stage slope, zero at the phase end."""
         return ca.horzcat(self.K[0], ca.SX.zeros(self.Q.shape[0], 1))
+
+    def stage_integral(self, stages) -> ca.SX:
+        """int |x|^2 dt over the phase by the RK4 weights, x given at the four stages ((rows, S) each)."""
+        return self.h / 6.0 * sum(w * ca.sumsqr(x) for w, x in zip(RK4_WEIGHTS, stages))
 
 
 def _control_weights(intervals: int, substeps: int, c: float) -> np.ndarray:
@@ -210,7 +216,15 @@ def _control_weights(intervals: int, substeps: int, c: float) -> np.ndarray:
 
 
 def add_phase(
-    nlp: NLPProblem, name: str, guess: dict, T, intervals: int, substeps: int, limits: dict, guard: float
+    nlp: NLPProblem,
+    name: str,
+    guess: dict,
+    T,
+    intervals: int,
+    substeps: int,
+    limits: dict,
+    guard: float,
+    coupling=None,
 ) -> RLVariables:
     """Variables and dynamics rows of one reactionless phase (point function 'momentum').
 
@@ -225,7 +239,12 @@ def add_phase(
     guard : the singularity guard s [kg m^2]: det(G - s^2 I) / det(G) >= 0 at every step
         start, G = M~_wm M~_wm^T; it stays >= 0 along a path from a configuration with every
         singular value above s only while none falls below s
+    coupling : an NLP parameter a, or None: with it every stage gets a slack c (3,) and
+        the projection rows become M M^T lambda = M u - a c, so that M K = a c: the stage
+        keeps the momentum a c (exactly reactionless at a = 0); the guess is then ``guess['coupled']``
     """
+    if coupling is not None:  # the start that holds every projection row at a = 1
+        guess = {**guess, **guess["coupled"]}
     m = guess["q"].shape[0]
     S = intervals * substeps
     Q = ca.SX.sym(f"rq_{name}", m, S + 1)
@@ -240,6 +259,11 @@ def add_phase(
     for Ki, kg, Li, lg in zip(K, guess["k"], lam, guess["lam"]):
         nlp.var(Ki, np.clip(kg, -vlim, vlim), -vlim, vlim)
         nlp.var(Li, lg, -np.inf, np.inf)
+    C = ()
+    if coupling is not None:
+        C = tuple(ca.SX.sym(f"rc{i}_{name}", 3, S) for i in range(4))
+        for Ci, cg in zip(C, guess["c"]):
+            nlp.var(Ci, cg, -np.inf, np.inf)
     h = T / S
     s2 = (guard / MOMENTUM_SCALE) ** 2
     for i, (Ki, Li, prev, c) in enumerate(zip(K, lam, (None, *K[:3]), RK4_STAGES)):
@@ -255,7 +279,7 @@ def add_phase(
         for j in range(S):
             M = split_momentum(E[:, j], m)[1]
             G = M @ M.T
-            balance.append(G @ Li[:, j] - M @ u_c[:, j])
+            balance.append(G @ Li[:, j] - M @ u_c[:, j] + (coupling * C[i][:, j] if C else 0))
             slope.append(Ki[:, j] - u_c[:, j] + M.T @ Li[:, j])
             if prev is None and guard > 0:  # prod_i (1 - s^2 / lambda_i(G)): O(1) near the guard
                 det.append(ca.det(G - s2 * ca.SX.eye(3)) / ca.det(G))
@@ -269,7 +293,7 @@ def add_phase(
     dv = K[3] - K[0]
     nlp.con(dv - alim * h, -np.inf, 0.0, linear=True, label=f"{name}: acceleration limit")
     nlp.con(dv + alim * h, 0.0, np.inf, linear=True, label=f"{name}: acceleration limit")
-    return RLVariables(Q, K, U, T, h, intervals, substeps, slices)
+    return RLVariables(Q, K, U, T, h, intervals, substeps, slices, C)
 
 
 def guess_phase(ns: NullSpace, ws_traj, t0: float, T: float, intervals: int, substeps: int) -> dict:
@@ -279,10 +303,15 @@ def guess_phase(ns: NullSpace, ws_traj, t0: float, T: float, intervals: int, sub
     ts = t0 + T * np.arange(S + 1) / S
     q, _ = ws_traj.sample(ts)
     _, u = ws_traj.sample(t0 + T * np.arange(intervals + 1) / intervals)
-    ks, lams, xs = [], [], []
+    ks, lams, xs, us, cs = [], [], [], [], []
     for c in RK4_STAGES:
         qc, v = ws_traj.sample(ts[:-1] + c * T / S)
         ks.append(v[:, driven].T)
         xs.append(qc[:, driven].T)
         lams.append(ns.multipliers(qc[:, driven], v[:, driven]).T)
-    return {"q": q[:, driven].T, "u": u[:, driven].T, "k": ks, "x": xs, "lam": lams, "T": T}
+        # the coupling continuation's start: K = u at the stages, lambda = 0 and c the
+        # momentum that keeps (M~_wm / 100 times u), so every projection row holds at a = 1
+        us.append(u[:, driven].T @ _control_weights(intervals, substeps, c))
+        cs.append(np.einsum("nij,jn->in", ns.mwm(qc[:, driven]) / MOMENTUM_SCALE, us[-1]))
+    out = {"q": q[:, driven].T, "u": u[:, driven].T, "k": ks, "x": xs, "lam": lams, "T": T}
+    return {**out, "coupled": {"k": us, "lam": [np.zeros_like(x) for x in lams], "c": cs}}

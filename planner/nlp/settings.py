@@ -68,13 +68,22 @@ class ArmSettings:
         reactionless phases, 1 per s (at least 8) on conventional ones
     substeps : RK4 steps per interval of a reactionless phase (the null-space dynamics
         are integrated inside the NLP with them)
-    objective : 'attitude' or 'energy' (``--objective`` overrides)
+    objective : 'attitude' or 'energy' (``--objective`` overrides); 'motion' for
+        ``nlp-reactionless``, whose plan leaves the base at rest by construction
     w_peak : weight of eps^2, eps the peak roll/pitch/yaw deviation [deg]
     peak_norm : 0: eps is the exact peak (minimax epigraph variable); p > 0 (even): eps
         is the time L_p mean of the deviation, a smooth surrogate of the peak
     w_rate : weight of int |omega_b|^2 dt / T_total [(deg/s)^2]
     w_final : weight of |final deviation|^2 [deg^2]
     w_energy : weight of int T dt [kJ s]
+    w_motion : weight of int |qdot|^2 dt / T_total [(rad/s)^2] (the 'motion' objective)
+    w_coupling : weight of int |c|^2 dt / T_total, c the momentum the coupling
+        continuation lets the reactionless phases keep (see ``coupling_homotopy``)
+    coupling_homotopy : values a of the coupling continuation, solved in turn before the
+        exact plan (a = 0): each reactionless stage may keep the base momentum
+        a * c (c a variable, in M~_wm / 100 units times rad/s), penalised by ``w_coupling``,
+        so that the first stage starts from a feasible joint interpolation and each
+        later one moves the plan toward exactly reactionless; () (the default): none
     w_jerk : smoothness weight: int |jerk|^2 dt / T_total [(rad/s^3)^2] on conventional
         phases, int |du/dt|^2 dt / T_total on the reactionless controls
     w_null : weight of |u - P(q) u|^2 at the reactionless control nodes: the part of the
@@ -90,6 +99,10 @@ class ArmSettings:
         smallest singular value of M~_wm over the driven joints stays above it
     rate_margin, accel_margin : fractions by which the rate and acceleration limits are
         tightened at the NLP's evaluation points (the executed samples lie between them)
+    rate_smoothing : eps [rad/s] of the smooth |qdot| = sqrt(qdot^2 + eps^2) in the
+        clearance rows' travel margins: it adds Lipschitz x eps x step / 2 per joint even at
+        rest, which on long RK4 steps (nlp-reactionless: 0.375 s) can exceed a start's own
+        clearance margin
     torque_margin : fraction by which the torque limits are tightened at the conventional
         phases' evaluation points (:mod:`planner.nlp.torque`)
     ipopt : IPOPT options (``options.ipopt`` pairs override them)
@@ -98,11 +111,14 @@ class ArmSettings:
     joints: tuple[str, ...] = ()
     intervals: tuple[int, ...] | None = None
     substeps: int = field(default=4, metadata={"min": 1, "max": 16})
-    objective: Literal["attitude", "energy"] = "attitude"
+    objective: Literal["attitude", "energy", "motion"] = "attitude"
     w_peak: float = field(default=1.0, metadata={"min": 0.0})
     w_rate: float = field(default=0.01, metadata={"min": 0.0})
     w_final: float = field(default=0.0, metadata={"min": 0.0})
     w_energy: float = field(default=1.0, metadata={"min": 0.0})
+    w_motion: float = field(default=1.0, metadata={"min": 0.0})
+    w_coupling: float = field(default=10.0, metadata={"min": 0.0})
+    coupling_homotopy: tuple[float, ...] = ()
     w_jerk: float = field(default=0.1, metadata={"min": 0.0})
     w_null: float = field(default=0.01, metadata={"min": 0.0})
     peak_norm: int = field(default=4, metadata={"min": 0, "max": 16})
@@ -113,10 +129,13 @@ class ArmSettings:
     min_singular_value: float = field(default=1.0, metadata={"min": 0.0})
     rate_margin: float = field(default=0.03, metadata={"min": 0.0, "max": 0.5})
     accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
+    rate_smoothing: float = field(default=0.01, metadata={"min": 1e-6})
     torque_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 0.5})
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
         check_mesh_settings(self)
+        if any(not 0.0 < a <= 1.0 for a in self.coupling_homotopy):
+            raise FieldError("coupling_homotopy", f"expected values in (0, 1], got {list(self.coupling_homotopy)}")
         if len(set(self.joints)) != len(self.joints):
             raise FieldError("joints", f"a joint is listed twice in {list(self.joints)}")

@@ -38,6 +38,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from ..attitude import cumulative_product, quat_exp
 from ..simulate import Trajectory
 
 
@@ -237,3 +238,25 @@ def attitude_defects(h, xi0, xi1, omega0, omega_mid, omega1):
     xm = 0.5 * (xi0 + xi1) + h4 / 8 * (f0 - f1)
     fm = quat_rate(xm, omega_mid)
     return xi1 - xi0 - h4 / 6 * (f0 + 4 * fm + f1)
+
+
+def sample_guess(traj, cols):
+    """Warm start q, qdot, qddot (len(cols), len(t)) at times t (central differences for qddot)."""
+
+    def guess(t):
+        q, v = traj.sample(t)
+        eps = 1e-4
+        ta, tb = np.minimum(t + eps, traj.t1), np.maximum(t - eps, traj.t0)
+        a = (traj.sample(ta)[1] - traj.sample(tb)[1]) / (ta - tb)[:, None]
+        return q[:, cols].T, v[:, cols].T, a[:, cols].T
+
+    return guess
+
+
+def attitude_guess(xi0: np.ndarray, h: np.ndarray, wg: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Node and midpoint quaternions (4, K), (4, K - 1) of the warm start: half steps at the quarter-point rates."""
+    steps = np.empty((2 * len(h), 4))
+    steps[0::2] = quat_exp((wg[0.25] * h / 2).T)
+    steps[1::2] = quat_exp((wg[0.75] * h / 2).T)
+    quats = cumulative_product(xi0, steps)
+    return quats[0::2].T, quats[1::2].T

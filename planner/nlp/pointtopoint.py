@@ -1,0 +1,169 @@
+"""The fully reactionless point-to-point planner ``nlp-reactionless`` (kind ``ptp-reactionless``).
+
+The paper's 3-phase method needs its conventional phase II because the positioning
+subchain's reaction null space is one-dimensional. Over all seven joints of ets7-7dof
+the null space of M~_wm is four-dimensional, and with its Lie brackets it spans every
+direction, so a path that is reactionless at every instant joins any two configurations
+of a connected non-singular region (Chow's theorem). ``nlp-reactionless`` plans one
+reactionless phase q_i -> q_f: the exact null-space dynamics qdot = P(q) u of
+:mod:`planner.nlp.reactionless` (RK4 multiple shooting), the clearance, joint angle,
+rate and acceleration limits and the singularity guard of the 3-phase NLP, and the
+objective ``motion`` (int |qdot|^2 dt / T, the least joint motion).
+
+Such a path wanders: it reaches q_f through small loops whose net effect is a bracket
+direction. Neither the straight line nor an RNS plan is near one, and IPOPT started on
+the exact dynamics from the line crawls. The coupling continuation
+(``[nlp] coupling_homotopy``) starts from the joint interpolation, which is feasible
+when each reactionless stage may keep the base momentum a c (a = 1, c a penalised
+variable), and lowers a in turn, each stage from the previous optimum, to the exact
+plan at a = 0. The record integrates the last stage's control exactly, as for every
+reactionless phase, so it is reactionless to round-off and ends where that integration
+lands (``final_joint_error_rad``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from functools import partial
+
+import numpy as np
+
+from ..collision import CollisionModel
+from ..controllers import joint_interpolation
+from ..errors import PlannerError
+from ..maneuvers import validate_params
+from ..record import Phase
+from . import endpoint
+from .assembly import mesh_intervals
+from .fullarm import check_guard, driven_joints, make_builder, record_of, solve
+from .settings import ArmSettings, ipopt_options
+from .warm_start import WarmStart, min_clearance
+
+LINE = "joint interpolation"
+LANDING_TOL_RAD = 1e-8  # [rad] the exact integration's end error the Newton steps aim for
+PHASE_NAME = "reactionless q_i -> q_f"
+# the named problem's settings when it has no [nlp] table: 120 s at 1 rad/s needs a fine
+# mesh (the path loops) and the coupling continuation
+DEFAULT_SETTINGS = ArmSettings(
+    objective="motion",
+    intervals=(80,),
+    free_durations=False,
+    coupling_homotopy=(1.0, 0.3, 0.1, 0.03, 0.01, 0.003, 0.001),
+    rate_smoothing=1e-3,
+)
+
+
+def _finite(q: tuple, key: str) -> None:
+    if not all(math.isfinite(x) for x in q):
+        raise PlannerError(f"params.{key}: expected finite angles, got {list(q)}")
+
+
+@dataclass(frozen=True)
+class ReactionlessPTPParams:
+    """Kind ``ptp-reactionless``: q_i -> q_f with the base attitude never disturbed.
+
+    q_i, q_f : initial and final configurations [rad] (``*_deg``)
+    duration : motion time [s] (joint-interp, the baseline, runs over the same time)
+    """
+
+    q_i: tuple[float, ...]
+    q_f: tuple[float, ...]
+    duration: float = field(default=120.0, metadata={"min": 1e-3})
+
+    def __post_init__(self):
+        _finite(self.q_i, "q_i")
+        _finite(self.q_f, "q_f")
+
+    @property
+    def total_time(self) -> float:
+        return float(self.duration)
+
+    def extras(self, robot, sim) -> dict:
+        return endpoint_metrics(sim.q, self.q_f)
+
+
+def endpoint_metrics(q: np.ndarray, q_f) -> dict:
+    """Final joint error to q_f [rad] (max over joints) and the joint travel
+    sum_j int |qdot_j| dt [rad] of the samples q (N, n)."""
+    return {
+        "final_joint_error_rad": float(np.abs(q[-1] - np.asarray(q_f)).max()),
+        "joint_travel_rad": float(np.abs(np.diff(q, axis=0)).sum()),
+    }
+
+
+def _settings(problem, options) -> ArmSettings:
+    settings = problem.nlp if problem.nlp is not None else DEFAULT_SETTINGS
+    if settings.objective != "motion":
+        raise PlannerError(
+            f"{problem.path}.nlp.objective: nlp-reactionless expected 'motion' (its plan leaves the base "
+            f"at rest by construction), got '{settings.objective}'"
+        )
+    if settings.clearance_homotopy or settings.refine:
+        key = "clearance_homotopy" if settings.clearance_homotopy else "refine"
+        raise PlannerError(
+            f"{problem.path}.nlp.{key}: nlp-reactionless does not take it (its continuation is coupling_homotopy)"
+        )
+    return settings
+
+
+def plan(problem, robot, options, *, name: str) -> dict:
+    """Fully reactionless plan q_i -> q_f (module docstring).
+
+    Parameters
+    ----------
+    problem : a ``ptp-reactionless`` problem (its ``[nlp]`` table, else :data:`DEFAULT_SETTINGS`)
+    robot, options : as for every planner (``options.ipopt`` pairs override the settings' ones)
+    name : the record's planner name
+
+    Returns a SPEC record with one reactionless phase; raises SolverError (with IPOPT's
+    return status and the stage's coupling) if a stage of the continuation fails.
+    """
+    settings = _settings(problem, options)
+    params = validate_params(problem, robot)
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
+    driven = driven_joints(robot, settings, str(problem.path))
+    T = params.total_time
+    line = joint_interpolation(params.q_i, params.q_f, 0.0, T)
+    ws = WarmStart(LINE, (Phase(PHASE_NAME, 0.0, T, True),), line)
+    ws = WarmStart(LINE, ws.phases, line, min_clearance_m=min_clearance(ws, cmodel))
+    check_guard(problem, robot, settings, ws, driven)
+    intervals = mesh_intervals(settings, ws.phases)
+    builder = make_builder(problem, robot, settings, ws, cmodel)
+    built = builder.build(intervals)
+    homotopy, parameter = settings.coupling_homotopy, "coupling"
+    if not homotopy:  # the exact dynamics from the start
+        homotopy, parameter = (), "w_jerk"
+    res = solve(built, ipopt_options(settings, options), homotopy, parameter, f"{name} on {problem.name}")
+    history = [
+        {"intervals": list(intervals), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
+    ]
+    res, landing = _landed(builder, built, res, params, options.dt, settings.substeps)
+    record = record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel)
+    record["metrics"].update(
+        **endpoint_metrics(np.asarray(record["q"]), params.q_f),
+        continuation=[dict(stage) for stage in res.stages],
+        landing_error_before_rad=landing.error_before_rad,
+        landing_steps=landing.steps,
+    )
+    return record
+
+
+def _landed(builder, built, res, params, dt: float, substeps: int):
+    """The solution with its control corrected so that the exact integration at ``dt``
+    ends on q_f (:func:`planner.nlp.endpoint.land`), and the Landing."""
+    v = built.phases[0].vars
+    d, m = built.driven, len(built.driven)
+    U = res.x[v.slices["U"]].reshape(-1, m)
+    t_nodes = params.total_time * np.arange(v.intervals + 1) / v.intervals
+    q0, q1 = (np.asarray(q)[d] for q in (params.q_i, params.q_f))
+    landing = endpoint.land(builder.ns, t_nodes, U, q0, q1, dt, substeps, LANDING_TOL_RAD)
+    x = res.x.copy()
+    x[v.slices["U"]] = landing.U.ravel()
+    return dataclasses.replace(res, x=x), landing
+
+
+PLANNERS = {"nlp-reactionless": partial(plan, name="nlp-reactionless")}
+KINDS = {"ptp-reactionless": ReactionlessPTPParams}

@@ -1,0 +1,173 @@
+"""The fully reactionless PTP (issue 16): kind ``ptp-reactionless``, planner ``nlp-reactionless``.
+
+The fast tests check the kind, its refusals and the coupling continuation's rows on a
+small mesh (the joint interpolation satisfies them at a = 1, and at a = 0 they are the
+exact projection again). The plan itself is ``slow``: its residual is recomputed with
+Pinocchio's CRBA and its attitude re-integrated by tests/test_records.py's integrator.
+
+The problem file is tests/data/ptp-reactionless.toml, not yet problems/: a named problem
+is solved by ``planner report`` and regressed by results/reference/, and this one's
+continuation takes most of an hour on 2 cores today.
+"""
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from test_foundation import crba_reduced
+from test_records import _reintegrate
+
+from planner.collision import CollisionModel
+from planner.controllers import joint_interpolation
+from planner.errors import PlannerError
+from planner.nlp import endpoint, pointtopoint
+from planner.nlp.fullarm import make_builder
+from planner.nlp.reactionless import MOMENTUM_SCALE, NullSpace, integrate
+from planner.nlp.settings import ArmSettings
+from planner.nlp.warm_start import WarmStart
+from planner.problems import load_problem
+from planner.record import Phase
+from planner.registry import solve
+from planner.rns import relative_residual
+
+# the named problem waits in tests/data until its solve fits the report (module docstring)
+PROBLEM = Path(__file__).parent / "data" / "ptp-reactionless.toml"
+NAME = str(PROBLEM)
+
+
+def _variant(tmp_path, old: str, new: str):
+    src = PROBLEM.read_text()
+    assert old in src
+    path = tmp_path / PROBLEM.name
+    path.write_text(src.replace(old, new))
+    return path
+
+
+def test_baseline_runs_over_the_duration_and_reports_travel():
+    rec = solve(NAME, "joint-interp")
+    problem = load_problem(NAME)
+    assert rec["t"][-1] == pytest.approx(problem.params.duration)
+    q = np.asarray(rec["q"])
+    m = rec["metrics"]
+    assert m["final_joint_error_rad"] < 1e-9
+    # the straight line's travel is |q_f - q_i|_1; the record's samples give the same
+    assert m["joint_travel_rad"] == pytest.approx(np.abs(np.diff(q, axis=0)).sum(), rel=1e-3)
+    assert m["joint_travel_rad"] == pytest.approx(
+        np.abs(np.subtract(problem.params.q_f, problem.params.q_i)).sum(), rel=1e-6
+    )
+    assert max(m["max_dev_deg"]) > 1.0, "joint interpolation disturbs the base: the baseline is not trivial"
+
+
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        ('objective = "motion"', 'objective = "attitude"', "nlp.objective"),
+        ("free_durations = false", "free_durations = false\nrefine = 1", "nlp.refine"),
+    ],
+)
+def test_settings_it_cannot_use_are_refused(tmp_path, old, new, key):
+    path = _variant(tmp_path, old, new)
+    with pytest.raises(PlannerError, match=key.replace(".", r"\.")):
+        solve(load_problem(path), "nlp-reactionless")
+
+
+def test_coupling_values_are_checked_at_load(tmp_path):
+    path = _variant(tmp_path, "coupling_homotopy = [1.0,", "coupling_homotopy = [2.0,")
+    with pytest.raises(PlannerError, match=r"nlp\.coupling_homotopy: expected values in \(0, 1\]"):
+        load_problem(path)
+
+
+def test_coupling_rows_start_feasible_and_end_exact():
+    """On a 3-interval mesh: the joint interpolation (with its momentum as the slack c)
+    satisfies every dynamics row at a = 1; at a = 0 the same point leaves the projection
+    rows violated by the momentum M~_wm qdot / 100 it keeps, i.e. the rows are exact there."""
+    problem = load_problem(NAME)
+    robot = problem.load_robot()
+    p = problem.params
+    settings = ArmSettings(
+        objective="motion", intervals=(3,), substeps=2, free_durations=False, coupling_homotopy=(1.0,)
+    )
+    T = p.duration
+    ws = WarmStart("line", (Phase("rl", 0.0, T, True),), joint_interpolation(p.q_i, p.q_f, 0.0, T))
+    cmodel = CollisionModel(robot, problem.resolved_limits(robot).exclude_pairs)
+    built = make_builder(problem, robot, settings, ws, cmodel).build(settings.intervals)
+    g = ca.Function("g", [built.nlp["x"], built.nlp["p"]], [built.nlp["g"]])
+    x0, par = np.asarray(built.bounds["x0"], dtype=float).ravel(), np.array(built.bounds["p"], dtype=float)
+    labels = np.array(built.labels)
+    dyn = np.array(["null-space projection" in lab or "RK4" in lab for lab in labels])
+    proj = np.array(["null-space projection" in lab for lab in labels])
+    lbg, ubg = (np.asarray(built.bounds[k], dtype=float).ravel() for k in ("lbg", "ubg"))
+    k = built.param_names.index("coupling")
+    par[k] = 1.0
+    v1 = np.array(g(x0, par)).ravel()
+    viol1 = np.maximum(lbg - v1, v1 - ubg)
+    # the guess's stage configurations are the line's, not RK4's: those rows hold to the line's curvature
+    assert np.abs(viol1[proj]).max() < 1e-9
+    par[k] = 0.0
+    v0 = np.array(g(x0, par)).ravel()
+    # the line keeps momentum (independently: CRBA mid-way), and at a = 0 the rows see it
+    q_mid, qd_mid = (x[0] for x in ws.traj.sample(np.array([T / 2])))
+    h_mid = crba_reduced(robot, q_mid)[1][:3, 3 : 3 + robot.n] @ qd_mid / MOMENTUM_SCALE
+    assert np.abs(h_mid).max() > 1e-3
+    assert np.abs(v0[proj]).max() > 0.1 * np.abs(h_mid).max()
+    assert dyn.any()
+
+
+# ---------------------------------------------------------------- the plan
+@pytest.fixture(scope="module")
+def plan():
+    return solve(NAME, "nlp-reactionless")
+
+
+@pytest.mark.slow
+def test_plan_is_reactionless_valid_and_reaches_q_f(plan):
+    """Solve_Succeeded, valid (coal, limits, inverse dynamics on the samples), q_f within
+    1e-4 rad, residual <= 1e-9 by Pinocchio's CRBA at every sample."""
+    problem = load_problem(NAME)
+    robot = problem.load_robot()
+    assert plan["solver"]["return_status"] == "Solve_Succeeded"
+    assert plan["validity"]["valid"], plan["validity"]["violations"]
+    q, qd = np.asarray(plan["q"]), np.asarray(plan["qdot"])
+    assert np.abs(q[-1] - np.asarray(problem.params.q_f)).max() <= 1e-4
+    assert np.abs(q[0] - np.asarray(problem.params.q_i)).max() <= 1e-12
+    mwm = np.array([crba_reduced(robot, qk)[1][:3, 3 : 3 + robot.n] for qk in q])
+    assert relative_residual(mwm, qd).max() <= 1e-9
+
+
+@pytest.mark.slow
+def test_plan_leaves_the_base_at_rest_by_independent_reintegration(plan):
+    robot = load_problem(NAME).load_robot()
+    quat = _reintegrate(robot, plan)
+    dev = (Rotation.from_quat(quat[:1]).inv() * Rotation.from_quat(quat)).as_euler("ZYX", degrees=True)
+    assert np.abs(dev).max() <= 1e-6
+    assert max(plan["metrics"]["max_dev_deg"]) <= 1e-6
+
+
+def test_registered_with_its_kind():
+    assert pointtopoint.PLANNERS.keys() == {"nlp-reactionless"}
+    assert load_problem(NAME).kind in pointtopoint.KINDS
+
+
+def test_landing_reaches_a_reachable_end_and_stops_on_an_unreachable_one(ets7):
+    """Newton steps on the endpoint map: a target another control reaches is hit to 1e-8 rad
+    (checked by a fresh integration); a step that cannot help is not taken."""
+    rng = np.random.default_rng(16)
+    q0 = np.array([-0.35, -0.7, 0.0, -1.05, 3.14, 3.14, 0.0])
+    ns = NullSpace(ets7, np.arange(ets7.n), q0)
+    t_nodes = np.linspace(0.0, 2.0, 5)
+    U = np.zeros((5, ets7.n))
+    U[1:-1] = rng.uniform(-0.3, 0.3, (3, ets7.n))
+    other = U.copy()
+    other[1:-1] += rng.uniform(-0.05, 0.05, (3, ets7.n))
+    target = integrate(ns, t_nodes, other, q0, 0.01, False)[1][-1]
+    landing = endpoint.land(ns, t_nodes, U, q0, target, 0.01, 4, 1e-8)
+    assert landing.error_before_rad > 1e-3 and landing.error_rad <= 1e-8 and 1 <= landing.steps <= 6
+    end = integrate(ns, t_nodes, landing.U, q0, 0.01, False)[1][-1]
+    assert np.abs(end - target).max() <= 1e-8
+    assert np.all(landing.U[[0, -1]] == 0.0), "the arm still rests at both ends"
+    # a target off the reachable set's tangent (far along the momentum rows) is not reached
+    far = target + 2.0
+    stuck = endpoint.land(ns, t_nodes, U, q0, far, 0.01, 4, 1e-8)
+    assert stuck.error_rad <= stuck.error_before_rad and stuck.error_rad > 1e-3
