@@ -1,4 +1,4 @@
-"""NLP planners (CasADi + IPOPT) for the 3-phase PTP and the deployment.
+"""NLP planners (CasADi + IPOPT) for the 3-phase PTP, the deployment and the fully reactionless PTP.
 
 Modules, from the bottom up:
 
@@ -12,4 +12,6 @@ Modules, from the bottom up:
 - ``warm_start``: the RNS plan where it is collision-free, else projected joint interpolation
 - ``assembly``, ``readback``: the multi-phase NLP and its read-back
 - ``fullarm``: the planner functions ``nlp-3phase`` and ``nlp-deploy``
+- ``endpoint``: Newton steps that land an exactly integrated reactionless phase on its end
+- ``pointtopoint``: the fully reactionless planner ``nlp-reactionless`` (kind ``ptp-reactionless``)
 """
