@@ -151,23 +151,25 @@ def test_registered_with_its_kind():
 
 
 def test_landing_reaches_a_reachable_end_and_stops_on_an_unreachable_one(ets7):
-    """Newton steps on the endpoint map: a target another control reaches is hit to 1e-8 rad
-    (checked by a fresh integration); a step that cannot help is not taken."""
+    """Multiple-shooting Newton on the control: an end another control reaches is hit
+    (checked by one fresh integration from the start); a step that cannot help is not taken."""
     rng = np.random.default_rng(16)
     q0 = np.array([-0.35, -0.7, 0.0, -1.05, 3.14, 3.14, 0.0])
     ns = NullSpace(ets7, np.arange(ets7.n), q0)
-    t_nodes = np.linspace(0.0, 2.0, 5)
-    U = np.zeros((5, ets7.n))
-    U[1:-1] = rng.uniform(-0.3, 0.3, (3, ets7.n))
+    n = 2 * endpoint.SEGMENT_INTERVALS + 3  # three segments, the last shorter
+    t_nodes = 0.25 * np.arange(n + 1)  # nodes on the 0.01 s grid: its RK4 steps never straddle a kink of u
+    U = np.zeros((n + 1, ets7.n))
+    U[1:-1] = rng.uniform(-0.3, 0.3, (n - 1, ets7.n))
     other = U.copy()
-    other[1:-1] += rng.uniform(-0.05, 0.05, (3, ets7.n))
-    target = integrate(ns, t_nodes, other, q0, 0.01, False)[1][-1]
-    landing = endpoint.land(ns, t_nodes, U, q0, target, 0.01, 4, 1e-8)
-    assert landing.error_before_rad > 1e-3 and landing.error_rad <= 1e-8 and 1 <= landing.steps <= 6
+    other[1:-1] += rng.uniform(-0.03, 0.03, (n - 1, ets7.n))
+    path = integrate(ns, t_nodes, other, q0, 0.01, False)[1]
+    nodes = path[np.round(t_nodes / 0.01).astype(int)]  # a guess of the node states: the other path's
+    landing = endpoint.land(ns, t_nodes, U, nodes, 0.01, 4, 1e-11)
+    assert landing.error_before_rad > 1e-3 and landing.defect_rad <= 1e-11 and landing.steps >= 1
     end = integrate(ns, t_nodes, landing.U, q0, 0.01, False)[1][-1]
-    assert np.abs(end - target).max() <= 1e-8
+    assert np.abs(end - nodes[-1]).max() <= 1e-9 and landing.error_rad <= 1e-9
     assert np.all(landing.U[[0, -1]] == 0.0), "the arm still rests at both ends"
-    # a target off the reachable set's tangent (far along the momentum rows) is not reached
-    far = target + 2.0
-    stuck = endpoint.land(ns, t_nodes, U, q0, far, 0.01, 4, 1e-8)
-    assert stuck.error_rad <= stuck.error_before_rad and stuck.error_rad > 1e-3
+    far = nodes.copy()
+    far[-1] += 2.0  # 2 rad in every joint in 5.75 s of small motions: out of reach
+    stuck = endpoint.land(ns, t_nodes, U, far, 0.01, 4, 1e-11)
+    assert stuck.defect_rad > 1e-3

@@ -42,7 +42,7 @@ from .settings import ArmSettings, ipopt_options
 from .warm_start import WarmStart, min_clearance
 
 LINE = "joint interpolation"
-LANDING_TOL_RAD = 1e-8  # [rad] the exact integration's end error the Newton steps aim for
+LANDING_TOL_RAD = 1e-9  # [rad] the shooting defects the landing's Newton steps aim for
 PHASE_NAME = "reactionless q_i -> q_f"
 # the named problem's settings when it has no [nlp] table: 120 s at 1 rad/s needs a fine
 # mesh (the path loops) and the coupling continuation
@@ -142,26 +142,28 @@ def plan(problem, robot, options, *, name: str) -> dict:
     history = [
         {"intervals": list(intervals), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
     ]
-    res, landing = _landed(builder, built, res, params, options.dt, settings.substeps)
+    res, landing = _landed(builder, built, res, options.dt, settings.substeps)
     record = record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel)
     record["metrics"].update(
         **endpoint_metrics(np.asarray(record["q"]), params.q_f),
         continuation=[dict(stage) for stage in res.stages],
         landing_error_before_rad=landing.error_before_rad,
         landing_steps=landing.steps,
+        landing_defect_rad=landing.defect_rad,
     )
     return record
 
 
-def _landed(builder, built, res, params, dt: float, substeps: int):
+def _landed(builder, built, res, dt: float, substeps: int):
     """The solution with its control corrected so that the exact integration at ``dt``
     ends on q_f (:func:`planner.nlp.endpoint.land`), and the Landing."""
     v = built.phases[0].vars
-    d, m = built.driven, len(built.driven)
+    m = len(built.driven)
     U = res.x[v.slices["U"]].reshape(-1, m)
-    t_nodes = params.total_time * np.arange(v.intervals + 1) / v.intervals
-    q0, q1 = (np.asarray(q)[d] for q in (params.q_i, params.q_f))
-    landing = endpoint.land(builder.ns, t_nodes, U, q0, q1, dt, substeps, LANDING_TOL_RAD)
+    Q_nodes = res.x[v.slices["Q"]].reshape(-1, m)[::substeps]
+    # one phase: its duration is the total, fixed, even when durations are free
+    t_nodes = built.phases[0].nominal * np.arange(v.intervals + 1) / v.intervals
+    landing = endpoint.land(builder.ns, t_nodes, U, Q_nodes, dt, substeps, LANDING_TOL_RAD)
     x = res.x.copy()
     x[v.slices["U"]] = landing.U.ravel()
     return dataclasses.replace(res, x=x), landing
