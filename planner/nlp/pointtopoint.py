@@ -24,7 +24,6 @@ lands (``final_joint_error_rad``).
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from functools import partial
 
@@ -33,7 +32,7 @@ import numpy as np
 from ..collision import CollisionModel
 from ..controllers import joint_interpolation
 from ..errors import PlannerError
-from ..maneuvers import validate_params
+from ..maneuvers import _finite_q, validate_params
 from ..record import Phase
 from . import endpoint
 from .assembly import mesh_intervals
@@ -57,11 +56,6 @@ DEFAULT_SETTINGS = ArmSettings(
 )
 
 
-def _finite(q: tuple, key: str) -> None:
-    if not all(math.isfinite(x) for x in q):
-        raise PlannerError(f"params.{key}: expected finite angles, got {list(q)}")
-
-
 @dataclass(frozen=True)
 class ReactionlessPTPParams:
     """Kind ``ptp-reactionless``: q_i -> q_f with the base attitude never disturbed.
@@ -75,8 +69,8 @@ class ReactionlessPTPParams:
     duration: float = field(default=120.0, metadata={"min": 1e-3})
 
     def __post_init__(self):
-        _finite(self.q_i, "q_i")
-        _finite(self.q_f, "q_f")
+        _finite_q(self.q_i, "q_i")
+        _finite_q(self.q_f, "q_f")
 
     @property
     def total_time(self) -> float:
@@ -130,7 +124,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
     T = params.total_time
     line = joint_interpolation(params.q_i, params.q_f, 0.0, T)
     ws = WarmStart(LINE, (Phase(PHASE_NAME, 0.0, T, True),), line)
-    ws = WarmStart(LINE, ws.phases, line, min_clearance_m=min_clearance(ws, cmodel))
+    ws = dataclasses.replace(ws, min_clearance_m=min_clearance(ws, cmodel))
     check_guard(problem, robot, settings, ws, driven)
     intervals = mesh_intervals(settings, ws.phases)
     builder = make_builder(problem, robot, settings, ws, cmodel)
