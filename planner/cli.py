@@ -28,6 +28,7 @@ def _options(args):
         grid=getattr(args, "grid", None),
         scheduler=getattr(args, "scheduler", None),
         ipopt=tuple(parse_pair(text) for text in getattr(args, "ipopt", None) or ()),
+        warm_start=getattr(args, "warm_start", None),
         progress=not getattr(args, "quiet", False) and sys.stderr.isatty(),  # progress bars: on a terminal only
     )
 
@@ -290,6 +291,11 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--grid", type=int, help="sweep points per joint (small runs)")
         s.add_argument("--scheduler", help="dask.distributed scheduler address for sweeps")
         s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
+        s.add_argument(
+            "--warm-start",
+            metavar="RECORD",
+            help="nlp-reactionless: start from this record's plan of the same motion, re-timed to the duration",
+        )
         s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
         s.add_argument("--quiet", action="store_true", help="no progress output")
         s.add_argument("--strict", action="store_true", help="exit with status 3 when a plan is not physically valid")

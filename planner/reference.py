@@ -47,6 +47,9 @@ REFERENCE_DIR = REPO_ROOT / "results" / "reference"
 
 # an entry whose solve took longer than this at update time is marked slow (CI skips it)
 SLOW_S = 10.0
+# a solve longer than this is not re-run for a warm time: compiling the robot functions
+# (about 77 s per robot, measured) is then a small part of it, and the re-run doubles a long update
+REPEAT_MAX_S = 600.0
 
 # metrics whose value is noise, not a result: never regressed. max_reactionless_residual
 # and the NLP's switch_mismatch_rad and rl_integration_defect_rad are round-off or
@@ -419,11 +422,12 @@ def warm_solve(problem: str, planner: str, options) -> dict:
     """A solve whose ``solver.solve_time_s`` is a warm one: decides whether the entry is slow.
 
     The first solve on an empty compile cache also compiles the robot functions (tens of
-    seconds for the NLP planners); when it took longer than ``SLOW_S``, the run is
-    repeated, now warm, and the second record (same values, warm time) is returned.
+    seconds for the NLP planners); when it took longer than ``SLOW_S`` (and not longer than
+    ``REPEAT_MAX_S``), the run is repeated, now warm, and the second record (same values,
+    warm time) is returned.
     """
     record = registry.solve(problem, planner, options)
-    if float(record["solver"]["solve_time_s"]) > SLOW_S:
+    if SLOW_S < float(record["solver"]["solve_time_s"]) <= REPEAT_MAX_S:
         record = registry.solve(problem, planner, options)
     return record
 

@@ -4,7 +4,7 @@ A planner is ``fn(problem, robot, options) -> record`` (see :mod:`planner.record
 Each module that contributes planners exports ``PLANNERS`` (name -> function) and
 ``KINDS`` (problem kind -> params dataclass); they are merged here, once.
 ``APPLICABLE`` says which run options (``--wheels``, ``--objective``, ``--grid``,
-``--scheduler``, ``--ipopt``) each planner takes; :func:`solve` refuses any other.
+``--scheduler``, ``--ipopt``, ``--warm-start``) each planner takes; :func:`solve` refuses any other.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ FLAGS = {
     "grid": "--grid",
     "scheduler": "--scheduler",
     "ipopt": "--ipopt",
+    "warm_start": "--warm-start",
 }
 _NLP = frozenset({"objective", "ipopt"})
 _SWEEP = frozenset({"grid", "scheduler"})
@@ -57,7 +58,9 @@ APPLICABLE: dict[str, frozenset] = {
     "energy-compare": frozenset(),
     "nlp-3phase": _NLP | _RW,  # --wheels: the wheel torques as decision variables (planner.nlp.wheels)
     "nlp-deploy": _NLP | _RW,
-    "nlp-reactionless": frozenset({"ipopt"}),  # one objective (motion); no wheels to plan: the base stays at rest
+    # one objective (motion); no wheels to plan: the base stays at rest; --warm-start: a plan of
+    # the same motion (planner.nlp.retime)
+    "nlp-reactionless": frozenset({"ipopt", "warm_start"}),
 }
 
 # the planners whose RW mode is eq. (26), the wheels holding the base (energy-compare's premise)
@@ -75,6 +78,7 @@ class Options:
     scheduler : dask.distributed scheduler address for sweeps; None: local run
     dt : simulation step [s]
     ipopt : extra IPOPT options as (key, value) pairs
+    warm_start : a result record (JSON path) whose plan the NLP starts from, re-timed
     progress : show progress bars
     """
 
@@ -84,6 +88,7 @@ class Options:
     scheduler: str | None = None
     dt: float = 1e-3
     ipopt: tuple = field(default_factory=tuple)
+    warm_start: str | None = None
     progress: bool = False
 
     def __post_init__(self):
@@ -93,6 +98,8 @@ class Options:
             raise PlannerError(f"Options.dt: expected a positive step [s], got {self.dt!r}")
         if self.grid is not None and (isinstance(self.grid, bool) or not isinstance(self.grid, int)):
             raise PlannerError(f"--grid: expected an integer, got {self.grid!r}")
+        if self.warm_start is not None and (not isinstance(self.warm_start, str) or not self.warm_start):
+            raise PlannerError(f"--warm-start: expected the path of a result record, got {self.warm_start!r}")
 
 
 def given_options(options: Options) -> list[str]:

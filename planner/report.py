@@ -4,6 +4,8 @@ Output (``DIR``, default ``results/report/``)::
 
     index.html          a section per problem: comparison table (paper column), paper claims, figures
     summary.md          per problem: planners x (max/final deviation, T_sum, T_max, solve time) + paper
+                        (both begin with a table per motion q_i -> q_f that several problems plan,
+                        their plans side by side: planner.report_motion)
     records/*.json      one record per (problem, planner), with the cache key under "report"
     figures/PROBLEM/    PNG figures
     views/PROBLEM.html  3D view of every planner with a trajectory (planner.report_views), one file each
@@ -47,6 +49,8 @@ from .report_files import (
     read_manifest,
 )
 from .report_files import remove_stale_tmp as _remove_stale_tmp
+from .report_motion import HEAD as MOTION_HEAD
+from .report_motion import group_title, motion_groups, motion_rows
 from .report_pool import Outcome, one_line, solve_all
 from .report_views import FAILED_NOTE as VIEW_FAILED
 from .report_views import section_view, summary_links, view_html
@@ -532,6 +536,15 @@ def other_metrics(section: Section) -> list[str]:
     return ["Other metrics:", "", *lines, ""] if lines else []
 
 
+def motion_tables(sections: list[Section]) -> list[tuple[str, list[str], list[list[str]]]]:
+    """(title, head, rows) of each group of problems that plan the same motion
+    (:mod:`planner.report_motion`): their plans side by side."""
+    return [
+        (group_title(g), list(MOTION_HEAD), [[_cell(c) or "-" for c in r] for r in motion_rows(g)])
+        for g in motion_groups(sections)
+    ]
+
+
 def _md_table(head, rows) -> str:
     def cell(x):
         return str(x).replace("|", "\\|").replace("\n", " ") or " "
@@ -593,6 +606,8 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
         )
         + "</ul>"
     )
+    for title, head, rows in motion_tables(sections):
+        parts.append(f"<h2>{html.escape(title)}</h2>" + _html_table(head, rows, "motion"))
     for s in sections:
         p = s.problem
         parts.append(f"<section id='{html.escape(p.name)}'><h2>{html.escape(p.name)}</h2>")
@@ -622,6 +637,8 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
 def write_summary(sections: list[Section], out: Path, header: list[str], full: bool) -> Path:
     """DIR/summary.md: per problem, the summary table, notes and the paper's statements."""
     lines = ["# Planner comparison", ""] + [f"{h}  " for h in header] + [""]
+    for title, head, rows in motion_tables(sections):
+        lines += [f"## {title}", "", _md_table(head, rows), ""]
     for s in sections:
         lines += [f"## {s.problem.name}", ""]
         if s.problem.description:

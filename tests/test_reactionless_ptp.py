@@ -5,12 +5,9 @@ small mesh (the joint interpolation satisfies them at a = 1, and at a = 0 they a
 exact projection again). The plan itself is ``slow``: its residual is recomputed with
 Pinocchio's CRBA and its attitude re-integrated by tests/test_records.py's integrator.
 
-The problem file is tests/data/ptp-reactionless.toml, not yet problems/: a named problem
-is solved by ``planner report`` and regressed by results/reference/, and this one's
-continuation takes most of an hour on 2 cores today.
+The named problem is problems/ptp-reactionless.toml; results/reference/ regresses its
+plan's cost and metrics (also ``slow``).
 """
-
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -27,14 +24,13 @@ from planner.nlp.fullarm import make_builder
 from planner.nlp.reactionless import MOMENTUM_SCALE, NullSpace, integrate
 from planner.nlp.settings import ArmSettings
 from planner.nlp.warm_start import WarmStart
-from planner.problems import load_problem
+from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import Phase
 from planner.registry import solve
 from planner.rns import relative_residual
 
-# the named problem waits in tests/data until its solve fits the report (module docstring)
-PROBLEM = Path(__file__).parent / "data" / "ptp-reactionless.toml"
-NAME = str(PROBLEM)
+NAME = "ptp-reactionless"
+PROBLEM = PROBLEMS_DIR / f"{NAME}.toml"
 
 
 def _variant(tmp_path, old: str, new: str):
@@ -173,3 +169,26 @@ def test_landing_reaches_a_reachable_end_and_stops_on_an_unreachable_one(ets7):
     far[-1] += 2.0  # 2 rad in every joint in 5.75 s of small motions: out of reach
     stuck = endpoint.land(ns, t_nodes, U, far, 0.01, 4, 1e-11)
     assert stuck.defect_rad > 1e-3
+
+
+def test_limit_ratios_are_the_samples_over_the_limits():
+    """A sine of amplitude A and frequency w: peak rate A, peak acceleration A w (analytic)."""
+    t = np.linspace(0.0, 10.0, 10001)
+    A, w = 0.5, 2.0
+    qdot = np.stack([A * np.sin(w * t), 0.1 * np.ones_like(t)], axis=1)
+    limits = type("L", (), {"velocity": np.array([1.0, 0.2]), "acceleration": np.array([2.0, 1.0])})()
+    rate, accel = pointtopoint.limit_ratios({"t": t, "qdot": qdot}, limits)
+    assert rate == pytest.approx(max(A / 1.0, 0.1 / 0.2), rel=1e-6)
+    assert accel == pytest.approx(A * w / 2.0, rel=1e-4)
+
+
+def test_margins_are_tightened_by_the_excess_only():
+    s = ArmSettings(objective="motion", rate_margin=0.03, accel_margin=0.1)
+    assert pointtopoint.tightened_margins(s, 0.94, 0.997) is None
+    t = pointtopoint.tightened_margins(s, 0.94, 1.17)
+    assert t.rate_margin == s.rate_margin
+    # the new bound is the old one over the excess, less the slack
+    assert 1.0 - t.accel_margin == pytest.approx(0.9 / 1.17 * (1.0 - pointtopoint.REPAIR_SLACK))
+    capped = pointtopoint.tightened_margins(s, 3.0, 1.0)
+    assert capped.rate_margin == pointtopoint.MAX_MARGIN
+    assert pointtopoint.tightened_margins(capped, 3.0, 1.0) is None

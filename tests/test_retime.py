@@ -1,0 +1,92 @@
+"""``--warm-start RECORD`` of nlp-reactionless (planner.nlp.retime): a record's plan re-timed
+to another duration, and the one-line refusals of records it cannot use."""
+
+import json
+
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.errors import PlannerError
+from planner.nlp.retime import START_TOL_RAD, retimed_plan
+from planner.problems import load_problem
+from planner.record import write_record
+from planner.registry import Options, solve
+
+NAME = "ptp-reactionless"
+
+
+@pytest.fixture(scope="module")
+def line_record(tmp_path_factory):
+    """joint-interp's 120 s record of the motion (10 ms samples), written as `solve --out` does."""
+    rec = solve(NAME, "joint-interp", Options(dt=0.01))
+    path = tmp_path_factory.mktemp("warm") / "line.json"
+    write_record(rec, path)
+    return path, rec
+
+
+def test_retimed_path_is_the_records_path_at_the_new_speed(line_record):
+    path, rec = line_record
+    problem = load_problem(NAME)
+    robot = problem.load_robot()
+    traj, label = retimed_plan(str(path), robot.arm_joints, problem.params.q_i, 60.0)
+    assert (traj.t0, traj.t1) == pytest.approx((0.0, 60.0))
+    assert "120 s -> 60 s" in label
+    t, q, qdot = (np.asarray(rec[k]) for k in ("t", "q", "qdot"))
+    k = np.array([0, 1234, 6000, 9999, len(t) - 1])
+    q_new, v_new = traj.sample(t[k] / 2.0)
+    np.testing.assert_allclose(q_new, q[k], atol=1e-12)
+    np.testing.assert_allclose(v_new, 2.0 * qdot[k], atol=1e-12)
+
+
+def _cli_error(capsys, *argv) -> str:
+    code = main(["solve", NAME, "--planner", "nlp-reactionless", *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    return err[0]
+
+
+def _edited(tmp_path, line_record, edit) -> str:
+    rec = json.loads(line_record[0].read_text())
+    edit(rec)
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(rec))
+    return str(path)
+
+
+def _shift_start(rec):
+    rec["q"][0][2] += 10 * START_TOL_RAD
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (
+            lambda rec: rec.update(joint_names=rec["joint_names"][::-1]),
+            "edited.json.joint_names: expected the robot's arm joints",
+        ),
+        (lambda rec: rec.pop("qdot"), "edited.json: no 'qdot'"),
+        (lambda rec: rec["q"][5].__setitem__(1, None), "edited.json.q[5, 1]: expected a finite number"),
+        (lambda rec: rec.update(t=rec["t"][::-1]), "expected t (N,) increasing"),
+        (_shift_start, "edited.json.q: starts 1e-05 rad from the problem's q_i"),
+    ],
+)
+def test_records_it_cannot_use_are_refused(tmp_path, capsys, line_record, edit, needle):
+    line = _cli_error(capsys, "--warm-start", _edited(tmp_path, line_record, edit))
+    assert needle in line, line
+
+
+def test_unreadable_records_are_refused(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert "bad.json: not a JSON result record" in _cli_error(capsys, "--warm-start", str(bad))
+    bad.write_text("[1, 2]")
+    assert "expected a JSON object (a result record), got list" in _cli_error(capsys, "--warm-start", str(bad))
+    assert "cannot read the record" in _cli_error(capsys, "--warm-start", str(tmp_path / "missing.json"))
+
+
+def test_other_planners_refuse_it(line_record):
+    with pytest.raises(
+        PlannerError, match=r"planner 'joint-interp' does not take --warm-start \(it applies to: nlp-reactionless\)"
+    ):
+        solve(NAME, "joint-interp", Options(warm_start=str(line_record[0])))
