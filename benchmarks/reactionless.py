@@ -1,7 +1,7 @@
 """nlp-reactionless: which durations a fully reactionless q_i -> q_f reaches (issue 16's study).
 
 Run: ``.venv/bin/python benchmarks/reactionless.py [--durations 120 90 60] [--cases N]
-[--start RECORD] [--json FILE] [--records DIR]``
+[--only CASE ...] [--start RECORD] [--json FILE] [--records DIR]``
 
 For ptp-3phase's q_i, q_f (problems/ptp-reactionless.toml) and, with ``--cases N``, the
 first N cases of ``problems/suites/ptp-random.toml``, the planner runs through the
@@ -104,6 +104,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--durations", type=float, nargs="+", default=[120.0], help="[s], longest first")
     ap.add_argument("--cases", type=int, default=0, help="also the first N ptp-random cases")
+    ap.add_argument("--only", nargs="+", help="run only these cases (names as in the table)")
     ap.add_argument("--start", help="a record of the first case at the first duration (not solved again)")
     ap.add_argument("--json", help="write the rows to this file")
     ap.add_argument("--records", help="keep every plan's record in this directory")
@@ -113,7 +114,8 @@ def main(argv=None) -> int:
     keep.mkdir(parents=True, exist_ok=True)
     print(f"cores: {os.cpu_count()}  durations: {durations}  records: {keep}", flush=True)
     rows = []
-    for k, (name, q_i, q_f) in enumerate(_cases(args.cases)):
+    cases = [c for c in _cases(args.cases) if not args.only or c[0] in args.only]
+    for k, (name, q_i, q_f) in enumerate(cases):
         warm = None
         for j, duration in enumerate(durations):
             if k == 0 and j == 0 and args.start:

@@ -25,8 +25,8 @@ from planner.nlp.reactionless import MOMENTUM_SCALE, NullSpace, integrate
 from planner.nlp.settings import ArmSettings
 from planner.nlp.warm_start import WarmStart
 from planner.problems import PROBLEMS_DIR, load_problem
-from planner.record import Phase
-from planner.registry import solve
+from planner.record import Phase, write_record
+from planner.registry import Options, solve
 from planner.rns import relative_residual
 
 NAME = "ptp-reactionless"
@@ -119,9 +119,26 @@ def plan():
 
 @pytest.mark.slow
 def test_plan_is_reactionless_valid_and_reaches_q_f(plan):
+    _assert_flies(plan, load_problem(NAME))
+
+
+@pytest.mark.slow
+def test_a_shorter_duration_from_the_plan_retimed(plan, tmp_path):
+    """--warm-start: the 120 s plan re-timed to 90 s, solved at the exact dynamics (and
+    repaired where the landed samples exceed a limit) meets the same acceptance."""
+    saved = tmp_path / "plan.json"
+    write_record(plan, saved)
+    problem = load_problem(_variant(tmp_path, "duration = 120.0", "duration = 90.0"))
+    rec = solve(problem, "nlp-reactionless", Options(warm_start=str(saved)))
+    assert rec["t"][-1] == pytest.approx(90.0)
+    assert rec["metrics"]["warm_start"].startswith("record plan.json re-timed 120 s -> 90 s")
+    assert rec["metrics"]["continuation"][0]["w_jerk"] == pytest.approx(0.1), "no coupling continuation"
+    _assert_flies(rec, problem)
+
+
+def _assert_flies(plan: dict, problem) -> None:
     """Solve_Succeeded, valid (coal, limits, inverse dynamics on the samples), q_f within
     1e-4 rad, residual <= 1e-9 by Pinocchio's CRBA at every sample."""
-    problem = load_problem(NAME)
     robot = problem.load_robot()
     assert plan["solver"]["return_status"] == "Solve_Succeeded"
     assert plan["validity"]["valid"], plan["validity"]["violations"]

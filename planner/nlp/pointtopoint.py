@@ -166,7 +166,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
         )
         settings = dataclasses.replace(tightened, coupling_homotopy=())
         landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
-        ws = WarmStart(LANDED, ws.phases, landed)
+        ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
         record = _solved(problem, robot, options, name, settings, ws, dict(RETIMED_IPOPT), cmodel, driven)
     record["metrics"]["limit_repairs"] = repairs
     return record
