@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .nlp.pointtopoint import endpoint_metrics
 from .validity import verdict
 
 # q_i and q_f [rad] of two problems that agree to this are the same motion
@@ -76,10 +77,11 @@ def plan_figures(record: dict, q_f) -> dict[str, float]:
     """Duration [s], joint travel (sum over samples of |dq|_1) [rad] and end error
     (max_j |q_j(T) - q_f,j|) [rad] of a record's samples ``t`` (N,), ``q`` (N, n)."""
     t, q = np.asarray(record["t"], dtype=float), np.asarray(record["q"], dtype=float)
+    ends = endpoint_metrics(q, np.asarray(q_f, dtype=float))
     return {
         "duration_s": float(t[-1] - t[0]),
-        "joint_travel_rad": float(np.abs(np.diff(q, axis=0)).sum()),
-        "end_error_rad": float(np.abs(q[-1] - np.asarray(q_f, dtype=float)).max()),
+        "joint_travel_rad": ends["joint_travel_rad"],
+        "end_error_rad": ends["final_joint_error_rad"],
     }
 
 
