@@ -19,10 +19,10 @@ import time
 import numpy as np
 
 from planner import registry
-from planner.analyses import spatial_task
-from planner.energy import cerr, lambda_batch, reactionless_direction
+from planner.analysis.analyses import spatial_task
+from planner.analysis.energy import cerr, lambda_batch, reactionless_direction
+from planner.analysis.sweep import Grid, axis_values, cerr_chunk
 from planner.problems import load_problem
-from planner.sweep import Grid, axis_values, cerr_chunk
 
 
 def naive_cerr(robot, q_fixed, joints, points: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Batch throughput of the momentum map (M~_w, M~_wm) on ets7-7dof.
 
-Compiled CasADi batch evaluator (planner.codegen) against Pinocchio CRBA + numpy
+Compiled CasADi batch evaluator (planner.model.codegen) against Pinocchio CRBA + numpy
 block elimination on the same random configurations. Median of 5 runs each.
 
     python benchmarks/momentum.py [--n 1000000] [--n-ref 20000]

@@ -6,7 +6,7 @@ For each problem and objective the planner runs ``repeats`` times through the re
 ``solve_time_s`` is the registry's span (warm start + NLP build + IPOPT + re-simulation),
 the same span as every other planner's; ``ipopt_time_s`` is IPOPT's own wall time over
 the continuation stages. The first run of a structure compiles the robot's point
-function (cached afterwards, see planner.codegen); ``--cold`` uses an empty cache so
+function (cached afterwards, see planner.model.codegen); ``--cold`` uses an empty cache so
 that the first run shows that cost. Then one table shows the trade-off between the
 objectives against the RNS planner, and one the change of the optimal cost when every
 phase's mesh is doubled (``[nlp] refine = 1``). Target (SPEC): solve <= 2 s on 2 cores.

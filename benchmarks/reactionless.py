@@ -8,7 +8,7 @@ first N cases of ``problems/suites/ptp-random.toml``, the planner runs through t
 registry (``solve_time_s`` is the registry's span, as for every planner) once per
 duration, longest first: the first duration from joint interpolation (the coupling
 continuation), each shorter one from the last plan that reached a duration, re-timed
-(``--warm-start``, planner.nlp.retime). A duration counts as reached when IPOPT ends with
+(``--warm-start``, planner.planners.nlp.retime). A duration counts as reached when IPOPT ends with
 Solve_Succeeded, the plan is valid and the record ends within 1e-4 rad of q_f; a case
 stops at its first duration not reached. ``--start RECORD``: a saved record of the first
 case at the first duration (e.g. the named problem's plan), used instead of solving it

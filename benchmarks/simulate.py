@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 import planner
-from planner.simulate import Trajectory, simulate
+from planner.model.simulate import Trajectory, simulate
 
 
 def quintic(q0, q1, duration):

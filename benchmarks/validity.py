@@ -16,13 +16,13 @@ import time
 
 import numpy as np
 
-from planner import validity
-from planner.collision import CollisionModel
-from planner.maneuvers import make_plan
+from planner.model import validity
+from planner.model.collision import CollisionModel
+from planner.model.simulate import simulate
+from planner.planners.maneuvers import make_plan
 from planner.problems import load_problem
 from planner.record import make_record, solver_info
 from planner.registry import Options
-from planner.simulate import simulate
 
 TARGET_S = 1.0
 DT = 1e-3

@@ -3,7 +3,7 @@
 The view is ptp-3phase (30 s) with the given planners side by side (default rns-3phase,
 joint-interp and nlp-3phase, the README's still). Times, median of ``--repeats``:
 
-* ``write``: ``planner.viewer.write_view`` (Pinocchio poses, clearance, HTML), Python;
+* ``write``: ``planner.view.scene.write_view`` (Pinocchio poses, clearance, HTML), Python;
 * ``first frame``: the page's own ``performance.now()`` when its first frame is drawn
   (``data-open-ms``: from navigation start, through parsing the file, loading three.js,
   decoding the poses and building the scene), read from ``--dump-dom`` of a headless

@@ -14,8 +14,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 del _var
 
-from .errors import PlannerError, SolverError  # noqa: E402
-from .robot import Robot, load_robot  # noqa: E402
+from planner.errors import PlannerError, SolverError  # noqa: E402
+from planner.model.robot import Robot, load_robot  # noqa: E402
 
 __all__ = ["PlannerError", "SolverError", "Robot", "load_robot"]
 __version__ = "0.1.0"

@@ -1,6 +1,6 @@
 import sys
 
-from .cli import main
+from planner.cli import main
 
-if __name__ == "__main__":  # a spawned worker (planner.report_pool) imports this module too
+if __name__ == "__main__":  # a spawned worker (planner.report.pool) imports this module too
     sys.exit(main())

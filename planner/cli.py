@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import PlannerError
-from .tables import print_table
+from planner.errors import PlannerError
+from planner.report.tables import print_table
 
 
 def _options(args):
-    from .ipopt_options import parse_pair
-    from .registry import Options
+    from planner.ipopt_options import parse_pair
+    from planner.registry import Options
 
     return Options(
         wheels=getattr(args, "wheels", False),
@@ -37,7 +37,7 @@ def _check_plot_dir(path) -> None:
     """Refuse, before any work, a ``--plot`` directory that is an existing non-directory or
     symlink, below a file or in an unwritable place."""
     if path:
-        from .record import check_output_dir
+        from planner.record import check_output_dir
 
         check_output_dir(path, "--plot")
 
@@ -61,8 +61,8 @@ def _check_within_limits(robot, q: np.ndarray, what: str) -> None:
 
 
 def cmd_info(args) -> int:
-    from .info import generic_rank, mwm_rank, regular_configuration
-    from .robot import load_robot
+    from planner.info import generic_rank, mwm_rank, regular_configuration
+    from planner.model.robot import load_robot
 
     robot = load_robot(args.robot)
     if args.q is not None and args.q_deg is not None:
@@ -113,7 +113,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from .problems import list_problems, load_problem
+    from planner.problems import list_problems, load_problem
 
     for name in list_problems():
         prob = load_problem(name)
@@ -126,9 +126,9 @@ def cmd_list(args) -> int:
 
 
 def cmd_solve(args) -> int:
-    from .problems import load_problem
-    from .record import check_output_file, write_record
-    from .registry import solve
+    from planner.problems import load_problem
+    from planner.record import check_output_file, write_record
+    from planner.registry import solve
 
     prob = load_problem(args.problem)
     options = _options(args)
@@ -138,7 +138,7 @@ def cmd_solve(args) -> int:
     record = solve(prob, args.planner, options)
     paths = []
     if args.plot:  # the figures first: a failed plot must leave an earlier --out file as it was
-        from .plots import plot_record
+        from planner.report.plots import plot_record
 
         paths = _plot(plot_record, args.plot, record, prob)
     if args.out:
@@ -171,7 +171,7 @@ def _validity_status(records, strict: bool) -> int:
 
 def _refuse_unused(options, planners, what: str) -> None:
     """Refuse a run option that none of ``planners`` takes (``what`` names the problem or suite)."""
-    from .registry import APPLICABLE, FLAGS, given_options, takers
+    from planner.registry import APPLICABLE, FLAGS, given_options, takers
 
     for name in given_options(options):
         if not any(name in APPLICABLE[p] for p in planners):
@@ -182,8 +182,8 @@ def _refuse_unused(options, planners, what: str) -> None:
 
 
 def cmd_compare(args) -> int:
-    from .problems import load_problem
-    from .registry import restrict, solve
+    from planner.problems import load_problem
+    from planner.registry import restrict, solve
 
     prob = load_problem(args.problem)
     options = _options(args)
@@ -200,7 +200,7 @@ def cmd_compare(args) -> int:
     print_table(records)
     records = [r for r in records if r["planner"] not in failed]
     if args.plot and records:
-        from .plots import plot_compare
+        from planner.report.plots import plot_compare
 
         for path in _plot(plot_compare, args.plot, records, prob):
             print(f"wrote {path}")
@@ -216,7 +216,7 @@ def _failed_row(planner: str, error: str) -> dict:
 
 
 def cmd_suite(args) -> int:
-    from . import suite as st
+    from planner import suite as st
 
     out = Path(args.out or f"results/suites/{args.suite}")
     suite = st.load_suite(args.suite)
@@ -244,14 +244,14 @@ def cmd_suite(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import run_report
+    from planner.report.build import run_report
 
     run_report(Path(args.out), full=args.full, progress=not args.quiet)
     return 0
 
 
 def cmd_animate(args) -> int:
-    from .viewer import animate
+    from planner.view.scene import animate
 
     path = animate(args.problem, args.planner, args.out, wheels=args.wheels, progress=not args.quiet)
     print(f"wrote {path}")
@@ -259,7 +259,7 @@ def cmd_animate(args) -> int:
 
 
 def cmd_reference(args) -> int:
-    from .reference import update_reference
+    from planner.report.reference import update_reference
 
     update_reference(only=args.only, progress=not args.quiet)
     return 0

@@ -15,7 +15,7 @@ import types
 import typing
 from pathlib import Path
 
-from .errors import FieldError, PlannerError
+from planner.errors import FieldError, PlannerError
 
 
 def _type_name(tp) -> str:

@@ -39,7 +39,7 @@ def generic_rank(robot) -> int:
 
     Parameters
     ----------
-    robot : planner.robot.Robot
+    robot : planner.model.robot.Robot
 
     Returns
     -------
@@ -55,7 +55,7 @@ def regular_configuration(robot, generic: int) -> np.ndarray:
 
     Parameters
     ----------
-    robot : planner.robot.Robot
+    robot : planner.model.robot.Robot
     generic : int
         The generic rank of M~_wm (:func:`generic_rank`).
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import PlannerError
+from planner.errors import PlannerError
 
 DEFAULT_CLEARANCE_M = 0.02  # SPEC "Physical validity": default collision margin [m]
 LIMIT_SLACK = 1e-9  # a tightened limit equal to the URDF's up to round-off is accepted
@@ -97,7 +97,7 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
 
     Parameters
     ----------
-    robot : planner.robot.Robot
+    robot : planner.model.robot.Robot
     table : LimitsTable or None
         The problem's table; None: the URDF's limits and the default margin.
     where : str

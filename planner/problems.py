@@ -15,7 +15,7 @@ by ``kind``::
     arm = [...]; wheels = [...]; positioning = [...]; wrist = [...]
     [params]
     ...
-    [nlp]                        # optional: NLP settings (planner.nlp.settings.ArmSettings)
+    [nlp]                        # optional: NLP settings (planner.planners.nlp.settings.ArmSettings)
     [limits]                     # optional: tighten the URDF's limits (planner.limits.LimitsTable)
 """
 
@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import build, read_toml
-from .errors import JointGroupError, PlannerError
-from .ipopt_options import check_options
-from .limits import Limits, LimitsTable, resolve
-from .nlp.settings import ArmSettings
-from .robot import REPO_ROOT, load_robot
+from planner.config import build, read_toml
+from planner.errors import JointGroupError, PlannerError
+from planner.ipopt_options import check_options
+from planner.limits import Limits, LimitsTable, resolve
+from planner.model.robot import REPO_ROOT, load_robot
+from planner.planners.nlp.settings import ArmSettings
 
 PROBLEMS_DIR = REPO_ROOT / "problems"
 
@@ -144,7 +144,7 @@ class Problem:
 def _check_rw_planners(header: Header, objective: str, where: str) -> None:
     """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``; an
     NLP planner among them needs the attitude objective (``objective``: the ``[nlp]`` one)."""
-    from .registry import takers
+    from planner.registry import takers
 
     rw, nlp = takers("wheels"), takers("objective")
     for i, pname in enumerate(header.rw_planners):
@@ -189,7 +189,7 @@ def list_problems() -> list[str]:
 
 def load_problem(name_or_path: str | Path) -> Problem:
     """Load and validate a problem file; every error names the file and the key."""
-    from .registry import planner_names, problem_kinds
+    from planner.registry import planner_names, problem_kinds
 
     path = problem_path(name_or_path)
     data = read_toml(path)

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .attitude import deviation_deg
-from .errors import PlannerError
-from .rns import relative_residual
-from .robot import REPO_ROOT
+from planner.errors import PlannerError
+from planner.model.attitude import deviation_deg
+from planner.model.rns import relative_residual
+from planner.model.robot import REPO_ROOT
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ def relative_path(path: Path) -> str:
 
 
 def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, extra=None, record_dt: float = 0.01):
-    """Assemble a SPEC result record from a :class:`planner.simulate.Simulation`.
+    """Assemble a SPEC result record from a :class:`planner.model.simulate.Simulation`.
 
     ``q``/``qdot``/``base_quat`` are sampled every ``record_dt`` seconds (and at the
     final time); metrics are computed on the full simulation grid.

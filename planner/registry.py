@@ -17,18 +17,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import PlannerError
-from .ipopt_options import check_pairs
-from .simulate import MAX_SIM_STEPS
-from .validity import ANALYSIS_MODE, check, not_applicable
+from planner.errors import PlannerError
+from planner.ipopt_options import check_pairs
+from planner.model.simulate import MAX_SIM_STEPS
+from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 
 # modules that contribute planners and problem kinds, in registry order
 _MODULES = (
-    "planner.maneuvers",
-    "planner.analyses",
-    "planner.energy_compare",
-    "planner.nlp.fullarm",
-    "planner.nlp.pointtopoint",
+    "planner.planners.maneuvers",
+    "planner.analysis.analyses",
+    "planner.analysis.energy_compare",
+    "planner.planners.nlp.fullarm",
+    "planner.planners.nlp.pointtopoint",
 )
 
 # run options (Options fields set by CLI flags) and their flags
@@ -56,10 +56,10 @@ APPLICABLE: dict[str, frozenset] = {
     "cerr-map": _SWEEP,
     "cerr-param-variation": _SWEEP,
     "energy-compare": frozenset(),
-    "nlp-3phase": _NLP | _RW,  # --wheels: the wheel torques as decision variables (planner.nlp.wheels)
+    "nlp-3phase": _NLP | _RW,  # --wheels: the wheel torques as decision variables (planner.planners.nlp.wheels)
     "nlp-deploy": _NLP | _RW,
     # one objective (motion); no wheels to plan: the base stays at rest; --warm-start: a plan of
-    # the same motion (planner.nlp.retime)
+    # the same motion (planner.planners.nlp.retime)
     "nlp-reactionless": frozenset({"ipopt", "warm_start"}),
 }
 
@@ -175,7 +175,7 @@ def check_steps(problem, options: Options) -> None:
     key = "durations" if hasattr(problem.params, "durations") else "duration"
     raise PlannerError(
         f"{problem.path}.params.{key}: {total:g} s at a {options.dt:g} s step is {total / options.dt:.3g} "
-        f"simulation steps, over the limit of {MAX_SIM_STEPS:.0e} (planner.simulate.MAX_SIM_STEPS)"
+        f"simulation steps, over the limit of {MAX_SIM_STEPS:.0e} (planner.model.simulate.MAX_SIM_STEPS)"
     )
 
 
@@ -210,9 +210,9 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
 
     ``solver.solve_time_s`` is the wall time of the whole planner call (planning and
     re-simulation), the same span for every planner. The record's ``validity`` block is
-    computed afterwards from its samples alone (:func:`planner.validity.check`).
+    computed afterwards from its samples alone (:func:`planner.model.validity.check`).
     """
-    from .problems import load_problem
+    from planner.problems import load_problem
 
     options = options or Options()
     prob = problem if not isinstance(problem, str) else load_problem(problem)

@@ -34,14 +34,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import controllers as ctl
-from .collision import CollisionModel
-from .config import build, read_toml
-from .errors import PlannerError
-from .problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file
-from .record import check_output_file, write_record, write_text_atomic
-from .registry import Options, restrict, solve
-from .sweep import check_scheduler, dask_client
+from planner.analysis.sweep import check_scheduler, dask_client
+from planner.config import build, read_toml
+from planner.errors import PlannerError
+from planner.model.collision import CollisionModel
+from planner.planners import controllers as ctl
+from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file
+from planner.record import check_output_file, write_record, write_text_atomic
+from planner.registry import Options, restrict, solve
 
 SUITES_DIR = PROBLEMS_DIR / "suites"
 BASELINE = "joint-interp"  # every planner's peak deviation is compared with this one's on the same case

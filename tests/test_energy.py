@@ -8,13 +8,14 @@ import pinocchio as pin
 import pytest
 
 import planner
-from planner import analyses, energy, registry
+from planner import registry
+from planner.analysis import analyses, energy
+from planner.analysis.sweep import Grid, axis_values, cerr_chunk, run_sweep
 from planner.errors import PlannerError
+from planner.model.robot import ROBOTS_DIR
+from planner.model.simulate import Trajectory, simulate
 from planner.problems import load_problem
 from planner.record import make_record
-from planner.robot import ROBOTS_DIR
-from planner.simulate import Trajectory, simulate
-from planner.sweep import Grid, axis_values, cerr_chunk, run_sweep
 
 
 # ------------------------------------------------------------ independent references
@@ -119,7 +120,7 @@ def test_subchain_map_cerr_equals_dense_svd(ets7, planar_robot):
     for robot, joints, qf in cases:
         smap = energy.subchain_map(robot, joints, qf)
         X = rng.uniform(-np.pi, np.pi, (300, len(joints)))
-        out = energy.cerr_from_outputs(planner.codegen.BatchFunction(smap.function)(X))
+        out = energy.cerr_from_outputs(planner.model.codegen.BatchFunction(smap.function)(X))
         for k, x in enumerate(X):
             q = qf.copy()
             q[list(joints)] = x
@@ -204,7 +205,7 @@ def test_planar_low_cerr_only_at_coupling_singularities(planar_record):
 
 
 def test_planar_plots(planar_record, planar_problem, tmp_path):
-    from planner.energy_plots import plot_analysis
+    from planner.report.energy_plots import plot_analysis
 
     paths = plot_analysis(planar_record, planar_problem, tmp_path)
     assert len(paths) == 2 and all(p.suffix == ".png" and p.stat().st_size > 10_000 for p in paths)
@@ -245,7 +246,7 @@ def test_spatial_small_grid_and_plots(tmp_path):
     assert ax[0][0] == pytest.approx(-np.pi) and ax[0][-1] < np.pi  # periodic: no duplicate end
     assert ax[1][0] == pytest.approx(-np.pi / 2) and ax[1][-1] == pytest.approx(np.pi / 2)
     assert [s["theta1"] for s in m["slices"]] == [0.0, 0.523]
-    from planner.energy_plots import plot_analysis
+    from planner.report.energy_plots import plot_analysis
 
     assert len(plot_analysis(rec, prob, tmp_path)) == 2
 
@@ -371,13 +372,13 @@ def test_energy_compare_ratios(tmp_path):
     assert m["inspection_T_max_ratio"] >= 100
     assert m["ptp_T_sum_reduction"] > 0, "paper: about 40 % less energy for the 3-phase PTP"
     assert m["ptp_T_max_reduction"] > 0
-    from planner.energy_plots import plot_analysis
+    from planner.report.energy_plots import plot_analysis
 
     paths = plot_analysis(rec, prob, tmp_path)
     assert [p.name for p in paths] == ["energy-compare_fig18_inspection.png", "energy-compare_fig19_ptp.png"]
 
     # the figures say which conditions the wheel class cannot hold: exactly those bars are hatched
-    from planner.energy_plots import SATURATED_HATCH, compare_figure
+    from planner.report.energy_plots import SATURATED_HATCH, compare_figure
 
     for task in ("inspection", "ptp"):
         rows = [r for r in m["conditions"] if r["task"] == task]

@@ -6,10 +6,10 @@ import pinocchio as pin
 import pytest
 
 import planner
-from planner import rns
-from planner.attitude import cumulative_product, deviation_deg, quat_exp, quat_mul
 from planner.errors import PlannerError
-from planner.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate, wheel_momentum_demand
+from planner.model import rns
+from planner.model.attitude import cumulative_product, deviation_deg, quat_exp, quat_mul
+from planner.model.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate, wheel_momentum_demand
 
 ROBOTS = ["ets7", "cont3", "planar", "orbiter"]
 
@@ -215,7 +215,7 @@ def test_bad_input_messages(ets7, tmp_path):
 
 
 def test_interpreted_fallback_equals_compiled(ets7):
-    from planner.codegen import BatchFunction
+    from planner.model.codegen import BatchFunction
 
     Q = random_q(ets7, np.random.default_rng(5), 5000)  # more than one 4096-point chunk
     compiled = ets7.momentum_batch
@@ -230,7 +230,7 @@ def test_compiled_functions_cached_by_base(tmp_path, monkeypatch):
     """compiled_functions: the library agrees with the SX functions; a cache hit does not rebuild the derivatives."""
     import casadi as ca
 
-    from planner.codegen import compiled_functions
+    from planner.model.codegen import compiled_functions
 
     monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
     x = ca.SX.sym("x", 2)
@@ -254,7 +254,7 @@ def test_compiled_functions_key_covers_the_derivation(tmp_path, monkeypatch):
     """A changed ``derived`` (same base) builds a new library instead of reusing the old one."""
     import casadi as ca
 
-    from planner.codegen import compiled_functions
+    from planner.model.codegen import compiled_functions
 
     monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
     x = ca.SX.sym("x", 2)

@@ -5,8 +5,8 @@ import pytest
 
 from planner import cli, registry
 from planner.errors import PlannerError
+from planner.model.robot import ROBOTS_DIR
 from planner.problems import load_problem
-from planner.robot import ROBOTS_DIR
 
 
 @pytest.fixture(scope="module")

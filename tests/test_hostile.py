@@ -15,13 +15,15 @@ import time
 import numpy as np
 import pytest
 
-from planner import energy_compare, ipopt_options, registry, report
+from planner import ipopt_options, registry
+from planner.analysis import energy_compare
 from planner.cli import main
 from planner.errors import PlannerError
+from planner.model.robot import ROBOTS_DIR
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import write_record
 from planner.registry import Options
-from planner.robot import ROBOTS_DIR
+from planner.report import build as report
 
 
 def _cli(capsys, *argv):
@@ -113,19 +115,19 @@ def test_ipopt_values_are_converted_and_checked_through_the_api(monkeypatch):
 
 @pytest.mark.parametrize("grid", ["0", "1", "100000"])
 def test_grid_outside_the_schema(capsys, monkeypatch, grid):
-    monkeypatch.setattr("planner.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
+    monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     code, _, err = _cli(capsys, "solve", "energy-planar-2dof", "--grid", grid, "--quiet")
     _one_line(code, err, "--grid", grid, "params.grid")
 
 
 def test_grid_over_the_sweep_size_limit(capsys, monkeypatch):
-    monkeypatch.setattr("planner.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
+    monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     code, _, err = _cli(capsys, "solve", "energy-spatial-4dof", "--grid", "300", "--quiet")
     _one_line(code, err, "--grid", "MAX_SWEEP_POINTS")
 
 
 def test_problem_grid_over_the_sweep_size_limit(tmp_path, monkeypatch):
-    monkeypatch.setattr("planner.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
+    monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     path = _copy(tmp_path, "energy-spatial-4dof", "grid = 50 ", "grid = 400 ")
     with pytest.raises(PlannerError, match=rf"{path}\.params\.grid: .*MAX_SWEEP_POINTS"):
         registry.solve(load_problem(path))
@@ -290,7 +292,7 @@ def test_failed_plot_removes_the_record(capsys, tmp_path, monkeypatch):
     def fail(record, problem, outdir):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("planner.plots.plot_record", fail)
+    monkeypatch.setattr("planner.report.plots.plot_record", fail)
     path = _copy(tmp_path, "deploy-full", "duration = 60.0", "duration = 40.0")
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", str(path), "--out", str(out), "--plot", str(tmp_path / "figs"), "--quiet")
@@ -319,7 +321,7 @@ def test_non_utf8_problem_file(capsys, tmp_path):
 
 
 def test_scheduler_that_is_not_an_address(capsys, monkeypatch):
-    monkeypatch.setattr("planner.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
+    monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     code, _, err = _cli(capsys, "solve", "energy-planar-2dof", "--scheduler", "not a url", "--quiet")
     _one_line(code, err, "--scheduler", "not a url")
 
@@ -518,7 +520,7 @@ def test_param_variation_range_must_be_ordered(tmp_path):
 
 
 def test_reference_slow_flag_is_decided_by_a_warm_run(tmp_path, monkeypatch):
-    from planner import reference
+    from planner.report import reference
 
     times = iter([reference.SLOW_S + 20.0, 1.0])  # cold (compiling), then warm
     calls = []
@@ -538,7 +540,7 @@ def test_reference_slow_flag_is_decided_by_a_warm_run(tmp_path, monkeypatch):
 
 
 def test_reference_slow_when_the_warm_run_is_slow_too(tmp_path, monkeypatch):
-    from planner import reference
+    from planner.report import reference
 
     def fake_solve(problem, planner, options):
         rec = {"metrics": {"T_sum": 2.0}, "solver": {"cost": None, "iterations": 0, "return_status": "sweep"}}

@@ -16,11 +16,12 @@ import pytest
 from matplotlib.figure import Figure
 from test_hostile import _cli, _copy, _fake_figures, _no_solve, _one_line
 
-from planner import report, viewer
 from planner.errors import PlannerError
 from planner.info import generic_rank
 from planner.record import save_figure
-from planner.report_files import STALE_TMP_S, plain_names
+from planner.report import build as report
+from planner.report.files import STALE_TMP_S, plain_names
+from planner.view import scene as viewer
 
 PROBLEM = "ptp-3phase"
 PLANNER = "joint-interp"  # the cheapest planner with a trajectory (about a second)
@@ -299,7 +300,7 @@ def test_empty_argument_is_refused(capsys, tmp_path, monkeypatch, argv, needle):
     def boom(*args, **kwargs):
         raise AssertionError("the command ran although an argument is empty")
 
-    monkeypatch.setattr("planner.report.run_report", boom)
+    monkeypatch.setattr("planner.report.build.run_report", boom)
     monkeypatch.setattr("planner.suite.run_suite", boom)
     monkeypatch.chdir(tmp_path)
     code, _, err = _cli(capsys, *argv, "--quiet") if argv[0] != "info" else _cli(capsys, *argv)

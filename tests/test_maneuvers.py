@@ -6,16 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from planner import maneuvers, registry
-from planner.attitude import deviation_deg
-from planner.controllers import fold_path, frame_positions
+from planner import registry
 from planner.errors import PlannerError
-from planner.maneuvers import make_plan
+from planner.model.attitude import deviation_deg
+from planner.model.rns import relative_residual
+from planner.model.simulate import simulate
+from planner.planners import maneuvers
+from planner.planners.controllers import fold_path, frame_positions
+from planner.planners.maneuvers import make_plan
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import reactionless_mask
 from planner.registry import Options, get_planner, solve
-from planner.rns import relative_residual
-from planner.simulate import simulate
 
 PROBLEMS = ("inspection", "ptp-3phase", "deploy-full", "deploy-partial")
 

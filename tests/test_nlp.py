@@ -1,4 +1,4 @@
-"""The NLP machinery (planner.nlp.problem, planner.nlp.transcription) and the NLP planners'
+"""The NLP machinery (planner.planners.nlp.problem, planner.planners.nlp.transcription) and the NLP planners'
 failure paths; the planners' plans are checked in tests/test_nlp_arm.py.
 
 The derivative helpers here (finite differences of point functions and of an assembled
@@ -11,8 +11,8 @@ import pytest
 
 from planner import cli
 from planner.errors import PlannerError
-from planner.nlp.problem import NLPProblem, PointFunctions
-from planner.nlp.transcription import hermite5_weights
+from planner.planners.nlp.problem import NLPProblem, PointFunctions
+from planner.planners.nlp.transcription import hermite5_weights
 from planner.problems import load_problem
 from planner.registry import Options, solve
 

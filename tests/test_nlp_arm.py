@@ -1,4 +1,4 @@
-"""The NLP planners (planner.nlp.fullarm): their pieces, and the plans of nlp-3phase on
+"""The NLP planners (planner.planners.nlp.fullarm): their pieces, and the plans of nlp-3phase on
 ptp-3phase and nlp-deploy on deploy-partial checked independently.
 
 The two plans (warm start, IPOPT, exact integration of the reactionless phases,
@@ -14,18 +14,18 @@ import pytest
 from test_foundation import crba_reduced, random_q
 from test_nlp import _check_derivatives, _check_point_function
 
-from planner.collision import CollisionModel
 from planner.errors import PlannerError
-from planner.momentum import free_floating_torque
-from planner.nlp import angle_limits, clearance, conventional, reactionless, torque
-from planner.nlp.fullarm import driven_joints, make_builder
-from planner.nlp.problem import NLPProblem, worst_violation
-from planner.nlp.settings import ArmSettings
-from planner.nlp.warm_start import rns_plan
+from planner.model.collision import CollisionModel
+from planner.model.momentum import free_floating_torque
+from planner.model.rns import relative_residual
+from planner.model.validity import inverse_dynamics
+from planner.planners.nlp import angle_limits, clearance, conventional, reactionless, torque
+from planner.planners.nlp.fullarm import driven_joints, make_builder
+from planner.planners.nlp.problem import NLPProblem, worst_violation
+from planner.planners.nlp.settings import ArmSettings
+from planner.planners.nlp.warm_start import rns_plan
 from planner.problems import load_problem
 from planner.registry import Options, solve
-from planner.rns import relative_residual
-from planner.validity import inverse_dynamics
 
 
 def _collision_model(problem, robot) -> CollisionModel:

@@ -13,10 +13,10 @@ import pytest
 from test_foundation import crba_reduced
 
 from planner import cli
-from planner.collision import ROOT_JOINT, CollisionModel
+from planner.model.collision import ROOT_JOINT, CollisionModel
+from planner.model.rns import relative_residual
 from planner.problems import load_problem
 from planner.registry import solve
-from planner.rns import relative_residual
 
 PLANS = [
     ("ptp-orbiter", "rns-3phase"),

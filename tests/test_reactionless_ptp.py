@@ -16,18 +16,18 @@ from scipy.spatial.transform import Rotation
 from test_foundation import crba_reduced
 from test_records import _reintegrate
 
-from planner.collision import CollisionModel
-from planner.controllers import joint_interpolation
 from planner.errors import PlannerError
-from planner.nlp import endpoint, pointtopoint
-from planner.nlp.fullarm import make_builder
-from planner.nlp.reactionless import MOMENTUM_SCALE, NullSpace, integrate
-from planner.nlp.settings import ArmSettings
-from planner.nlp.warm_start import WarmStart
+from planner.model.collision import CollisionModel
+from planner.model.rns import relative_residual
+from planner.planners.controllers import joint_interpolation
+from planner.planners.nlp import endpoint, pointtopoint
+from planner.planners.nlp.fullarm import make_builder
+from planner.planners.nlp.reactionless import MOMENTUM_SCALE, NullSpace, integrate
+from planner.planners.nlp.settings import ArmSettings
+from planner.planners.nlp.warm_start import WarmStart
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import Phase, write_record
 from planner.registry import Options, solve
-from planner.rns import relative_residual
 
 NAME = "ptp-reactionless"
 PROBLEM = PROBLEMS_DIR / f"{NAME}.toml"

@@ -1,4 +1,4 @@
-"""Every maneuver record re-integrated by an integrator independent of planner.simulate.
+"""Every maneuver record re-integrated by an integrator independent of planner.model.simulate.
 
 From the record's own q / qdot (and wheel rates in RW mode) the base rate follows from
 zero angular momentum, with the inertia taken from Pinocchio's CRBA directly (not from

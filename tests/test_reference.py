@@ -1,6 +1,6 @@
 """Regression: a fresh solve of every (problem, planner) reproduces results/reference/.
 
-Entries whose solve took longer than ``planner.reference.SLOW_S`` at update time are
+Entries whose solve took longer than ``planner.report.reference.SLOW_S`` at update time are
 marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` rewrites
 the data (the only writer).
 """
@@ -12,10 +12,10 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from planner import reference as ref
 from planner.errors import PlannerError
+from planner.model.robot import resolve_urdf
 from planner.problems import load_problem
-from planner.robot import resolve_urdf
+from planner.report import reference as ref
 
 ENTRIES = ref.load_entries()
 
@@ -26,8 +26,8 @@ def _param(entry):
 
 def policy_mismatches(entry, record) -> list[str]:
     """How ``entry`` departs from the reference policy for a fresh ``record`` of its run: every
-    value :func:`planner.reference.values_of` regresses is stored, nothing else is, and each
-    carries exactly the (rtol, atol, reason) of :func:`planner.reference.tolerance`."""
+    value :func:`planner.report.reference.values_of` regresses is stored, nothing else is, and each
+    carries exactly the (rtol, atol, reason) of :func:`planner.report.reference.tolerance`."""
     fresh = {v.path for v in ref.values_of(record)}
     stored = {v.path: v for v in entry.values}
     out = [f"{entry.id} {p}: regressed by values_of but missing from the entry" for p in sorted(fresh - set(stored))]

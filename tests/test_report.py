@@ -17,12 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner import paper, report
 from planner.errors import PlannerError
+from planner.model.validity import verdict
 from planner.problems import list_problems, load_problem
 from planner.record import read_record
-from planner.reference import load_entries
-from planner.validity import verdict
+from planner.report import build as report
+from planner.report import paper
+from planner.report.reference import load_entries
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -378,8 +379,8 @@ def test_rw_planners_must_take_the_wheels(tmp_path):
 def test_pool_solves_in_worker_processes_like_this_one():
     """Two runs on two spawned workers give the records a solve in this process gives; a
     failure comes back as its one line, not as an exception."""
-    from planner import report_pool
     from planner.registry import Options, solve
+    from planner.report import pool as report_pool
 
     jobs = [
         (str(load_problem("ptp-3phase").path), "joint-interp", Options()),

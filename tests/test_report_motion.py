@@ -1,4 +1,4 @@
-"""The report's same-motion table (planner.report_motion): plans of one q_i -> q_f from
+"""The report's same-motion table (planner.report.motion): plans of one q_i -> q_f from
 different problems side by side, its figures checked against the problem files.
 
 Two cheap copies of the named problems that share ptp-3phase's motion (the 3-phase RNS
@@ -13,10 +13,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from planner import report
 from planner.problems import PROBLEMS_DIR
 from planner.record import read_record
-from planner.report_motion import HEAD, motion_groups, plan_figures
+from planner.report import build as report
+from planner.report.motion import HEAD, motion_groups, plan_figures
 
 
 def _copy(tmp_path, name: str, planners: list[str], extra: str = "") -> tuple:

@@ -1,4 +1,4 @@
-"""``--warm-start RECORD`` of nlp-reactionless (planner.nlp.retime): a record's plan re-timed
+"""``--warm-start RECORD`` of nlp-reactionless (planner.planners.nlp.retime): a record's plan re-timed
 to another duration, and the one-line refusals of records it cannot use."""
 
 import json
@@ -8,7 +8,7 @@ import pytest
 
 from planner.cli import main
 from planner.errors import PlannerError
-from planner.nlp.retime import START_TOL_RAD, retimed_plan
+from planner.planners.nlp.retime import START_TOL_RAD, retimed_plan
 from planner.problems import load_problem
 from planner.record import write_record
 from planner.registry import Options, solve

@@ -12,9 +12,10 @@ import pinocchio as pin
 import pytest
 
 import planner
-from planner import cli, limits, validity
-from planner.collision import CollisionModel
+from planner import cli, limits
 from planner.errors import PlannerError
+from planner.model import validity
+from planner.model.collision import CollisionModel
 from planner.problems import load_problem
 
 # a base box 2 x 2 x 2 m; joint 1 (yaw) on its top face at x = -0.8; link 1 a sphere;
@@ -240,11 +241,11 @@ def test_torques_equal_forward_dynamics(ets7):
 def test_wheel_mode_ratios(ets7):
     """RW mode: wheel speed and torque ratios against the URDF's wheel limits (0.2 N m, 628.3 rad/s)."""
     from planner import registry
-    from planner.maneuvers import make_plan
+    from planner.model.simulate import simulate
+    from planner.planners.maneuvers import make_plan
     from planner.problems import load_problem
     from planner.record import make_record
     from planner.registry import Options
-    from planner.simulate import simulate
 
     # the URDF's wheels saturate: they ride the torque limit, which is valid
     rec = registry.solve("ptp-3phase", "joint-interp", Options(wheels=True))

@@ -1,4 +1,4 @@
-"""The 3D view (planner.viewer, planner animate): poses, clearance and data checked against
+"""The 3D view (planner.view.scene, planner animate): poses, clearance and data checked against
 Pinocchio directly; the HTML rendered in headless Chromium (no errors, the robot drawn,
 the arm moving between two slider times); size; the CLI.
 """
@@ -17,11 +17,13 @@ import pinocchio as pin
 import pytest
 from test_report import CHROMIUM, CHROMIUM_FLAGS
 
-from planner import cli, viewer, viewer_page
-from planner.collision import CollisionModel
+from planner import cli
 from planner.errors import PlannerError
+from planner.model.collision import CollisionModel
 from planner.problems import load_problem
 from planner.registry import Options, solve
+from planner.view import page as viewer_page
+from planner.view import scene as viewer
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = "ptp-3phase"  # a 30 s plan
@@ -123,7 +125,7 @@ def test_every_visual_primitive_is_drawn_at_its_pinocchio_placement(view, record
 
 def test_side_panel_values(view, records, robot, problem):
     """Clearance per frame is the collision model's, deviation is attitude.deviation_deg's, phases are the record's."""
-    from planner.attitude import deviation_deg
+    from planner.model.attitude import deviation_deg
 
     data = embedded_data(view)
     cm = CollisionModel(robot, problem.resolved_limits(robot).exclude_pairs)
@@ -186,7 +188,7 @@ def test_three_js_is_vendored_and_packaged():
     readme = (assets / "README.md").read_text()
     assert viewer_page.THREE_VERSION in readme and "registry.npmjs.org" in readme
     assert "MIT License" in (assets / "LICENSE").read_text()
-    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["planner"]
+    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["planner.view"]
     for path in assets.iterdir():
         rel = path.relative_to(assets.parent).as_posix()
         assert any(fnmatch(rel, g) for g in globs), f"{rel} is not package data"

@@ -1,15 +1,15 @@
-"""Warm starts of the full-arm NLP (planner.nlp.warm_start), checked with Pinocchio and coal."""
+"""Warm starts of the full-arm NLP (planner.planners.nlp.warm_start), checked with Pinocchio and coal."""
 
 import numpy as np
 import pytest
 from test_foundation import crba_reduced
 
-from planner.collision import CollisionModel
-from planner.nlp import warm_start as W
-from planner.nlp.reactionless import NullSpace
+from planner.model.collision import CollisionModel
+from planner.model.rns import relative_residual
+from planner.planners.nlp import warm_start as W
+from planner.planners.nlp.reactionless import NullSpace
 from planner.problems import load_problem
 from planner.registry import Options
-from planner.rns import relative_residual
 from planner.suite import load_suite
 
 

@@ -1,6 +1,6 @@
 """Reaction wheels as hardware: wheel-mode records re-integrated independently, saturation.
 
-The re-integration shares nothing with :mod:`planner.simulate`: the base rate at each
+The re-integration shares nothing with :mod:`planner.model.simulate`: the base rate at each
 record sample comes from Pinocchio's CRBA of the whole robot (free-flyer, arm, wheels as
 joints, the wheels at the record's ``wheel_qdot``) by zero total momentum, and the
 quaternion is integrated by plain RK4 of qdot = q (x) [omega, 0] / 2 with the rate
@@ -11,12 +11,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planner.attitude import deviation_deg
 from planner.errors import PlannerError
-from planner.maneuvers import make_plan
+from planner.model.attitude import deviation_deg
+from planner.model.simulate import simulate
+from planner.planners.maneuvers import make_plan
 from planner.problems import load_problem
 from planner.registry import Options, solve
-from planner.simulate import simulate
 
 SUBSTEPS = 10  # RK4 steps per record interval
 AGREE_DEG = 1e-3  # the acceptance bound of issue 12

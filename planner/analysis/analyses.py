@@ -1,0 +1,493 @@
+"""Energy analyses of paper section 5 as named problems: C_err maps (the energy comparison of 5.5
+is :mod:`planner.analysis.energy_compare`).
+
+Planners (``PLANNERS``):
+
+* ``cerr-map``: C_err (eq. 17) over a joint grid. For kind ``energy-planar`` the
+  planar 2-DoF model of 5.3.1 (built from the problem's parameters, shoulder offset
+  included); for kind ``energy-spatial`` the positioning subchain of the problem's
+  robot with the wrist frozen (grid of eqs. 20-21).
+* ``cerr-param-variation``: mean C_err of the planar model over the mass and length
+  scales of eqs. (18)-(19).
+
+A sweep's grid (the problem's ``grid`` or ``--grid``) is checked against the schema's
+bounds and its size against :data:`planner.analysis.sweep.MAX_SWEEP_POINTS` before it runs.
+
+An analysis record has the SPEC layout with an empty trajectory; its numbers and
+figure data are in ``metrics``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from dataclasses import asdict, dataclass, field
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from planner.analysis.sweep import CerrTask, Grid, axis_values, check_points, check_scheduler, run_sweep, sweep_cerr
+from planner.errors import PlannerError
+from planner.model.robot import ROBOTS_DIR, load_robot
+from planner.record import relative_path, solver_info
+
+POS = {"min": 1e-9}
+
+
+# ------------------------------------------------------------------ parameters
+@dataclass(frozen=True)
+class PlanarModel:
+    """Planar 2-DoF arm on a base with one wheel about the plane normal (paper Fig. 13).
+
+    Links are uniform rods along their x axis (CoM at mid-length), joints about z;
+    the arm moves in the base's xy plane through the base CoM. ``shoulder_offset``
+    [m] is the distance of joint 1 from the base CoM along the base x axis.
+    """
+
+    link_length: float = field(default=1.0, metadata=POS)
+    link_mass: float = field(default=100.0, metadata=POS)
+    link_inertia: float = field(default=8.3, metadata=POS)
+    wheel_mass: float = field(default=10.0, metadata={"min": 0.0})
+    wheel_inertia: float = field(default=0.11, metadata=POS)
+    base_mass: float = field(default=500.0, metadata=POS)
+    base_inertia: float = field(default=100.0, metadata=POS)
+    shoulder_offset: float = field(default=1.0, metadata={"min": 0.0})
+
+
+@dataclass(frozen=True)
+class PlanarParams:
+    """``energy-planar``: C_err over [-pi, pi)^2 on a ``grid`` x ``grid`` lattice."""
+
+    model: PlanarModel = field(default_factory=PlanarModel)
+    grid: int = field(default=100, metadata={"min": 2, "max": 4000})
+    low_cerr: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
+    chunk: int = field(default=200_000, metadata={"min": 1})
+
+
+@dataclass(frozen=True)
+class ParamVariationParams:
+    """``energy-param-variation``: m* = alpha m, l* = beta l (eqs. 18-19).
+
+    ``scale_inertia``: the link inertia follows the rod, I* = alpha beta^2 I (the
+    paper scales "mass and length"; a rod's inertia cannot stay fixed when both change).
+    """
+
+    model: PlanarModel = field(default_factory=PlanarModel)
+    alpha_min: float = field(default=0.1, metadata=POS)
+    alpha_max: float = field(default=1.0, metadata=POS)
+    alpha_points: int = field(default=10, metadata={"min": 1})
+    beta_min: float = field(default=0.5, metadata=POS)
+    beta_max: float = field(default=1.0, metadata=POS)
+    beta_points: int = field(default=6, metadata={"min": 1})
+    scale_inertia: bool = True
+    grid: int = field(default=100, metadata={"min": 2, "max": 4000})
+
+    def __post_init__(self):
+        for name in ("alpha", "beta"):
+            lo, hi = getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
+            if hi < lo:
+                raise ValueError(f"{name}_max {hi:g} is below {name}_min {lo:g}")
+
+
+@dataclass(frozen=True)
+class SpatialParams:
+    """``energy-spatial``: C_err over the positioning subchain, wrist frozen (eqs. 20-21).
+
+    ``lower``/``upper``/``periodic`` per positioning joint; periodic axes exclude the
+    upper end (it is the lower one). ``slices``: (theta1, theta2) pairs [rad] of the
+    Fig. 16 maps over (theta3, theta4) on ``slice_grid`` points per axis.
+    """
+
+    grid: int = field(default=50, metadata={"min": 2, "max": 400})
+    lower: tuple[float, ...] = (-math.pi, -math.pi / 2, -math.pi, -math.pi)
+    upper: tuple[float, ...] = (math.pi, math.pi / 2, math.pi, math.pi)
+    periodic: tuple[bool, ...] = (True, False, True, True)
+    wrist: tuple[float, ...] = (math.pi, math.pi, 0.0)
+    slices: tuple[tuple[float, float], ...] = ((0.0, 0.785), (0.523, 0.0))
+    slice_grid: int = field(default=50, metadata={"min": 2, "max": 1000})
+    low_cerr: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
+    chunk: int = field(default=250_000, metadata={"min": 1})
+
+    def __post_init__(self):
+        if not len(self.lower) == len(self.upper) == len(self.periodic):
+            raise ValueError("lower, upper and periodic need one entry per positioning joint")
+        if any(lo >= hi for lo, hi in zip(self.lower, self.upper)):
+            raise ValueError("every lower bound must be below its upper bound")
+
+
+# ------------------------------------------------------------------ the planar URDF
+_PLANAR_URDF = """<?xml version="1.0"?>
+<!--
+  planar-2dof: the planar two-link arm of Sone & Nenchev 5.3.1 (Fig. 13), generated by
+  planner.analysis.analyses.planar_urdf from the parameters of problems/energy-planar-2dof.toml.
+  Links: uniform rods, length {l:.6g} m, mass {m:.6g} kg, inertia {I:.6g} kg m^2 about the
+  joint axis (z), CoM at mid-length. Joints about z; the arm moves in the base xy
+  plane through the base CoM, so only the z row of M~_wm is nonzero. Joint 1 sits
+  {d:.6g} m from the base CoM along the base x axis (the shoulder offset).
+  Base: {mb:.6g} kg, {ib:.6g} kg m^2 (the paper leaves the base open; with base linear
+  motion eliminated it matters only weakly). One reaction wheel about z: {mr:.6g} kg,
+  spin inertia {ir:.6g} kg m^2 (a planar arm needs no other wheel).
+-->
+<robot name="planar-2dof">
+  <link name="base_link">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mb:.12g}"/>
+      <inertia ixx="{ib:.12g}" ixy="0" ixz="0" iyy="{ib:.12g}" iyz="0" izz="{ib:.12g}"/></inertial>
+    <visual><geometry><box size="1.0 1.0 0.5"/></geometry></visual>
+  </link>
+  <joint name="rw_z" type="continuous">
+    <parent link="base_link"/><child link="rw_z_link"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+  </joint>
+  <link name="rw_z_link">
+    <inertial><origin xyz="0 0 0"/><mass value="{mr:.12g}"/>
+      <inertia ixx="{irt:.12g}" ixy="0" ixz="0" iyy="{irt:.12g}" iyz="0" izz="{ir:.12g}"/></inertial>
+  </link>
+  <joint name="joint1" type="revolute">
+    <parent link="base_link"/><child link="link1"/>
+    <origin xyz="{d:.12g} 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-6.2832" upper="6.2832" velocity="1.0" effort="100"/>
+  </joint>
+  <link name="link1">
+    <inertial><origin xyz="{lc:.12g} 0 0" rpy="0 0 0"/><mass value="{m:.12g}"/>
+      <inertia ixx="{ia:.12g}" ixy="0" ixz="0" iyy="{I:.12g}" iyz="0" izz="{I:.12g}"/></inertial>
+  </link>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/><child link="link2"/>
+    <origin xyz="{l:.12g} 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-6.2832" upper="6.2832" velocity="1.0" effort="100"/>
+  </joint>
+  <link name="link2">
+    <inertial><origin xyz="{lc:.12g} 0 0" rpy="0 0 0"/><mass value="{m:.12g}"/>
+      <inertia ixx="{ia:.12g}" ixy="0" ixz="0" iyy="{I:.12g}" iyz="0" izz="{I:.12g}"/></inertial>
+  </link>
+</robot>
+"""
+
+
+def planar_urdf(model: PlanarModel, alpha: float = 1.0, beta: float = 1.0, scale_inertia: bool = True) -> str:
+    """URDF text of the planar model, links scaled by mass ``alpha`` and length ``beta`` (eqs. 18-19).
+
+    With ``scale_inertia`` the link inertia scales as a rod's, ``alpha beta^2``.
+    """
+    length = beta * model.link_length
+    mass = alpha * model.link_mass
+    inertia = model.link_inertia * (alpha * beta**2 if scale_inertia else 1.0)
+    return _PLANAR_URDF.format(
+        l=length,
+        lc=length / 2,
+        m=mass,
+        I=inertia,
+        ia=inertia / 100.0,  # about the rod's own axis: small, and it never moves in the plane
+        d=model.shoulder_offset,
+        mb=model.base_mass,
+        ib=model.base_inertia,
+        mr=model.wheel_mass,
+        ir=model.wheel_inertia,
+        irt=model.wheel_inertia / 2,
+    )
+
+
+def robot_from_text(text: str, name: str = "robot"):
+    """Load a robot from URDF text (through a temporary file)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{name}.urdf"
+        path.write_text(text)
+        return load_robot(path)
+
+
+# ------------------------------------------------------------------ records
+def analysis_record(problem, planner: str, robot_path: str, robot, metrics: dict, solver: dict | None = None) -> dict:
+    """A SPEC record for an analysis: no trajectory, figures in ``metrics``.
+
+    The trajectory metrics of the SPEC are present as None (they do not apply).
+    """
+    base = {
+        "max_dev_deg": None,
+        "final_dev_deg": None,
+        "T_sum": None,
+        "T_max": None,
+        "max_rw_torque": None,
+        "max_reactionless_residual": None,
+    }
+    return {
+        "problem": problem.name,
+        "planner": planner,
+        "robot": robot_path,
+        "joint_names": list(robot.arm_joints),
+        "wheel_names": list(robot.wheel_joints),
+        "mode": "analysis",
+        "t": [],
+        "q": [],
+        "qdot": [],
+        "base_quat": [],
+        "wheel_rate": [],
+        "phases": [],
+        "metrics": {**base, **metrics},
+        "solver": solver or solver_info(return_status="sweep"),
+    }
+
+
+def _planar_robot_path(text: str) -> str:
+    """The shipped planar URDF when the generated model is identical to it, else a note."""
+    shipped = ROBOTS_DIR / "planar-2dof.urdf"
+    if shipped.is_file() and shipped.read_text() == text:
+        return relative_path(shipped)
+    return "generated: planar-2dof from metrics.model"
+
+
+def singular_summary(res: dict, low: float) -> dict:
+    """Where the low C_err points lie against the coupling singularity measures.
+
+    ``low_sv_quantile`` (``low_det_quantile``): fraction of all grid points whose
+    smallest coupling singular value (determinant) is at most the largest one among
+    the points with C_err < ``low``; small means the low points are among the most
+    singular configurations. ``bound_violations``: points where the Davis-Kahan bound
+    fails (0 unless the numerics are wrong); ``max_sine_over_bound`` over the points
+    where the bound is below 1.
+    """
+    c, det, sv = res["cerr"], res["det"], res["sv_min"]
+    low_mask = c < low
+    sine = np.sqrt(np.clip(1.0 - c**2, 0.0, None))
+    tight = res["bound"] < 1.0
+    out = {
+        "low_cerr": low,
+        "low_points": int(low_mask.sum()),
+        "sv_min": float(sv.min()),
+        "sv_median": float(np.median(sv)),
+        "det_min": float(det.min()),
+        "det_median": float(np.median(det)),
+        "bound_violations": int(np.sum(sine > res["bound"] * (1 + 1e-6) + 1e-12)),
+        "max_sine_over_bound": float(np.max(sine[tight] / res["bound"][tight])) if tight.any() else None,
+        "low_sv_max": None,
+        "low_sv_quantile": 0.0,
+        "low_det_max": None,
+        "low_det_quantile": 0.0,
+    }
+    if low_mask.any():
+        for key, val in (("sv", sv), ("det", det)):
+            worst = float(val[low_mask].max())
+            out[f"low_{key}_max"] = worst
+            out[f"low_{key}_quantile"] = float(np.mean(val <= worst))
+    return out
+
+
+def _cerr_metrics(res: dict, grid: Grid, low: float) -> dict:
+    c = res["cerr"]
+    i = int(np.argmin(c))
+    return {
+        "mean_cerr": float(c.mean()),
+        "min_cerr": float(c[i]),
+        "points": int(c.size),
+        "argmin_q": grid.points(i, i + 1)[0].tolist(),
+        **singular_summary(res, low),
+    }
+
+
+# ------------------------------------------------------------------ planners
+def sweep_grid(problem, options, dims: int, per_point: int = 1) -> int:
+    """Points per joint of a sweep: ``--grid`` (checked against the schema's bounds) or ``params.grid``.
+
+    Parameters
+    ----------
+    problem : Problem
+        The sweep problem; its ``params.grid`` field carries the bounds.
+    options : Options
+        The run options (``grid``, ``scheduler``).
+    dims : int
+        Swept joints.
+    per_point : int
+        Models evaluated at each grid point (the parameter variation's alpha x beta).
+
+    Returns
+    -------
+    int
+        The points per joint; PlannerError when out of bounds or when the sweep would
+        exceed :data:`planner.analysis.sweep.MAX_SWEEP_POINTS`.
+    """
+    check_scheduler(options.scheduler)
+    meta = next(f.metadata for f in dataclasses.fields(problem.params) if f.name == "grid")
+    key = f"{problem.path}.params.grid"
+    n = problem.params.grid
+    if options.grid is not None:
+        n, key = options.grid, "--grid"
+        lo, hi = meta.get("min"), meta.get("max")
+        if (lo is not None and n < lo) or (hi is not None and n > hi):
+            raise PlannerError(f"--grid: {n} is out of range [{lo}, {hi}] (the bounds of {problem.path}.params.grid)")
+    check_points(per_point * n**dims, key, f"{n} per joint over {dims} joint(s) x {per_point} model(s)")
+    return n
+
+
+def planar_grid(points: int) -> Grid:
+    """The ``points`` x ``points`` lattice of [-pi, pi)^2 (5.3.1: step 2 pi / 100 = 6.28e-2 rad)."""
+    ax = axis_values(-math.pi, math.pi, points, periodic=True)
+    return Grid((ax, ax))
+
+
+def planar_task(model: PlanarModel, alpha=1.0, beta=1.0, scale_inertia=True, compile=True) -> CerrTask:
+    """The C_err task of the (scaled) planar model: both joints swept."""
+    return CerrTask(
+        urdf_text=planar_urdf(model, alpha, beta, scale_inertia),
+        arm_joints=None,
+        wheel_joints=None,
+        joints=(0, 1),
+        q_fixed=(0.0, 0.0),
+        compile=compile,
+    )
+
+
+def run_planar(problem, robot, options) -> dict:
+    """``cerr-map`` on the planar model: C_err over [-pi, pi)^2 (Figs. 14, 17)."""
+    p = problem.params
+    n = sweep_grid(problem, options, 2)
+    task, grid = planar_task(p.model), planar_grid(n)
+    res = sweep_cerr(task, grid, p.chunk, options.scheduler, options.progress, "planar C_err")
+    planar = robot_from_text(task.urdf_text, "planar-2dof")
+    shape = grid.shape
+    metrics = {
+        **_cerr_metrics(res, grid, p.low_cerr),
+        "model": asdict(p.model),
+        "axes": [list(a) for a in grid.axes],
+        "cerr_map": res["cerr"].reshape(shape).tolist(),
+        "det_map": res["det"].reshape(shape).tolist(),  # = |M~_wm z row| = sv_min for one coupled row
+        "bound_map": res["bound"].reshape(shape).tolist(),
+    }
+    return analysis_record(problem, "cerr-map", _planar_robot_path(task.urdf_text), planar, metrics)
+
+
+def variation_chunk(tasks: tuple[CerrTask, ...], grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
+    """Mean and min C_err of the models ``tasks[start:stop]`` (the whole ``grid`` each)."""
+    from planner.analysis.sweep import cerr_chunk
+
+    means, mins = [], []
+    for task in tasks[start:stop]:
+        c = cerr_chunk(task, grid, 0, grid.size)["cerr"]
+        means.append(c.mean())
+        mins.append(c.min())
+    return {"mean": np.array(means), "min": np.array(mins)}
+
+
+def run_param_variation(problem, robot, options) -> dict:
+    """``cerr-param-variation``: mean C_err over alpha x beta (eqs. 18-19, Fig. 15)."""
+    p = problem.params
+    n = sweep_grid(problem, options, 2, p.alpha_points * p.beta_points)
+    alpha = np.round(np.linspace(p.alpha_min, p.alpha_max, p.alpha_points), 12)  # 0.3, not 0.30000000000000004
+    beta = np.round(np.linspace(p.beta_min, p.beta_max, p.beta_points), 12)
+    # the interpreter, not C: one small grid per model does not repay a compilation
+    tasks = tuple(planar_task(p.model, float(a), float(b), p.scale_inertia, compile=False) for a in alpha for b in beta)
+    fn = partial(variation_chunk, tasks, planar_grid(n))
+    res = run_sweep(fn, len(tasks), 1, options.scheduler, options.progress, "param variation")
+    shape = (len(alpha), len(beta))
+    metrics = {
+        "alpha": alpha.tolist(),
+        "beta": beta.tolist(),
+        "mean_cerr_map": res["mean"].reshape(shape).tolist(),
+        "min_cerr_map": res["min"].reshape(shape).tolist(),
+        "mean_cerr": float(res["mean"].mean()),
+        "min_cerr": float(res["min"].min()),
+        "points": int(len(tasks) * n * n),
+        "grid": n,
+        "scale_inertia": p.scale_inertia,
+        "model": asdict(p.model),
+    }
+    planar = robot_from_text(tasks[-1].urdf_text, "planar-2dof")
+    return analysis_record(
+        problem, "cerr-param-variation", "generated: planar-2dof scaled by alpha, beta", planar, metrics
+    )
+
+
+def spatial_task(robot, p: SpatialParams) -> CerrTask:
+    """C_err task over the positioning subchain of ``robot`` with the wrist at ``p.wrist``."""
+    if len(p.wrist) != len(robot.wrist_index):
+        raise PlannerError(f"params.wrist: {len(p.wrist)} values for {len(robot.wrist_index)} wrist joints")
+    if len(p.lower) != len(robot.positioning_index):
+        raise PlannerError(f"params.lower: {len(p.lower)} values for {len(robot.positioning_index)} positioning joints")
+    q_fixed = np.zeros(robot.n)
+    q_fixed[robot.wrist_index] = p.wrist
+    return CerrTask(
+        urdf_text=robot.urdf.read_text(),
+        arm_joints=robot.arm_joints,
+        wheel_joints=robot.wheel_joints,
+        joints=tuple(int(j) for j in robot.positioning_index),
+        q_fixed=tuple(float(v) for v in q_fixed),
+    )
+
+
+def _min_projection(values: np.ndarray, keep: tuple[int, int]) -> np.ndarray:
+    """Minimum of a gridded array over every axis but ``keep`` (a plane projection, Fig. 17 a)."""
+    drop = tuple(i for i in range(values.ndim) if i not in keep)
+    return values.min(axis=drop)
+
+
+def _mean_projection(values: np.ndarray, keep: tuple[int, int]) -> np.ndarray:
+    """Mean of a gridded array over every axis but ``keep``."""
+    return values.mean(axis=tuple(i for i in range(values.ndim) if i not in keep))
+
+
+def run_spatial(problem, robot, options) -> dict:
+    """``cerr-map`` on the positioning subchain: grid of eqs. (20)-(21), maps of Figs. 16-17."""
+    p = problem.params
+    n = sweep_grid(problem, options, len(p.lower))
+    check_points(len(p.slices) * p.slice_grid**2, f"{problem.path}.params.slice_grid", "the Fig. 16 slices")
+    axes = tuple(axis_values(lo, hi, n, per) for lo, hi, per in zip(p.lower, p.upper, p.periodic))
+    task, grid = spatial_task(robot, p), Grid(axes)
+    res = sweep_cerr(task, grid, p.chunk, options.scheduler, options.progress, "spatial C_err")
+    shape = grid.shape
+    cerr = res["cerr"].reshape(shape)
+    det = res["det"].reshape(shape)
+    sv = res["sv_min"].reshape(shape)
+    metrics = {
+        **_cerr_metrics(res, grid, p.low_cerr),
+        "grid": list(shape),
+        "wrist": list(p.wrist),
+        "axes": [list(a) for a in axes],
+        "fraction_below": {str(t): float(np.mean(res["cerr"] < t)) for t in (0.999, 0.99, 0.9, 0.5)},
+        # Fig. 17: C_err and the coupling determinant projected (minimum) on planes
+        "projections": {
+            f"{i + 1}{j + 1}": {
+                "cerr_min": _min_projection(cerr, (i, j)).tolist(),
+                "cerr_mean": _mean_projection(cerr, (i, j)).tolist(),
+                "det_min": _min_projection(det, (i, j)).tolist(),
+                "sv_min": _min_projection(sv, (i, j)).tolist(),
+            }
+            for i, j in ((0, 1), (2, 3), (1, 3))
+        },
+    }
+    del cerr, det, sv, res
+    # Fig. 16: maps over (theta3, theta4) at given (theta1, theta2)
+    sl_axes = tuple(axis_values(p.lower[k], p.upper[k], p.slice_grid, p.periodic[k]) for k in (2, 3))
+    slices = []
+    for th1, th2 in p.slices:
+        r = sweep_cerr(task, Grid(((float(th1),), (float(th2),), *sl_axes)), p.chunk)
+        slices.append(
+            {
+                "theta1": float(th1),
+                "theta2": float(th2),
+                "cerr_map": r["cerr"].reshape(len(sl_axes[0]), len(sl_axes[1])).tolist(),
+                "mean_cerr": float(r["cerr"].mean()),
+                "min_cerr": float(r["cerr"].min()),
+            }
+        )
+    metrics["slices"] = slices
+    metrics["slice_axes"] = [list(a) for a in sl_axes]
+    return analysis_record(problem, "cerr-map", relative_path(robot.urdf), robot, metrics)
+
+
+def run_cerr_map(problem, robot, options) -> dict:
+    """``cerr-map``: the C_err sweep of the problem's kind (planar model or positioning subchain)."""
+    runners = {"energy-planar": run_planar, "energy-spatial": run_spatial}
+    if problem.kind not in runners:
+        raise PlannerError(f"planner cerr-map does not apply to kind '{problem.kind}'; kinds: {', '.join(runners)}")
+    return runners[problem.kind](problem, robot, options)
+
+
+PLANNERS = {
+    "cerr-map": run_cerr_map,
+    "cerr-param-variation": run_param_variation,
+}
+KINDS = {
+    "energy-planar": PlanarParams,
+    "energy-param-variation": ParamVariationParams,
+    "energy-spatial": SpatialParams,
+}

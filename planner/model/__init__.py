@@ -1,0 +1,13 @@
+"""The robot and its physics: what every planner and analysis builds on.
+
+- ``robot``, ``urdf_check``, ``codegen``: the URDF model (Pinocchio), its checks, and the
+  compiled CasADi functions with their cache
+- ``momentum``: the momentum equations in CasADi (eq. 1-7), symbolic and numeric
+- ``attitude``: quaternions and the roll/pitch/yaw deviation
+- ``rns``: the reaction null space (the projector of eq. 4) and its residual
+- ``simulate``: RKMK4 on SO(3) of the free-floating base under a joint-rate law
+- ``collision``, ``validity``: link capsules and the base box; the physical validity of a
+  record's samples (clearance, joint position/rate/acceleration/torque, wheel limits)
+
+Nothing here imports a planner, an analysis or the report.
+"""

@@ -1,0 +1,403 @@
+"""Free-floating simulation: joints, base attitude (unit quaternion) and wheels.
+
+The base attitude never feeds back into the joint motion, so a run has two stages:
+1. the joint trajectory, given as samples with a C1 interpolant or integrated from a
+   joint-velocity law ``qdot = f(t, q)`` (RK4, compiled by CasADi ``mapaccum``);
+2. the base attitude on SO(3) by a 4th-order Runge-Kutta-Munthe-Kaas scheme, with
+   the base rate from angular-momentum conservation (eq. 2, zero momentum):
+   free-floating mode (wheels locked) ``omega_b = -M~_w^-1 M~_wm qdot``; RW mode, the
+   wheel torque of eq. (26), held over each control step, drives the wheel momenta and
+   ``[omega_b, phidot]`` solve the coupled momentum equations.
+
+In RW mode the wheels are real hardware: each step's torque tracks the momentum that
+holds the base (eq. 26), clipped at the wheel's torque limit and cut where the wheel
+would pass its speed limit. Where they saturate, the wheel momentum lags the demand,
+the base moves (the coupled equations say by how much) and the torque catches up when
+the demand allows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.model.attitude import cumulative_product, dexpinv_body, quat_exp
+from planner.model.momentum import held_base_inertia, reduced_blocks
+
+# the most steps one simulation or law integration may take: 1000 s at the default 1 ms
+# step. The batch matrices take about 3 kB per step (3 GB at the cap); beyond it a run
+# would exhaust the memory instead of failing with a message.
+MAX_SIM_STEPS = 1_000_000
+
+
+def _steps(t0: float, t1: float, dt: float) -> int:
+    """Steps of at most ``dt`` covering [t0, t1]; PlannerError beyond ``MAX_SIM_STEPS`` or for dt <= 0."""
+    if not (np.isfinite(dt) and dt > 0):
+        raise PlannerError(f"simulation step dt must be a positive number of seconds, got {dt!r}")
+    span = (t1 - t0) / dt
+    if not np.isfinite(span) or span > MAX_SIM_STEPS:
+        raise PlannerError(
+            f"a {t1 - t0:g} s motion at a {dt:g} s step needs {span:.3g} steps, over the limit of "
+            f"{MAX_SIM_STEPS:.0e} (planner.model.simulate.MAX_SIM_STEPS)"
+        )
+    return max(1, int(np.ceil(span - 1e-9)))
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A joint trajectory on [t0, t1] with a sampler ``ts (K,) -> (q (K, n), qdot (K, n))``."""
+
+    t0: float
+    t1: float
+    sampler: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+    def sample(self, ts) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles and rates at times ``ts`` [s]."""
+        return self.sampler(np.clip(np.asarray(ts, dtype=float), self.t0, self.t1))
+
+    @staticmethod
+    def from_samples(t, q, qdot) -> Trajectory:
+        """Cubic-Hermite (C1) interpolant through nodes ``t`` (K,), ``q``, ``qdot`` (K, n)."""
+        t = np.asarray(t, dtype=float)
+        q = np.asarray(q, dtype=float)
+        qdot = np.asarray(qdot, dtype=float)
+        if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
+            raise PlannerError("trajectory times must be strictly increasing with at least two samples")
+
+        def sampler(ts):
+            k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 2)
+            h = (t[k + 1] - t[k])[:, None]
+            s = ((ts - t[k])[:, None]) / h
+            s2, s3 = s * s, s * s * s
+            qk, qk1, vk, vk1 = q[k], q[k + 1], qdot[k], qdot[k + 1]
+            pos = (
+                (2 * s3 - 3 * s2 + 1) * qk + (s3 - 2 * s2 + s) * h * vk + (-2 * s3 + 3 * s2) * qk1 + (s3 - s2) * h * vk1
+            )
+            vel = (
+                (6 * s2 - 6 * s) / h * qk
+                + (3 * s2 - 4 * s + 1) * vk
+                + (6 * s - 6 * s2) / h * qk1
+                + (3 * s2 - 2 * s) * vk1
+            )
+            return pos, vel
+
+        return Trajectory(float(t[0]), float(t[-1]), sampler)
+
+    @staticmethod
+    def concatenate(parts: list[Trajectory]) -> Trajectory:
+        """Join consecutive trajectories (each starts where the previous ends)."""
+        bounds = np.array([p.t1 for p in parts[:-1]])
+
+        def sampler(ts):
+            idx = np.searchsorted(bounds, ts, side="left")
+            q = v = None
+            for i, part in enumerate(parts):
+                mask = idx == i
+                if not np.any(mask):
+                    continue
+                qi, vi = part.sample(ts[mask])
+                if q is None:
+                    q = np.empty((len(ts), qi.shape[1]))
+                    v = np.empty_like(q)
+                q[mask], v[mask] = qi, vi
+            return q, v
+
+        return Trajectory(parts[0].t0, parts[-1].t1, sampler)
+
+
+def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) -> Trajectory:
+    """Integrate ``qdot = law(t, q)`` by RK4 from ``q0`` over [t0, t1].
+
+    Parameters
+    ----------
+    law : casadi.Function
+        (t scalar [s], q (n,) [rad]) -> qdot (n,) [rad/s].
+    q0 : (n,) initial joint angles [rad]
+    dt : step [s]; the number of steps is rounded up so the last node is t1.
+
+    Returns a Trajectory through the RK4 nodes, with qdot = law(t_k, q_k).
+    """
+    q0 = np.asarray(q0, dtype=float)
+    nsteps = _steps(t0, t1, dt)
+    h = (t1 - t0) / nsteps
+    n = q0.size
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", n)
+    k1 = law(t, x)
+    k2 = law(t + h / 2, x + h / 2 * k1)
+    k3 = law(t + h / 2, x + h / 2 * k2)
+    k4 = law(t + h, x + h * k3)
+    step = ca.Function("rk4", [x, t], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    ts = t0 + h * np.arange(nsteps + 1)
+    xs = np.array(step.mapaccum(nsteps)(q0, ts[:-1].reshape(1, -1)))
+    qs = np.vstack([q0, xs.T])
+    qd = np.array(law.map(nsteps + 1)(ts.reshape(1, -1), qs.T)).T
+    if not np.all(np.isfinite(qs)):
+        raise PlannerError("joint-velocity law produced non-finite joint angles (singular configuration?)")
+    return Trajectory.from_samples(ts, qs, qd)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Output of :func:`simulate` on the grid ``t`` (N + 1,).
+
+    Attributes
+    ----------
+    q, qdot : (N+1, n) arm angles [rad] and rates [rad/s]
+    quat : (N+1, 4) base attitude [x, y, z, w], base-to-inertial
+    omega : (N+1, 3) base angular velocity, base frame [rad/s]
+    wheel_rate : (N+1, nr) wheel rates relative to the base [rad/s] (0 in free-floating mode)
+    wheel_torque : (N, nr) wheel torque held over each step [N m] (0 in free-floating mode)
+    wheel_angle : (N+1, nr) wheel angles relative to the base [rad] (integrated rates)
+    saturated : (N,) steps where a wheel's torque or speed limit cut the demanded torque
+    coupling : (N+1, 3) coupling angular momentum M~_wm qdot [N m s]
+    mwm : (N+1, 3, n) M~_wm at the nodes
+    energy : (N+1,) T = qdot^T (Lambda_m + Lambda_r) qdot / 2 [J] (eqs. 15, 24): the
+        kinetic energy if the wheels held the base still
+    motion_energy : (N+1,) the simulated system's own kinetic energy (base, arm and
+        wheels at their simulated rates, zero linear momentum) [J]
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    quat: np.ndarray
+    omega: np.ndarray
+    wheel_rate: np.ndarray
+    wheel_torque: np.ndarray
+    coupling: np.ndarray
+    mwm: np.ndarray
+    energy: np.ndarray
+    wheels: bool
+    wheel_angle: np.ndarray
+    saturated: np.ndarray
+    motion_energy: np.ndarray
+
+
+def _solve(a, b):
+    return np.linalg.solve(a, b[..., None])[..., 0]
+
+
+def _coupled_system(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
+    """K (N, 3+nr, 3+nr) and r (N, 3+nr) of zero momentum with free wheels: K [omega_b, phidot] = r + [0, s].
+
+    s (N, nr) are the generalized wheel momenta dT/dphidot.
+    """
+    b = reduced_blocks(A, n, nr)
+    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
+    idx = np.r_[0:3, 3 + n : 3 + n + nr]
+    mrm = A[:, 3 + n :, 3 : 3 + n]
+    return A[:, idx][:, :, idx], np.concatenate([-h_c, -np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
+
+
+def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):
+    """Base angular velocity and wheel rates from zero angular momentum.
+
+    Parameters
+    ----------
+    A : (N, 3+n+nr, 3+n+nr) reduced inertias
+    qdot : (N, n) joint rates
+    wheel_momentum : (N, nr) generalized wheel momenta dT/dphidot, or None for locked wheels
+
+    Returns omega (N, 3) and wheel rates (N, nr).
+    """
+    if wheel_momentum is None or nr == 0:
+        b = reduced_blocks(A, n, nr)
+        return -_solve(b["Mw"], np.einsum("kij,kj->ki", b["Mwm"], qdot)), np.zeros((len(qdot), nr))
+    K, r = _coupled_system(A, qdot, n, nr)
+    r[:, 3:] += wheel_momentum
+    sol = _solve(K, r)
+    return sol[:, :3], sol[:, 3:]
+
+
+def wheel_momentum_demand(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> np.ndarray:
+    """Wheel momenta that keep omega_b = 0 (eq. 26 integrated): (N, nr)."""
+    b = reduced_blocks(A, n, nr)
+    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
+    phidot = -np.einsum("kij,kj->ki", np.linalg.pinv(b["Mwr"]), h_c)
+    mrm = A[:, 3 + n :, 3 : 3 + n]
+    return np.einsum("kij,kj->ki", b["Mr"], phidot) + np.einsum("kij,kj->ki", mrm, qdot)
+
+
+def _wheel_rate_map(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
+    """phidot = G s + g per node, affine in the wheel momenta s: G (N, nr, nr), g (N, nr)."""
+    K, r = _coupled_system(A, qdot, n, nr)
+    Kinv = np.linalg.inv(K)
+    return Kinv[:, 3:, 3:], np.einsum("kij,kj->ki", Kinv[:, 3:], r)
+
+
+def saturated_momenta(demand, G, g, h: float, effort, speed):
+    """Wheel momenta (N + 1, nr), torques (N, nr) and saturated steps (N,) of limited wheels.
+
+    Each step's torque tracks the demanded momentum ``demand`` (N + 1, nr): (demand_{k+1}
+    - s_k) / h, clipped at ``effort`` (nr,) [N m]; where the wheel rate G s + g would
+    then pass ``speed`` (nr,) [rad/s], that wheel's momentum is set so that it lands on
+    the limit (a torque that speeds it up further is not given).
+    """
+    N = len(demand) - 1
+    s = np.empty_like(demand)
+    tau = np.empty((N, demand.shape[1]))
+    sat = np.zeros(N, dtype=bool)
+    s[0] = demand[0]
+    for k in range(N):
+        want = (demand[k + 1] - s[k]) / h
+        step = np.clip(want, -effort, effort)
+        nxt = s[k] + h * step
+        rate = G[k + 1] @ nxt + g[k + 1]
+        over = np.abs(rate) > speed
+        if over.any():  # move the offending wheels' momenta onto the limit (G's diagonal is their gain)
+            target = np.sign(rate) * speed
+            nxt = nxt + np.where(over, (target - rate) / np.diag(G[k + 1]), 0.0)
+            step = np.clip((nxt - s[k]) / h, -effort, effort)
+            nxt = s[k] + h * step
+        sat[k] = bool(np.any(np.abs(step - want) > 1e-12 * np.maximum(1.0, np.abs(want))))
+        s[k + 1], tau[k] = nxt, step
+    return s, tau, sat
+
+
+def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentum):
+    """RW mode: base rates at the nodes (N + 1, 3) and step midpoints (N, 3), wheel rates,
+    torques (N, nr) and saturated steps (N,), from a planned ``wheel_momentum`` or from
+    eq. (26)'s demand within ``wheel_limits`` (see :func:`simulate`). ``nodes``, ``mids``:
+    (reduced inertias, joint rates) at the nodes and at the midpoints."""
+    (A, qd), (Am, qdm) = nodes, mids
+    n, nr, h = robot.n, robot.nr, t[1] - t[0]
+    saturated = np.zeros(len(t) - 1, dtype=bool)
+    w = None  # base and wheel rates at the nodes, once the momenta are final
+    if wheel_momentum is not None:
+        if wheel_limits is not None:
+            raise PlannerError("simulate: wheel_limits apply to eq. (26)'s demand, not to a planned wheel_momentum")
+        s_nodes = np.asarray(wheel_momentum(t), dtype=float).reshape(len(t), nr)
+        torque = np.diff(s_nodes, axis=0) / h
+    else:
+        if wheel_limits is None:
+            wheel_limits = (robot.wheel_effort_limit, robot.wheel_velocity_limit)
+        effort, speed = (np.broadcast_to(np.asarray(x, dtype=float), (nr,)) for x in wheel_limits)
+        if not (np.all(effort > 0) and np.all(speed > 0)):  # NaN fails too
+            raise PlannerError(
+                f"wheel_limits: expected positive torque [N m] and speed [rad/s] limits (np.inf: none), "
+                f"got {effort.tolist()} and {speed.tolist()}"
+            )
+        s_nodes = wheel_momentum_demand(A, qd, n, nr)
+        torque = np.diff(s_nodes, axis=0) / h
+        w, phid = base_rates(A, qd, n, nr, s_nodes)
+        if np.any(np.abs(torque) > effort) or np.any(np.abs(phid) > speed):
+            # the wheel-rate map (an inverse per node) only where the demand exceeds a limit
+            G, g = _wheel_rate_map(A, qd, n, nr)
+            s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
+            w = None
+    if w is None:
+        w, phid = base_rates(A, qd, n, nr, s_nodes)
+    s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])  # zero-order-hold torque: linear momentum ramp
+    wm, _ = base_rates(Am, qdm, n, nr, s_mid)
+    return w, phid, wm, torque, saturated
+
+
+def simulate(
+    robot,
+    traj: Trajectory,
+    dt: float = 1e-3,
+    wheels: bool = False,
+    quat0=(0.0, 0.0, 0.0, 1.0),
+    wheel_limits=None,
+    wheel_momentum: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Simulation:
+    """Simulate the base attitude (and wheels) along a joint trajectory.
+
+    Parameters
+    ----------
+    robot : planner.Robot
+    traj : Trajectory of the arm joints
+    dt : integration and control step [s] (1 kHz default)
+    wheels : False for free-floating mode (wheels locked), True for RW mode where the
+        wheel torque of eq. (26), computed from the reference and held over each step,
+        compensates the coupling momentum as far as the wheels' limits allow.
+    quat0 : initial base attitude [x, y, z, w]
+    wheel_limits : (effort [N m], speed [rad/s]), each (nr,) or a number; default the
+        URDF's (``robot.wheel_effort_limit``, ``robot.wheel_velocity_limit``);
+        ``(np.inf, np.inf)`` for ideal wheels
+    wheel_momentum : RW mode with a planned wheel motion instead of eq. (26): ``ts (K,) ->
+        (K, nr)`` generalized wheel momenta dT/dphidot [N m s] (an NLP plan's); each step's
+        torque is its difference quotient, not limited (the validity check judges it)
+    """
+    if wheels and robot.nr == 0:
+        raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
+    nsteps = _steps(traj.t0, traj.t1, dt)
+    h = (traj.t1 - traj.t0) / nsteps
+    t = traj.t0 + h * np.arange(nsteps + 1)
+    tm = t[:-1] + h / 2
+    q, qd = traj.sample(t)
+    qm, qdm = traj.sample(tm)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise PlannerError("joint trajectory is not finite")
+    n, nr = robot.n, robot.nr
+    (A,) = robot.reduced_batch(q)
+    (Am,) = robot.reduced_batch(qm)
+    if wheels:
+        w, phid, wm, torque, saturated = _wheel_motion(robot, (A, qd), (Am, qdm), t, wheel_limits, wheel_momentum)
+    elif wheel_momentum is not None:
+        raise PlannerError("simulate: a planned wheel_momentum needs wheels=True (RW mode)")
+    else:
+        w, phid = base_rates(A, qd, n, nr)
+        wm, _ = base_rates(Am, qdm, n, nr)
+        torque, saturated = np.zeros((nsteps, nr)), np.zeros(nsteps, dtype=bool)
+    # RKMK4 on SO(3): R_{k+1} = R_k exp(Omega_k)
+    k1 = w[:-1]
+    k2 = dexpinv_body(0.5 * h * k1, wm)
+    k3 = dexpinv_body(0.5 * h * k2, wm)
+    k4 = dexpinv_body(h * k3, w[1:])
+    big_omega = h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    quat = cumulative_product(np.asarray(quat0, dtype=float), quat_exp(big_omega))
+    b = reduced_blocks(A, n, nr)
+    lam = held_base_inertia(A, n, nr)
+    energy = 0.5 * np.einsum("ki,kij,kj->k", qd, lam, qd)
+    state = np.concatenate([w, qd, phid], axis=1)
+    angle = np.concatenate([np.zeros((1, nr)), np.cumsum(0.5 * h * (phid[:-1] + phid[1:]), axis=0)])
+    return Simulation(
+        t=t,
+        q=q,
+        qdot=qd,
+        quat=quat,
+        omega=w,
+        wheel_rate=phid,
+        wheel_torque=torque,
+        coupling=np.einsum("kij,kj->ki", b["Mwm"], qd),
+        mwm=b["Mwm"],
+        energy=energy,
+        wheels=wheels,
+        wheel_angle=angle,
+        saturated=saturated,
+        motion_energy=0.5 * np.einsum("ki,kij,kj->k", state, A, state),
+    )
+
+
+def pinocchio_momentum(robot, sim: Simulation, index) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centroidal momentum of the full Pinocchio model at samples ``index`` of ``sim``.
+
+    The base linear velocity follows from zero linear momentum of the symbolic model;
+    Pinocchio's own CRBA-free ``computeCentroidalMomentum`` then checks the whole state.
+
+    Returns linear (K, 3) and angular (K, 3) momenta (world frame, about the CoM) and,
+    for scale, the largest link momentum norm (K,) at each sample.
+    """
+    import pinocchio as pin
+
+    data = robot.model.createData()
+    lin, ang, scale = [], [], []
+    for k in np.atleast_1d(index):
+        M = np.array(robot.f_full(sim.q[k]))
+        rest = np.concatenate([sim.omega[k], sim.qdot[k], sim.wheel_rate[k]])
+        v_b = -np.linalg.solve(M[:3, :3], M[:3, 3:] @ rest)
+        qp = robot.pin_configuration(sim.q[k], sim.quat[k])
+        v = robot.pin_velocity(v_b, sim.omega[k], sim.qdot[k], sim.wheel_rate[k])
+        hg = pin.computeCentroidalMomentum(robot.model, data, qp, v)
+        lin.append(np.array(hg.linear))
+        ang.append(np.array(hg.angular))
+        pin.forwardKinematics(robot.model, data, qp, v)
+        link = [np.linalg.norm((robot.model.inertias[j] * data.v[j]).vector) for j in range(1, robot.model.njoints)]
+        scale.append(max(link))
+    return np.array(lin), np.array(ang), np.array(scale)

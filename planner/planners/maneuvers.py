@@ -1,0 +1,445 @@
+"""The paper's maneuvers (section 4) and the conventional baselines, as registered planners.
+
+Problem kinds (``[params]`` schemas of ``problems/*.toml``):
+
+* ``inspection`` (4.1): hand-camera rotation by eq. (7) vs. the wrist-only inverse Jacobian;
+* ``ptp`` (4.2): the 3-phase method vs. JS-C, IJ-C and TJ-C;
+* ``deploy-full`` (4.3.1): fully reactionless deployment from the stowed configuration;
+* ``deploy-partial`` (4.3.2): conventional phase, then reactionless phase.
+
+Every planner builds a joint trajectory, simulates it with :func:`planner.model.simulate.simulate`
+(free-floating, or RW mode with ``options.wheels``: eq. 26 holds the base) and returns the
+SPEC record with the problem kind's own extra metrics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from planner.errors import FieldError, PlannerError
+from planner.model.attitude import deviation_deg
+from planner.model.collision import CollisionModel
+from planner.model.simulate import Trajectory, integrate_law, simulate
+from planner.model.validity import check_configuration
+from planner.planners import controllers as ctl
+from planner.record import Phase, make_record, solver_info
+
+_POS = {"min": 0.0}
+
+
+# ------------------------------------------------------------------ schemas
+
+
+@dataclass(frozen=True)
+class RNSPathSettings:
+    """``[params.rns]``: the reactionless fold path of eqs. (10)-(11).
+
+    fold_joint : the elbow (default: last positioning joint)
+    k_p : feedback gain of eq. (11) [1/s]
+    min_singular_value : stop the path before sigma_min(M~_wm,P) falls below this [kg m^2]
+    max_path_gain : stop the path before |dq_P / dtheta_fold| = |n| / |n_fold| exceeds this
+    trace_step : fold-angle step of the geometric pre-trace [rad] (``trace_step_deg``)
+    """
+
+    fold_joint: str | None = None
+    k_p: float = field(default=1.0, metadata=_POS)
+    min_singular_value: float = field(default=1.0, metadata=_POS)
+    max_path_gain: float = field(default=20.0, metadata={"min": 1.0})
+    trace_step: float = field(default=math.radians(0.05), metadata={"min": 1e-6, "max": 0.1})
+
+
+@dataclass(frozen=True)
+class DLSSettings:
+    """``[params.dls]``: damped least squares (damping switched on below the manipulability threshold)."""
+
+    damping: float = field(default=0.05, metadata=_POS)
+    threshold: float = field(default=0.01, metadata=_POS)
+
+
+def _finite_q(q: tuple, what: str) -> tuple:
+    if any(not math.isfinite(v) for v in q):
+        raise PlannerError(f"{what}: configuration is not finite")
+    return q
+
+
+@dataclass(frozen=True)
+class InspectionParams:
+    """Kind ``inspection`` (paper 4.1).
+
+    q0 : initial configuration (n,) [rad] (``q0_deg``)
+    duration : rotation time [s]
+    angle : camera rotation [rad] (``angle_deg``) about ``axis`` (base frame)
+    k_g : gradient gain of eq. (7) [1/(m^2 s)]; weight : diagonal of A (eq. 8)
+    k_o : orientation feedback gain [1/s] (0 = the paper's pure feed-forward)
+    camera_frame : the link that turns ("": the arm's end effector; ``[frames] task``)
+    wrist_frame : the wrist centre of eq. (7) (``[frames] wrist``)
+    """
+
+    q0: tuple[float, ...]
+    duration: float = field(default=20.0, metadata={"min": 1e-3})
+    angle: float = math.pi
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    k_g: float = field(default=100.0, metadata=_POS)
+    weight: tuple[float, float, float] = field(default=(1.0, 1.0, 1.0), metadata=_POS)
+    k_o: float = field(default=1.0, metadata=_POS)
+    camera_frame: str = ""
+    wrist_frame: str = "wrist"
+    dls: DLSSettings = field(default_factory=DLSSettings)
+
+    def __post_init__(self):
+        _finite_q(self.q0, "q0")
+
+    @property
+    def total_time(self) -> float:
+        return self.duration
+
+    def extras(self, robot, sim) -> dict:
+        """Wrist deflection max [mm] (Fig. 6) and final camera orientation error [rad]."""
+        xw, _ = ctl.frame_positions(robot, self.wrist_frame, sim.q)
+        _, rot = ctl.frame_positions(robot, self.camera_frame, sim.q[[0, -1]])
+        r_des = ctl.axis_rotation_np(self.axis, self.angle) @ rot[0]
+        err = r_des.T @ rot[1]
+        vee = 0.5 * np.array([err[2, 1] - err[1, 2], err[0, 2] - err[2, 0], err[1, 0] - err[0, 1]])
+        return {
+            "wrist_deflection_max_mm": float(1e3 * np.linalg.norm(xw - xw[0], axis=1).max()),
+            "camera_orientation_error_rad": float(np.arctan2(np.linalg.norm(vee), (np.trace(err) - 1) / 2)),
+        }
+
+
+class _EndpointMotion:
+    """Shared by the kinds that move from ``q_i`` to ``q_f`` over consecutive ``durations``."""
+
+    def __post_init__(self):
+        _finite_q(self.q_i, "q_i")
+        _finite_q(self.q_f, "q_f")
+
+    @property
+    def total_time(self) -> float:
+        return float(sum(self.durations))
+
+    def final_joint_error(self, sim) -> float:
+        """Largest final joint error to q_f [rad]."""
+        return float(np.abs(sim.q[-1] - np.asarray(self.q_f)).max())
+
+
+@dataclass(frozen=True)
+class PTPParams(_EndpointMotion):
+    """Kind ``ptp`` (paper 4.2).
+
+    q_i, q_f : initial and final configurations [rad] (``*_deg``)
+    target : task-space target of IJ-C / TJ-C [m] (``task_frame`` position, base frame)
+    task_frame : the link IJ-C / TJ-C steer ("": the arm's end effector; ``[frames] task``)
+    durations : phases I, II, III [s] (JS-C, IJ-C and TJ-C run over their sum)
+    fold_angle : theta_fold of FA-1 and FA-2 [rad] (``fold_angle_deg``)
+    ij_gain : IJ-C position feedback [1/s]; tj_gain : TJ-C gain [1/(m^2 s)]
+    """
+
+    q_i: tuple[float, ...]
+    q_f: tuple[float, ...]
+    target: tuple[float, float, float]
+    durations: tuple[float, float, float] = field(default=(5.0, 20.0, 5.0), metadata={"min": 1e-3})
+    fold_angle: float = -math.pi
+    task_frame: str = ""
+    ij_gain: float = field(default=1.0, metadata=_POS)
+    tj_gain: float = field(default=20.0, metadata=_POS)
+    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+    dls: DLSSettings = field(default_factory=DLSSettings)
+
+    def extras(self, robot, sim) -> dict:
+        """Final joint error to q_f [rad] (max over joints) and final task-space error [m]."""
+        x, _ = ctl.frame_positions(robot, self.task_frame, sim.q[-1:])
+        return {
+            "final_joint_error_rad": self.final_joint_error(sim),
+            "final_task_error_m": float(np.linalg.norm(x[0] - np.asarray(self.target))),
+        }
+
+
+@dataclass(frozen=True)
+class DeployFullParams:
+    """Kind ``deploy-full`` (paper 4.3.1).
+
+    q0 : stowed configuration [rad]; fold_target : fold angle to unfold toward [rad]
+    duration : motion time [s]; report_time : time of the reported configuration [s] (Fig. 10)
+    """
+
+    q0: tuple[float, ...]
+    fold_target: float
+    duration: float = field(default=60.0, metadata={"min": 1e-3})
+    report_time: float = field(default=30.0, metadata=_POS)
+    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+
+    def __post_init__(self):
+        _finite_q(self.q0, "q0")
+        if self.report_time > self.duration:
+            raise PlannerError(f"report_time {self.report_time} s is after the end of the motion ({self.duration} s)")
+
+    @property
+    def total_time(self) -> float:
+        return self.duration
+
+    def extras(self, robot, sim) -> dict:
+        k = int(np.argmin(np.abs(sim.t - self.report_time)))
+        return {"report_time_s": float(sim.t[k]), "q_at_report_rad": sim.q[k].tolist()}
+
+
+@dataclass(frozen=True)
+class DeployPartialParams(_EndpointMotion):
+    """Kind ``deploy-partial`` (paper 4.3.2).
+
+    q_i : stowed configuration [rad]; q_f : final configuration [rad]
+    durations : conventional phase, reactionless phase [s] (joint-interp runs over their sum)
+    fold_angle : fold angle of the switch configuration [rad], reached from q_f along the RNS path
+    """
+
+    q_i: tuple[float, ...]
+    q_f: tuple[float, ...]
+    durations: tuple[float, float] = field(default=(20.0, 10.0), metadata={"min": 1e-3})
+    fold_angle: float = -math.pi
+    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+
+    def extras(self, robot, sim) -> dict:
+        """Pitch deviation (max |pitch| [deg], the paper's figure of merit) and final joint error [rad]."""
+        return {
+            "max_pitch_dev_deg": float(np.abs(deviation_deg(sim.quat)[:, 1]).max()),
+            "final_joint_error_rad": self.final_joint_error(sim),
+        }
+
+
+KINDS = {
+    "inspection": InspectionParams,
+    "ptp": PTPParams,
+    "deploy-full": DeployFullParams,
+    "deploy-partial": DeployPartialParams,
+}
+
+
+# --------------------------------------------------------------- planners
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned joint trajectory, its phases and planner-specific record fields.
+
+    ``paths`` holds, per phase, the reactionless fold path the phase plays (forwards, or
+    backwards in time when the path was traced from the phase's end) or None: what the
+    NLP planners fit their reactionless curves to.
+    """
+
+    traj: Trajectory
+    phases: list
+    extra: dict = field(default_factory=dict)
+    paths: tuple = ()
+
+
+def _fold_path(robot, params, q0, target, duration, dt, key: str) -> ctl.FoldPath:
+    """The RNS fold path from ``q0`` (the params field ``key``); a path that cannot start
+    names that field and the guards that stopped it."""
+    r = params.rns
+    try:
+        return ctl.fold_path(
+            robot, q0, r.fold_joint, target, duration, r.k_p, r.min_singular_value, r.max_path_gain, r.trace_step, dt
+        )
+    except PlannerError as exc:
+        raise FieldError(
+            f"params.{key}",
+            f"{exc} (params.rns: min_singular_value {r.min_singular_value:g} kg m^2, max_path_gain {r.max_path_gain:g})",
+        ) from None
+
+
+def plan_rns_inspection(params: InspectionParams, robot, options) -> Plan:
+    """Eq. (7): reactionless camera rotation with wrist-position stabilisation."""
+    d = params.dls
+    law = ctl.inspection_law(
+        robot,
+        params.q0,
+        params.axis,
+        params.angle,
+        params.duration,
+        params.k_g,
+        params.weight,
+        params.k_o,
+        d.damping,
+        d.threshold,
+        params.camera_frame,
+        params.wrist_frame,
+    )
+    traj = integrate_law(law, params.q0, 0.0, params.duration, options.dt)
+    return Plan(traj, [Phase("inspection", 0.0, params.duration, True)])
+
+
+def plan_wrist_inverse_jacobian(params: InspectionParams, robot, options) -> Plan:
+    """Conventional wrist-only inverse-Jacobian camera rotation (Fig. 5b)."""
+    d = params.dls
+    law = ctl.wrist_orientation_law(
+        robot,
+        params.q0,
+        params.axis,
+        params.angle,
+        params.duration,
+        params.k_o,
+        d.damping,
+        d.threshold,
+        params.camera_frame,
+    )
+    traj = integrate_law(law, params.q0, 0.0, params.duration, options.dt)
+    return Plan(traj, [Phase("inspection", 0.0, params.duration, False)])
+
+
+def plan_rns_3phase(params: PTPParams, robot, options) -> Plan:
+    """3-phase method (4.2.1): RNS path q_i -> FA-1, joint interpolation FA-1 -> FA-2, reversed RNS path FA-2 -> q_f."""
+    t1, t2, t3 = params.durations
+    ph1 = _fold_path(robot, params, params.q_i, params.fold_angle, t1, options.dt, "q_i")
+    ph3 = _fold_path(robot, params, params.q_f, params.fold_angle, t3, options.dt, "q_f")
+    fa1 = ph1.traj.sample(np.array([t1]))[0][0]
+    fa2 = ph3.traj.sample(np.array([t3]))[0][0]
+    traj = Trajectory.concatenate(
+        [ph1.traj, ctl.joint_interpolation(fa1, fa2, t1, t2), ctl.reversed_in_time(ph3.traj, t1 + t2)]
+    )
+    phases = [
+        Phase("I: reactionless q_i -> FA-1", 0.0, t1, True),
+        Phase("II: joint interpolation FA-1 -> FA-2", t1, t1 + t2, False),
+        Phase("III: reactionless FA-2 -> q_f", t1 + t2, t1 + t2 + t3, True),
+    ]
+    extra = {"fa1_rad": fa1.tolist(), "fa2_rad": fa2.tolist(), **ph1.info("phase1"), **ph3.info("phase3")}
+    return Plan(traj, phases, extra, (ph1, None, ph3))
+
+
+def plan_joint_interp(params, robot, options) -> Plan:
+    """JS-C: straight joint-space line q_i -> q_f with a quintic profile over the problem's total time."""
+    total = params.total_time
+    return Plan(ctl.joint_interpolation(params.q_i, params.q_f, 0.0, total), [Phase("joint-interp", 0.0, total, False)])
+
+
+def _task_plan(law_of: Callable, params: PTPParams, robot, options, name: str) -> Plan:
+    total = params.total_time
+    traj = integrate_law(law_of(params), params.q_i, 0.0, total, options.dt)
+    return Plan(traj, [Phase(name, 0.0, total, False)])
+
+
+def plan_inverse_jacobian(params: PTPParams, robot, options) -> Plan:
+    """IJ-C: camera along a straight quintic line to the task target, positioning subchain only."""
+    d = params.dls
+    return _task_plan(
+        lambda p: ctl.inverse_jacobian_law(
+            robot, p.q_i, p.target, p.total_time, p.ij_gain, d.damping, d.threshold, p.task_frame
+        ),
+        params,
+        robot,
+        options,
+        "inverse-jacobian",
+    )
+
+
+def plan_transpose_jacobian(params: PTPParams, robot, options) -> Plan:
+    """TJ-C: transpose-Jacobian tracking of the same straight line."""
+    return _task_plan(
+        lambda p: ctl.transpose_jacobian_law(robot, p.q_i, p.target, p.total_time, p.tj_gain, p.task_frame),
+        params,
+        robot,
+        options,
+        "transpose-jacobian",
+    )
+
+
+def plan_rns_deploy(params: DeployFullParams, robot, options) -> Plan:
+    """Fully reactionless deployment along the 1-D RNS path of the positioning subchain (4.3.1)."""
+    path = _fold_path(robot, params, params.q0, params.fold_target, params.duration, options.dt, "q0")
+    return Plan(path.traj, [Phase("reactionless deployment", 0.0, params.duration, True)], path.info("deploy"))
+
+
+def plan_rns_deploy_partial(params: DeployPartialParams, robot, options) -> Plan:
+    """4.3.2: joint interpolation stowed -> switch, then the reversed RNS path switch -> q_f."""
+    t1, t2 = params.durations
+    back = _fold_path(robot, params, params.q_f, params.fold_angle, t2, options.dt, "q_f")
+    q_sw = back.traj.sample(np.array([t2]))[0][0]
+    traj = Trajectory.concatenate(
+        [ctl.joint_interpolation(params.q_i, q_sw, 0.0, t1), ctl.reversed_in_time(back.traj, t1)]
+    )
+    phases = [
+        Phase("conventional: stowed -> switch", 0.0, t1, False),
+        Phase("reactionless: switch -> q_f", t1, t1 + t2, True),
+    ]
+    return Plan(traj, phases, {"switch_configuration_rad": q_sw.tolist(), **back.info("reactionless")}, (None, back))
+
+
+def validate_params(problem, robot):
+    """Check the params against the robot: configuration lengths, frame and fold-joint names (file and key named).
+
+    Returns the params with every ``*_frame`` resolved to a link of the robot (``""``, the
+    default of task and camera frames, is the arm's end effector).
+    """
+    where = f"{problem.path}.params"
+    params = problem.params
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
+    for f in fields(params):
+        value = getattr(params, f.name)
+        if f.name.startswith("q") and isinstance(value, tuple):
+            check_configuration(robot, limits, robot.check_q(value, f"{where}.{f.name}"), f"{where}.{f.name}", cmodel)
+        if f.name.endswith("_frame"):
+            params = replace(params, **{f.name: robot.resolve_frame(value, f"{where}.{f.name}")})
+    rns = getattr(params, "rns", None)
+    if rns is not None:
+        try:
+            i_fold, _ = ctl.fold_index(robot, rns.fold_joint)
+        except PlannerError as exc:
+            raise PlannerError(f"{where}.rns.fold_joint: {exc}") from None
+        lo, hi = limits.lower[i_fold], limits.upper[i_fold]
+        for key in ("fold_angle", "fold_target"):
+            value = getattr(params, key, None)
+            if value is not None and not lo - 1e-9 <= value <= hi + 1e-9:
+                raise PlannerError(
+                    f"{where}.{key}: {np.rad2deg(value):.1f} deg is outside the fold joint's range "
+                    f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
+                )
+    return params
+
+
+def make_plan(problem, robot, options, name: str) -> Plan:
+    """The Plan of planner ``name`` on ``problem`` (validated), without simulating it."""
+    if name not in PLANS:
+        raise PlannerError(f"unknown closed-form planner '{name}'; valid: {', '.join(sorted(PLANS))}")
+    return _call(problem, validate_params(problem, robot), robot, options, name)
+
+
+def _call(problem, params, robot, options, name: str) -> Plan:
+    """Planner ``name`` on validated ``params``; a params value it cannot use names the file too."""
+    try:
+        return PLANS[name](params, robot, options)
+    except FieldError as exc:
+        raise PlannerError(f"{problem.path}.{exc.key}: {exc.message}") from None
+
+
+def _planner(name: str) -> Callable:
+    """Registry planner ``name``: its Plan, simulated, as a record."""
+    plan_fn = PLANS[name]
+
+    def run(problem, robot, options):
+        params = validate_params(problem, robot)
+        plan = _call(problem, params, robot, options, name)
+        limits = problem.resolved_limits(robot) if options.wheels else None
+        wheel_limits = (limits.wheel_effort, limits.wheel_velocity) if limits else None
+        sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels, wheel_limits=wheel_limits)
+        extra = {**params.extras(robot, sim), **plan.extra}
+        return make_record(problem.name, name, robot, sim, plan.phases, solver_info(), extra)
+
+    run.__name__ = name.replace("-", "_")
+    run.__doc__ = plan_fn.__doc__
+    return run
+
+
+PLANS = {
+    "rns-inspection": plan_rns_inspection,
+    "wrist-inverse-jacobian": plan_wrist_inverse_jacobian,
+    "rns-3phase": plan_rns_3phase,
+    "joint-interp": plan_joint_interp,
+    "inverse-jacobian": plan_inverse_jacobian,
+    "transpose-jacobian": plan_transpose_jacobian,
+    "rns-deploy": plan_rns_deploy,
+    "rns-deploy-partial": plan_rns_deploy_partial,
+}
+PLANNERS = {name: _planner(name) for name in PLANS}

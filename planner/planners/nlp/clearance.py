@@ -1,0 +1,412 @@
+"""Collision clearance inside the NLP: capsules around the URDF's geometry, conservative distances.
+
+Every collision element of an arm body becomes a capsule that contains it (a cylinder:
+its axis and radius; a sphere: a point and its radius; a box: a grid of capsules
+along its longest side, each containing a cell of the cross-section), so a capsule
+distance never exceeds the distance of the geometry the validity check measures with
+coal. The base keeps its faces. A box: the lower bound of a segment's distance to it is
+``max_i (min over the segment of |x_i|) - h_i`` (the max of the per-axis minima is below
+the minimum of the max), with smooth absolute values placed so that the bound stays
+conservative. A cylinder (radius R, half-height h along its z): ``max(min over the segment
+of the distance from the axis - R, min |z| - h)``, the first the exact distance from the
+axis line to the segment, by the same argument.
+
+Between two evaluation points a distance can fall by at most its Lipschitz bound in q
+(:attr:`planner.model.collision.CollisionModel.pair_lipschitz`) times the joint travel: on an
+interval, ``d(t) >= (d_k + d_k+1) / 2 - L . travel / 2``, the travel estimated from the
+rates at both points (:meth:`ClearanceModel.travel_margin`). Each interval gets that
+row as well as its points.
+
+The checked pairs are the validity check's, less those that keep the clearance at every
+configuration within the joint limits (certified by coal on a grid with the Lipschitz
+bound, :meth:`planner.model.collision.CollisionModel.always_clear`: on ets7-7dof link1-link3,
+whose distance does not change, and three more); a body pair's clearance is a smooth minimum
+(Kreisselmeier-Steinhauser, below the true one) over its capsule pairs, all of it (the
+kinematics, the distances, the minimum) one compiled function of q, so that the NLP sees
+a few rows per point that depend on that point's q alone; every pair has its rows at every
+point and interval.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import coal
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.model.collision import ROOT_JOINT, CollisionModel
+from planner.planners.nlp.problem import NLPProblem, compile_point
+from planner.planners.nlp.reactionless import embed
+
+ABS_SMOOTHING_M = 1e-3  # smooth |x| = sqrt(x^2 + eps^2) [m]
+PARALLEL_TOL = 1e-9  # relative |d1 x d2|^2 below which two segments are treated as parallel
+CONTACT_MARGIN_M = 5e-4  # [m] asked beyond the clearance: IPOPT meets rows to its tolerance only
+RATE_SMOOTHING = 0.01  # [rad/s] smooth |qdot| in the margin (sqrt(v^2 + eps^2) >= |v|)
+KS_RHO_PER_M = 500.0  # [1/m] soft minimum over a body pair's capsule rows (log(4)/500 = 3 mm below the min)
+RELAX_EXTRA_M = 1e-3  # [m] a relaxed row starts this far inside its bound
+AXIS_EPS_M2 = 1e-12  # [m^2] regularises the closest point of a segment to the cylinder axis
+BOX_CELLS = 2  # a box becomes BOX_CELLS x BOX_CELLS capsules along its longest side
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """A capsule of body ``body`` (link name): segment a-b in the joint frame, radius [m]."""
+
+    body: str
+    joint: int
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
+
+    @property
+    def is_point(self) -> bool:
+        return bool(np.allclose(self.a, self.b))
+
+
+def _capsules(body: str, go) -> list[Capsule]:
+    """Capsules containing one collision element (a box: a grid of ``BOX_CELLS``^2 along its longest side)."""
+    geo, place = go.geometry, go.placement
+    R, p = np.asarray(place.rotation), np.asarray(place.translation)
+    if isinstance(geo, (coal.Cylinder, coal.Capsule)):
+        half, r = float(geo.halfLength), float(geo.radius)
+        return [Capsule(body, go.parentJoint, p - R[:, 2] * half, p + R[:, 2] * half, r)]
+    if isinstance(geo, coal.Sphere):
+        return [Capsule(body, go.parentJoint, p.copy(), p.copy(), float(geo.radius))]
+    if isinstance(geo, coal.Box):
+        h = np.asarray(geo.halfSide, dtype=float)
+        k = int(np.argmax(h))
+        i, j = (ax for ax in range(3) if ax != k)
+        cell = (2 * np.arange(BOX_CELLS) + 1 - BOX_CELLS) / BOX_CELLS  # cell centres in [-1, 1]
+        r = float(np.hypot(h[i], h[j])) / BOX_CELLS
+        out = []
+        for ci in cell:
+            for cj in cell:
+                c = p + R[:, i] * h[i] * ci + R[:, j] * h[j] * cj
+                out.append(Capsule(body, go.parentJoint, c - R[:, k] * h[k], c + R[:, k] * h[k], r))
+        return out
+    raise PlannerError(
+        f"collision element of '{body}': {type(geo).__name__} is not supported by the NLP "
+        "(cylinder, capsule, sphere, box)"
+    )
+
+
+def _abs_lower(x):
+    return ca.sqrt(x**2 + ABS_SMOOTHING_M**2) - ABS_SMOOTHING_M
+
+
+def _abs_upper(x):
+    return ca.sqrt(x**2 + ABS_SMOOTHING_M**2)
+
+
+def _norm(v):
+    """|v| with a finite derivative where segments touch (the rows keep them apart)."""
+    return ca.sqrt(ca.sumsqr(v) + 1e-12)
+
+
+def _clamp(x):
+    return ca.fmin(ca.fmax(x, 0.0), 1.0)
+
+
+def segment_distance(p1, q1, p2, q2, point1: bool, point2: bool):
+    """Distance between segments p1-q1 and p2-q2 (SX (3,) each); a 'point' segment has p = q.
+
+    Ericson, Real-Time Collision Detection, 5.1.9, with the degenerate cases chosen
+    structurally (a sphere is a point) and parallel segments by ``PARALLEL_TOL``.
+    """
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    if point1 and point2:
+        return _norm(r)
+    if point1:  # closest point of segment 2 to p1
+        t = _clamp(ca.dot(d2, r) / ca.dot(d2, d2))
+        return _norm(p1 - (p2 + t * d2))
+    if point2:
+        s = _clamp(-ca.dot(d1, r) / ca.dot(d1, d1))
+        return _norm(p1 + s * d1 - p2)
+    a, e, f = ca.dot(d1, d1), ca.dot(d2, d2), ca.dot(d2, r)
+    c, b = ca.dot(d1, r), ca.dot(d1, d2)
+    denom = a * e - b**2
+    # both branches of an SX if_else are evaluated: keep the one not taken finite
+    parallel = denom <= PARALLEL_TOL * a * e
+    s = ca.if_else(parallel, 0.0, _clamp((b * f - c * e) / ca.if_else(parallel, 1.0, denom)))
+    t = (b * s + f) / e
+    s = ca.if_else(t < 0.0, _clamp(-c / a), ca.if_else(t > 1.0, _clamp((b - c) / a), s))
+    t = _clamp(t)
+    return _norm(p1 + s * d1 - (p2 + t * d2))
+
+
+def _axis_min_abs(a, b, i):
+    """A lower bound (smooth) of min over segment a-b of |x_i|."""
+    return (_abs_lower(a[i]) + _abs_lower(b[i]) - _abs_upper(a[i] - b[i])) / 2
+
+
+def box_distance_bound(a, b, half):
+    """A lower bound (smooth, conservative) of the distance from segment a-b to the box |x_i| <= half_i."""
+    return ca.mmax(ca.vertcat(*[_axis_min_abs(a, b, i) - half[i] for i in range(3)]))
+
+
+def cylinder_distance_bound(a, b, radius: float, half_length: float, point: bool):
+    """A lower bound (conservative) of the distance from segment a-b to the solid cylinder
+    x^2 + y^2 <= radius^2, |z| <= half_length; ``point``: a = b is a sphere's centre."""
+    u = a[:2]
+    if point:
+        return ca.fmax(_norm(u) - radius, _abs_lower(a[2]) - half_length)
+    d = b[:2] - u
+    # a segment along the axis projects to a point: the regularised t is then 0 (exact);
+    # elsewhere it moves the closest point by < AXIS_EPS_M2 / |d|^2, below round-off
+    t = _clamp(-ca.dot(u, d) / (ca.dot(d, d) + AXIS_EPS_M2))
+    return ca.fmax(_norm(u + t * d) - radius, _axis_min_abs(a, b, 2) - half_length)
+
+
+@dataclass(frozen=True)
+class BaseShape:
+    """The base's collision element in its own frame: a box (``half`` its half sides) or a
+    cylinder along its z (``half`` = [radius, radius, half length]) [m]."""
+
+    kind: str  # "box" or "cylinder"
+    rot: np.ndarray  # (3, 3) element frame in the base frame
+    center: np.ndarray  # (3,) [m]
+    half: np.ndarray  # (3,) [m]
+
+    @classmethod
+    def of(cls, robot, objs) -> BaseShape:
+        """The single box or cylinder of the base (an error naming the URDF otherwise)."""
+        if len(objs) == 1 and isinstance(objs[0].geometry, (coal.Box, coal.Cylinder)):
+            go, geo = objs[0], objs[0].geometry
+            rot, center = np.asarray(go.placement.rotation), np.asarray(go.placement.translation)
+            if isinstance(geo, coal.Box):
+                return cls("box", rot, center, np.asarray(geo.halfSide, dtype=float))
+            r = float(geo.radius)
+            return cls("cylinder", rot, center, np.array([r, r, float(geo.halfLength)]))
+        got = ", ".join(type(go.geometry).__name__ for go in objs) or "none"
+        raise PlannerError(
+            f"{robot.urdf.name}: the NLP's clearance needs the base as one box or one cylinder (got {got})"
+        )
+
+    def distance_bound(self, a, b, point: bool):
+        """Conservative smooth lower bound of the distance from segment a-b (element frame) to the shape."""
+        if self.kind == "box":
+            return box_distance_bound(a, b, self.half)
+        return cylinder_distance_bound(a, b, self.half[0], self.half[2], point)
+
+
+@dataclass(frozen=True)
+class CapsulePair:
+    """Capsules i, j (indices into ClearanceModel.capsules) of one body pair, or j = -1 for the base box."""
+
+    pair: int  # index into CollisionModel.pairs
+    i: int
+    j: int
+
+
+class ClearanceModel:
+    """The NLP's collision geometry of a robot over the driven joints (see the module docstring).
+
+    Its rows are the validity check's body pairs (:attr:`pairs`, indices into
+    ``cmodel.pairs``); the clearance of a row at a configuration is the smooth minimum,
+    over the row's capsule pairs, of their axis distance less the required one, a
+    compiled point function of q (:attr:`function`).
+    """
+
+    def __init__(
+        self,
+        robot,
+        cmodel: CollisionModel,
+        driven: np.ndarray,
+        q_hold: np.ndarray,
+        clearance_m: float,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        rate_smoothing: float = RATE_SMOOTHING,
+    ):
+        """``bounds``: the arm's joint angle limits (lower, upper) (n,) [rad]; given, a pair that
+        keeps the clearance at every configuration within them (the held joints at
+        ``q_hold``) gets no rows (:meth:`CollisionModel.always_clear`, :attr:`certified`).
+        ``rate_smoothing`` [rad/s]: eps of the margins' smooth |qdot| (:meth:`travel_margins`)."""
+        self.rate_smoothing = float(rate_smoothing)
+        self.robot, self.cmodel, self.driven, self.q_hold = robot, cmodel, np.asarray(driven), q_hold
+        self.clearance_m = float(clearance_m)
+        arm = set(robot.arm_ids)
+        objs = cmodel.geom.geometryObjects
+        self.capsules = [
+            c for go in objs if go.parentJoint in arm for c in _capsules(cmodel.body_name[go.parentJoint], go)
+        ]
+        self.base = BaseShape.of(robot, [go for go in objs if go.parentJoint == ROOT_JOINT])
+        base_body = cmodel.body_name[ROOT_JOINT]
+        self.certified = self._certified(bounds)
+        self.capsule_pairs: list[CapsulePair] = []
+        for k, p in enumerate(cmodel.pairs):
+            if k in self.certified:
+                continue
+            ia = [i for i, c in enumerate(self.capsules) if c.body == p.a]
+            ib = [i for i, c in enumerate(self.capsules) if c.body == p.b]
+            if p.a == base_body or p.b == base_body:
+                self.capsule_pairs += [CapsulePair(k, i, -1) for i in (ib if p.a == base_body else ia)]
+            else:
+                self.capsule_pairs += [CapsulePair(k, i, j) for i in ia for j in ib]
+        self.pairs = sorted({cp.pair for cp in self.capsule_pairs})
+        self.is_base = np.array([base_body in (cmodel.pairs[k].a, cmodel.pairs[k].b) for k in self.pairs])
+        self.lipschitz = cmodel.pair_lipschitz[np.ix_(self.pairs, self.driven)]
+        self.function = self._clearance_function()
+
+    def _certified(self, bounds) -> tuple[int, ...]:
+        """Pairs (indices into ``cmodel.pairs``) clear at every configuration within ``bounds``."""
+        if bounds is None:
+            return ()
+        held = np.setdiff1d(np.arange(self.robot.n), self.driven)
+        lower, upper = (np.array(b, dtype=float) for b in bounds)
+        lower[held] = upper[held] = self.q_hold[held]
+        return tuple(
+            k for k in range(len(self.cmodel.pairs)) if self.cmodel.always_clear(k, lower, upper, self.clearance_m)
+        )
+
+    # ------------------------------------------------------------- functions
+    def _endpoint_function(self) -> tuple[ca.Function, dict]:
+        """q (m,) -> every capsule's endpoints in the base element's frame (SX), and per capsule
+        the indices of its endpoint coordinates (3 for a point, 6 for a segment)."""
+        sym = self.robot.sym
+        qa = ca.SX.sym("q", len(self.driven))
+        joints = sorted({c.joint for c in self.capsules})
+        outs = []
+        for j in joints:
+            rot, center = self.base.rot, ca.DM(self.base.center)
+            outs += [rot.T @ sym.joint_rot[j], rot.T @ (sym.joint_origin[j] - center)]
+        values = ca.Function("fk", [sym.q], outs)(embed(self.q_hold, self.driven, qa))
+        frames = {j: (values[2 * i], values[2 * i + 1]) for i, j in enumerate(joints)}
+        ends, index = [], {}
+        for c, cap in enumerate(self.capsules):
+            R, p = frames[cap.joint]
+            pts = (cap.a,) if cap.is_point else (cap.a, cap.b)
+            index[c] = list(range(3 * len(ends), 3 * (len(ends) + len(pts))))
+            ends += [R @ ca.DM(pt) + p for pt in pts]
+        return ca.Function("cl_endpoints", [qa], [ca.vertcat(*ends)]), index
+
+    def _kind(self, cp: CapsulePair) -> tuple[str, tuple[int, ...]]:
+        """The distance kind of a capsule pair ('bp', 'bs', 'pp', 'ps', 'ss') and its capsules in that order."""
+        ci = self.capsules[cp.i]
+        if cp.j < 0:
+            return ("bp" if ci.is_point else "bs"), (cp.i,)
+        cj = self.capsules[cp.j]
+        kinds = "".join("p" if c.is_point else "s" for c in (ci, cj))
+        return ("ps", (cp.j, cp.i)) if kinds == "sp" else (kinds, (cp.i, cp.j))
+
+    def _distance_function(self, kind: str) -> ca.Function:
+        """The axis distance of one kind, its input the endpoints (3 per point, 6 per segment)."""
+        if kind[0] == "b":
+            n = 3 if kind[1] == "p" else 6
+            x = ca.SX.sym("x", n)
+            return ca.Function(f"cl_{kind}", [x], [self.base.distance_bound(x[:3], x[n - 3 :], n == 3)])
+        n1, n2 = (3 if k == "p" else 6 for k in kind)
+        x = ca.SX.sym("x", n1 + n2)
+        p1, q1 = x[:3], x[n1 - 3 : n1]
+        p2, q2 = x[n1 : n1 + 3], x[n1 + n2 - 3 :]
+        return ca.Function(f"cl_{kind}", [x], [segment_distance(p1, q1, p2, q2, n1 == 3, n2 == 3)])
+
+    def _clearance_function(self) -> ca.Function:
+        """q (m,) -> clearance (rows,) [m]: per body pair, the soft minimum of its capsule pairs' slack.
+
+        An MX graph of three small SX functions (the endpoints, one distance per kind
+        mapped over its capsule pairs, the soft minima), so that its derivatives, which
+        CasADi builds through the calls, stay small: the same function as one SX graph
+        has a Hessian of about 850k nodes (minutes to compile).
+        """
+        endpoints, index = self._endpoint_function()
+        q = ca.MX.sym("q", len(self.driven))
+        E = endpoints(q)
+        groups: dict[str, list] = {}
+        for r, cp in enumerate(self.capsule_pairs):
+            kind, order = self._kind(cp)
+            groups.setdefault(kind, []).append((r, sum((index[c] for c in order), [])))
+        slack = [None] * len(self.capsule_pairs)
+        for kind, items in groups.items():
+            n = len(items[0][1])
+            X = ca.reshape(E[sum((ix for _, ix in items), [])], n, len(items))
+            D = self._distance_function(kind).map(len(items))(X)
+            for k, (r, _) in enumerate(items):
+                slack[r] = D[0, k] - self.required(self.capsule_pairs[r])
+        d = ca.SX.sym("d", len(slack))
+        mins = [_soft_min([d[r] for r, cp in enumerate(self.capsule_pairs) if cp.pair == k]) for k in self.pairs]
+        soft = ca.Function("cl_soft_min", [d], [ca.vertcat(*mins)])
+        return ca.Function("cl_clearance", [q], [soft(ca.vertcat(*slack))])
+
+    def required(self, cp: CapsulePair) -> float:
+        """Smallest allowed distance of a capsule pair's axes [m]."""
+        r = self.capsules[cp.i].radius + (self.capsules[cp.j].radius if cp.j >= 0 else 0.0)
+        return r + self.clearance_m + CONTACT_MARGIN_M
+
+    # --------------------------------------------------------------- numerics
+    def travel_margins(self, V, H):
+        """Margins (rows, N - 1) [m] of the intervals between consecutive points.
+
+        Half each row's Lipschitz bound times the joint travel over the interval, the
+        travel estimated by the trapezoidal rule on |qdot| (exact to second order):
+        on an interval, d(t) >= (d_k + d_k+1) / 2 - L . travel / 2 (for each capsule
+        pair, hence for their minimum). V (m, N), H (1, N) the spacing to the next point
+        (0 where the next point is the same configuration); SX or numpy. The smooth |qdot|
+        adds L eps H / 2 per joint even at rest (eps = ``rate_smoothing``): on long steps
+        a small eps keeps that from eating the clearance.
+        """
+        eps2 = self.rate_smoothing**2
+        if isinstance(V, np.ndarray):
+            absV = np.sqrt(V**2 + eps2)
+            return (self.lipschitz @ (absV[:, :-1] + absV[:, 1:])) * np.ravel(H)[:-1] / 4
+        absV = ca.sqrt(V**2 + eps2)
+        return (
+            ca.mtimes(ca.DM(self.lipschitz), absV[:, :-1] + absV[:, 1:]) * ca.repmat(H[:, :-1], len(self.pairs), 1) / 4
+        )
+
+    def clearance(self, Q: np.ndarray) -> np.ndarray:
+        """The rows' clearance (rows, N) [m] at configurations Q (m, N)."""
+        return np.array(self.function.map(Q.shape[1])(Q))
+
+    def point_functions(self) -> dict:
+        # -O2: the Hessian (loops over mapped calls) runs 1.6x faster than at -O1, for
+        # the same compile time (measured 52 ms against 85 ms at 150 points)
+        return {"cl_clearance": compile_point(self.function, ("-O2",))}
+
+    def add_rows(self, nlp: NLPProblem, Q, V, H, guess: tuple, relax) -> int:
+        """Every row's clearance constraints at the points Q, V (SX (m, N)), H (SX (1, N)) of
+        :meth:`travel_margins`: one per point and one per interval (the mean less the travel
+        margin). Returns how many.
+
+        guess : the initial values of (Q, V, H) (numpy)
+        relax : an NLP parameter: each row is relaxed by ``relax`` times its violation at
+            the guess (1 for a first solve that starts feasible, 0 for the plan)
+
+        One compiled call per point gives every row there; all rows are in from the start,
+        since a point's rows cost the KKT system little beside its q, and a solve that
+        starts without a pair's rows moves through it (rows added after a solve cost
+        a second and third solve on ptp-3phase).
+        """
+        guess_Q, guess_V, guess_H = guess
+        D = nlp.point_at(Q, "cl_clearance")
+        Dv = self.clearance(guess_Q)
+        # the rates' smooth |.| once for every row (in the SX graph of every derivative)
+        margin, margin_value = self.travel_margins(V, H), self.travel_margins(guess_V, guess_H)
+        count = 0
+        for r, k in enumerate(self.pairs):
+            pair = self.cmodel.pairs[k]
+            for expr, value, where in (
+                (D[r, :], Dv[r], "points"),
+                (
+                    (D[r, :-1] + D[r, 1:]) / 2 - margin[r, :],
+                    (Dv[r, :-1] + Dv[r, 1:]) / 2 - margin_value[r],
+                    "intervals",
+                ),
+            ):
+                offset = np.maximum(-np.asarray(value).ravel(), 0.0) + RELAX_EXTRA_M
+                nlp.con(expr + relax * ca.DM(offset).T, 0.0, np.inf, label=f"clearance {pair.a}-{pair.b} ({where})")
+                count += expr.numel()
+        return count
+
+
+def _soft_min(items):
+    """Kreisselmeier-Steinhauser minimum: <= min(items), within log(n) / KS_RHO_PER_M of it."""
+    if len(items) == 1:
+        return items[0]
+    # shifted by the exact minimum: no overflow far inside an obstacle; the value and its
+    # derivatives do not depend on the shift
+    low = items[0]
+    for x in items[1:]:
+        low = ca.fmin(low, x)
+    return low - ca.log(sum(ca.exp(-KS_RHO_PER_M * (x - low)) for x in items)) / KS_RHO_PER_M

@@ -1,0 +1,220 @@
+"""The NLP planners ``nlp-3phase`` and ``nlp-deploy``: warm start, solve, record.
+
+The paper (4.2.1) calls the optimal 3-phase path desirable but difficult and settles for
+the folded-arm heuristic. Here the whole plan is optimised: the phase structure (names,
+durations, which phases are reactionless) comes from the RNS planner of the same problem
+(``rns-3phase``, ``rns-deploy-partial``), and so does the initial guess where that plan is
+collision-free (else :mod:`planner.planners.nlp.warm_start`'s projected joint interpolation); the NLP frees the
+switch configurations in every driven joint, the phase durations and both kinds of
+path, with the reactionless phases carrying the exact null-space dynamics over the
+driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import numpy as np
+
+from planner.errors import PlannerError, SolverError
+from planner.model.collision import CollisionModel
+from planner.model.simulate import simulate
+from planner.planners.nlp.assembly import Builder, mesh_intervals
+from planner.planners.nlp.clearance import ClearanceModel
+from planner.planners.nlp.conventional import energy_function
+from planner.planners.nlp.problem import solve_nlp, worst_violation
+from planner.planners.nlp.reactionless import NullSpace, momentum_function
+from planner.planners.nlp.readback import read_solution
+from planner.planners.nlp.settings import ArmSettings, ipopt_options
+from planner.planners.nlp.torque import needed as torque_needed
+from planner.planners.nlp.torque import torque_function
+from planner.planners.nlp.warm_start import WarmStart, choose
+from planner.planners.nlp.wheels import WheelModel
+from planner.record import make_record, solver_info
+
+
+def _settings(settings: ArmSettings, options) -> ArmSettings:
+    if options.objective is not None:
+        if options.objective not in ("attitude", "energy"):
+            raise PlannerError(f"--objective: expected 'attitude' or 'energy', got '{options.objective}'")
+        settings = dataclasses.replace(settings, objective=options.objective)
+    return settings
+
+
+def driven_joints(robot, settings: ArmSettings, where: str) -> np.ndarray:
+    """Arm indices of the joints the NLP drives (``[nlp] joints``, default all)."""
+    if not settings.joints:
+        return np.arange(robot.n)
+    unknown = [j for j in settings.joints if j not in robot.arm_joints]
+    if unknown:
+        raise PlannerError(
+            f"{where}.nlp.joints: {unknown[0]!r} is not an arm joint; arm joints: {', '.join(robot.arm_joints)}"
+        )
+    if len(settings.joints) < 4:
+        raise PlannerError(
+            f"{where}.nlp.joints: a reactionless phase needs at least 4 driven joints, got {len(settings.joints)}"
+        )
+    return np.array(sorted(robot.arm_joints.index(j) for j in settings.joints))
+
+
+def check_guard(problem, robot, settings: ArmSettings, ws: WarmStart, driven: np.ndarray) -> None:
+    """Refuse a plan whose reactionless phase must start or end where the singularity guard
+    already fails: IPOPT would only report the fixed end configuration as infeasible."""
+    if settings.min_singular_value <= 0:
+        return
+    phases = ws.phases
+    ends = [(phases[0], ws.traj.t0, "start"), (phases[-1], ws.traj.t1, "end")]
+    for phase, t, what in ends:
+        if not phase.reactionless:
+            continue
+        q = ws.traj.sample(np.array([t]))[0][0]
+        smallest = np.linalg.svd(robot.momentum_matrices(q)[1][:, driven], compute_uv=False).min()
+        if smallest < settings.min_singular_value:
+            raise PlannerError(
+                f"{problem.path}: nlp.min_singular_value: expected at most the smallest singular value of "
+                f"M~_wm at the plan's {what} configuration ({smallest:.3g} kg m^2, where reactionless phase "
+                f"'{phase.name}' {what}s), got {settings.min_singular_value:g}"
+            )
+
+
+def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name: str):
+    """IPOPT on the built NLP after a continuation in ``parameter`` (see
+    :func:`planner.planners.nlp.problem.solve_nlp`); SolverError, with IPOPT's status and the most
+    violated constraint group, if a stage fails."""
+    res = solve_nlp(built, ipopt, homotopy, parameter)
+    if not res.success:
+        stage = res.stages[-1]
+        p = np.array(built.bounds["p"], dtype=float)
+        p[built.param_names.index(parameter)] = stage[parameter]
+        worst = worst_violation(built.nlp, {**built.bounds, "p": p}, built.labels, res.x)
+        raise SolverError(
+            f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
+            f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
+            f"{res.inf_pr:.3g}; {worst})",
+            res.status,
+        )
+    return res
+
+
+def wheel_model(robot, settings: ArmSettings, options, limits) -> WheelModel | None:
+    """The wheels the NLP plans (``--wheels``), or None for a free-floating plan."""
+    if not options.wheels:
+        return None
+    if settings.objective != "attitude":
+        raise PlannerError(
+            "--wheels: expected the attitude objective; the energy objective (T_sum, eq. 24) already "
+            "assumes wheels that hold the base, so there is no wheel motion to plan"
+        )
+    return WheelModel.of(robot, limits)
+
+
+def make_builder(
+    problem, robot, settings: ArmSettings, ws: WarmStart, cmodel: CollisionModel, wheels: WheelModel | None = None
+) -> Builder:
+    """The NLP builder of a warm-started problem: driven joints, null space, clearance (on
+    ``cmodel``, the problem's collision model), the compiled point functions its
+    objective needs and, with ``wheels``, the wheels as decision variables."""
+    limits = problem.resolved_limits(robot)
+    driven = driven_joints(robot, settings, str(problem.path))
+    q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
+    ns = NullSpace(robot, driven, q_hold)
+    bounds = (limits.lower, limits.upper)
+    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m, bounds, settings.rate_smoothing)
+    functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
+    if settings.objective == "energy":
+        functions["energy"] = energy_function(robot, driven, q_hold)
+    if torque_needed(limits.effort):
+        functions["torque"] = torque_function(robot, driven, q_hold)
+    return Builder(robot, ws, settings, limits, functions, ns, cl, driven, wheels)
+
+
+def _extra(settings, ws, robot, builder, built, sol, cmodel, history) -> dict:
+    """The record's NLP metrics: warm start, switches, clearance rows, mesh history."""
+    return {
+        "objective": settings.objective,
+        "warm_start": ws.name,
+        "warm_start_reason": ws.reason,
+        "warm_start_min_clearance_m": ws.min_clearance_m,
+        "driven_joints": [robot.arm_joints[i] for i in built.driven],
+        "switch_configurations_rad": sol.switches,
+        "switch_mismatch_rad": sol.switch_mismatch_rad,
+        "rl_integration_defect_rad": sol.rl_defect_rad,
+        "clearance_rows": built.clearance_rows,
+        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in builder.cl.certified],
+        "nlp_node_t": sol.node_t.tolist(),
+        "mesh_history": history,
+        "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])
+        if settings.refine
+        else None,
+    }
+
+
+def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
+    """Full-arm NLP plan: warm start from ``warm``, optimise, integrate and re-simulate.
+
+    Parameters
+    ----------
+    problem, robot, options : as for every planner (``options.objective`` overrides)
+    name : the record's planner name
+    warm : the RNS planner whose plan warm-starts the NLP (``rns-3phase``, ``rns-deploy-partial``)
+        where it is collision-free (else :func:`planner.planners.nlp.warm_start.projected_interpolation`)
+    settings : ArmSettings (default: the problem's ``[nlp]`` table, else the defaults)
+
+    Returns a SPEC record; raises SolverError (with IPOPT's return status) if IPOPT fails.
+    """
+    if settings is None:
+        settings = problem.nlp if problem.nlp is not None else ArmSettings()
+    settings = _settings(settings, options)
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
+    driven = driven_joints(robot, settings, str(problem.path))
+    wheels = wheel_model(robot, settings, options, limits)
+    # the warm start is a free-floating plan (zero wheel momentum) in either mode
+    ws = choose(problem, robot, dataclasses.replace(options, wheels=False), warm, driven, cmodel, limits.clearance_m)
+    check_guard(problem, robot, settings, ws, driven)
+    intervals = mesh_intervals(settings, ws.phases)
+    builder = make_builder(problem, robot, settings, ws, cmodel, wheels)
+    ipopt = ipopt_options(settings, options)
+    history, label = [], f"{name} on {problem.name}"
+    for level in range(settings.refine + 1):
+        mesh = tuple(n * 2**level for n in intervals)
+        built = builder.build(mesh)
+        res = solve(built, ipopt, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
+        history.append(
+            {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
+        )
+    return record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel, wheels)
+
+
+def record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel, wheels=None) -> dict:
+    """The SPEC record of a solved NLP: the plan read back (the reactionless phases
+    integrated again at ``options.dt``), simulated, with the solver block and NLP metrics.
+
+    history : per mesh, {'intervals', 'cost', 'iterations', 'ipopt_time_s'}
+    """
+    sol = read_solution(built, builder.ns, res.x, options.dt)
+    sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
+    solver = solver_info(
+        status="success",
+        return_status=res.status,
+        iterations=sum(h["iterations"] for h in history),
+        cost=res.cost,
+        primal_infeasibility=res.inf_pr,
+        dual_infeasibility=res.inf_du,
+        ipopt_time_s=sum(h["ipopt_time_s"] for h in history),
+        nodes=int(len(sol.node_t)),
+        variables=int(built.nlp["x"].numel()),
+        constraints=int(built.nlp["g"].numel()),
+    )
+    extra = _extra(settings, ws, robot, builder, built, sol, cmodel, history)
+    if sol.node_quat is not None:
+        extra["nlp_base_quat"] = sol.node_quat.tolist()
+    return make_record(problem.name, name, robot, sim, sol.phases, solver, extra)
+
+
+PLANNERS = {
+    "nlp-3phase": partial(plan, name="nlp-3phase", warm="rns-3phase"),
+    "nlp-deploy": partial(plan, name="nlp-deploy", warm="rns-deploy-partial"),
+}
+KINDS = {}

@@ -1,0 +1,258 @@
+"""The fully reactionless point-to-point planner ``nlp-reactionless`` (kind ``ptp-reactionless``).
+
+The paper's 3-phase method needs its conventional phase II because the positioning
+subchain's reaction null space is one-dimensional. Over all seven joints of ets7-7dof
+the null space of M~_wm is four-dimensional, and with its Lie brackets it spans every
+direction, so a path that is reactionless at every instant joins any two configurations
+of a connected non-singular region (Chow's theorem). ``nlp-reactionless`` plans one
+reactionless phase q_i -> q_f: the exact null-space dynamics qdot = P(q) u of
+:mod:`planner.planners.nlp.reactionless` (RK4 multiple shooting), the clearance, joint angle,
+rate and acceleration limits and the singularity guard of the 3-phase NLP, and the
+objective ``motion`` (int |qdot|^2 dt / T, the least joint motion).
+
+Such a path wanders: it reaches q_f through small loops whose net effect is a bracket
+direction. Neither the straight line nor an RNS plan is near one, and IPOPT started on
+the exact dynamics from the line crawls. The coupling continuation
+(``[nlp] coupling_homotopy``) starts from the joint interpolation, which is feasible
+when each reactionless stage may keep the base momentum a c (a = 1, c a penalised
+variable), and lowers a in turn, each stage from the previous optimum, to the exact
+plan at a = 0. With ``--warm-start RECORD`` (a plan of the same motion, e.g. of a longer
+duration) the NLP starts from that plan re-timed to the problem's duration
+(:mod:`planner.planners.nlp.retime`), which already satisfies the exact dynamics: no continuation.
+The record integrates the last stage's control exactly, as for every
+reactionless phase, so it is reactionless to round-off and ends where that integration
+lands (``final_joint_error_rad``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from functools import partial
+
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.model.collision import CollisionModel
+from planner.model.simulate import Trajectory
+from planner.model.validity import accelerations
+from planner.planners.controllers import joint_interpolation
+from planner.planners.maneuvers import _finite_q, validate_params
+from planner.planners.nlp import endpoint, retime
+from planner.planners.nlp.assembly import mesh_intervals
+from planner.planners.nlp.fullarm import check_guard, driven_joints, make_builder, record_of, solve
+from planner.planners.nlp.settings import ArmSettings, ipopt_options
+from planner.planners.nlp.warm_start import WarmStart, min_clearance
+from planner.record import Phase
+
+LINE = "joint interpolation"
+LANDED = "the landed plan, limits tightened"
+MAX_REPAIRS = 2  # re-solves with tightened rate / acceleration margins (plan)
+MAX_MARGIN = 0.5  # the settings' largest rate_margin / accel_margin
+REPAIR_SLACK = 0.02  # a repair aims this fraction below the limit the samples exceeded
+# IPOPT from a re-timed plan (--warm-start): the guess already meets the dynamics, so start
+# with a small barrier and keep the guess off its bounds by little (the defaults, mu 0.1
+# and a 1e-2 push, threw a 90 s re-timing of the 120 s plan to inf_pr 96 in two
+# iterations, measured); --ipopt pairs still override these
+RETIMED_IPOPT = {
+    "mu_init": 1e-4,
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+}
+LANDING_TOL_RAD = 1e-9  # [rad] the shooting defects the landing's Newton steps aim for
+PHASE_NAME = "reactionless q_i -> q_f"
+# the named problem's settings when it has no [nlp] table: 120 s at 1 rad/s needs a fine
+# mesh (the path loops) and the coupling continuation
+DEFAULT_SETTINGS = ArmSettings(
+    objective="motion",
+    intervals=(80,),
+    substeps=8,
+    w_jerk=0.1,
+    free_durations=False,
+    coupling_homotopy=(1.0, 0.3, 0.1, 0.03, 0.01, 0.003, 0.001),
+    rate_smoothing=1e-3,
+)
+
+
+@dataclass(frozen=True)
+class ReactionlessPTPParams:
+    """Kind ``ptp-reactionless``: q_i -> q_f with the base attitude never disturbed.
+
+    q_i, q_f : initial and final configurations [rad] (``*_deg``)
+    duration : motion time [s] (joint-interp, the baseline, runs over the same time)
+    """
+
+    q_i: tuple[float, ...]
+    q_f: tuple[float, ...]
+    duration: float = field(default=120.0, metadata={"min": 1e-3})
+
+    def __post_init__(self):
+        _finite_q(self.q_i, "q_i")
+        _finite_q(self.q_f, "q_f")
+
+    @property
+    def total_time(self) -> float:
+        return float(self.duration)
+
+    def extras(self, robot, sim) -> dict:
+        return endpoint_metrics(sim.q, self.q_f)
+
+
+def endpoint_metrics(q: np.ndarray, q_f) -> dict:
+    """Final joint error to q_f [rad] (max over joints) and the joint travel
+    sum_j int |qdot_j| dt [rad] of the samples q (N, n)."""
+    return {
+        "final_joint_error_rad": float(np.abs(q[-1] - np.asarray(q_f)).max()),
+        "joint_travel_rad": float(np.abs(np.diff(q, axis=0)).sum()),
+    }
+
+
+def _settings(problem, options) -> ArmSettings:
+    settings = problem.nlp if problem.nlp is not None else DEFAULT_SETTINGS
+    if settings.objective != "motion":
+        raise PlannerError(
+            f"{problem.path}.nlp.objective: nlp-reactionless expected 'motion' (its plan leaves the base "
+            f"at rest by construction), got '{settings.objective}'"
+        )
+    if settings.clearance_homotopy or settings.refine:
+        key = "clearance_homotopy" if settings.clearance_homotopy else "refine"
+        raise PlannerError(
+            f"{problem.path}.nlp.{key}: nlp-reactionless does not take it (its continuation is coupling_homotopy)"
+        )
+    return settings
+
+
+def plan(problem, robot, options, *, name: str) -> dict:
+    """Fully reactionless plan q_i -> q_f (module docstring).
+
+    The landing moves the path (by up to the NLP's integration drift) and the NLP bounds
+    each RK4 step's mean acceleration, not its peak; when the executed samples exceed the
+    rate or acceleration limit, the margin is tightened by the excess and the plan
+    re-solved from the landed one (at most :data:`MAX_REPAIRS` times; the record's
+    ``limit_repairs`` lists them: the excess, the IPOPT iterations of the plan it
+    repaired and the new margins; ``solver`` is the last solve's).
+
+    Parameters
+    ----------
+    problem : a ``ptp-reactionless`` problem (its ``[nlp]`` table, else :data:`DEFAULT_SETTINGS`)
+    robot, options : as for every planner (``options.ipopt`` pairs override the settings' ones;
+        ``options.warm_start`` a record to start from, see :func:`_warm_start`)
+    name : the record's planner name
+
+    Returns a SPEC record with one reactionless phase; raises SolverError (with IPOPT's
+    return status and the stage's coupling) if a stage of the continuation fails.
+    """
+    settings = _settings(problem, options)
+    params = validate_params(problem, robot)
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
+    driven = driven_joints(robot, settings, str(problem.path))
+    ws, settings, ipopt = _warm_start(params, robot, options, settings)
+    record = _solved(problem, robot, options, name, settings, ws, ipopt, cmodel, driven)
+    repairs = []
+    for _ in range(MAX_REPAIRS):
+        ratios = limit_ratios(record, limits)
+        tightened = tightened_margins(settings, *ratios)
+        if tightened is None:
+            break
+        repairs.append(
+            {
+                "max_rate_ratio": ratios[0],
+                "max_accel_ratio": ratios[1],
+                "iterations": record["solver"]["iterations"],
+                **_margins(tightened),
+            }
+        )
+        settings = dataclasses.replace(tightened, coupling_homotopy=())
+        landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
+        ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
+        record = _solved(problem, robot, options, name, settings, ws, dict(RETIMED_IPOPT), cmodel, driven)
+    record["metrics"]["limit_repairs"] = repairs
+    return record
+
+
+def _margins(settings: ArmSettings) -> dict:
+    return {"rate_margin": settings.rate_margin, "accel_margin": settings.accel_margin}
+
+
+def limit_ratios(record: dict, limits) -> tuple[float, float]:
+    """Largest |qdot| / rate limit and |qddot| / acceleration limit over the record's samples
+    (accelerations as the validity check differences them)."""
+    t, qdot = np.asarray(record["t"], dtype=float), np.asarray(record["qdot"], dtype=float)
+    rate = np.abs(qdot) / np.asarray(limits.velocity, dtype=float)
+    accel = np.abs(accelerations(t, qdot)) / np.asarray(limits.acceleration, dtype=float)
+    return float(rate.max()), float(accel.max())
+
+
+def tightened_margins(settings: ArmSettings, rate_ratio: float, accel_ratio: float) -> ArmSettings | None:
+    """Settings whose rate and acceleration bounds are those of ``settings`` divided by the
+    samples' excess over the limit (ratio > 1) times 1 / (1 - :data:`REPAIR_SLACK`); None
+    when neither limit is exceeded or a margin is already at its largest."""
+    changes = {}
+    for key, ratio in (("rate_margin", rate_ratio), ("accel_margin", accel_ratio)):
+        if ratio > 1.0:
+            kept = (1.0 - getattr(settings, key)) / ratio * (1.0 - REPAIR_SLACK)
+            changes[key] = min(1.0 - kept, MAX_MARGIN)
+    if not changes or all(getattr(settings, k) >= MAX_MARGIN for k in changes):
+        return None
+    return dataclasses.replace(settings, **changes)
+
+
+def _solved(problem, robot, options, name, settings, ws, ipopt, cmodel, driven) -> dict:
+    """One solve from ``ws``, the landing and the record (:func:`plan`)."""
+    params = problem.params
+    ws = dataclasses.replace(ws, min_clearance_m=min_clearance(ws, cmodel))
+    check_guard(problem, robot, settings, ws, driven)
+    intervals = mesh_intervals(settings, ws.phases)
+    builder = make_builder(problem, robot, settings, ws, cmodel)
+    built = builder.build(intervals)
+    homotopy, parameter = settings.coupling_homotopy, "coupling"
+    if not homotopy:  # the exact dynamics from the start
+        homotopy, parameter = (), "w_jerk"
+    ipopt = {**ipopt_options(settings, options), **ipopt, **dict(options.ipopt)}
+    res = solve(built, ipopt, homotopy, parameter, f"{name} on {problem.name}")
+    history = [
+        {"intervals": list(intervals), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
+    ]
+    res, landing = _landed(builder, built, res, options.dt, settings.substeps)
+    record = record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel)
+    record["metrics"].update(
+        **endpoint_metrics(np.asarray(record["q"]), params.q_f),
+        continuation=[dict(stage) for stage in res.stages],
+        landing_error_before_rad=landing.error_before_rad,
+        landing_steps=landing.steps,
+        landing_defect_rad=landing.defect_rad,
+    )
+    return record
+
+
+def _warm_start(params, robot, options, settings: ArmSettings) -> tuple[WarmStart, ArmSettings, dict]:
+    """Joint interpolation and the settings' continuation; or, with ``--warm-start``, the
+    record's plan re-timed to the duration, the exact dynamics from the start and
+    :data:`RETIMED_IPOPT`. Returns (warm start, settings, IPOPT options it sets)."""
+    T = params.total_time
+    phases = (Phase(PHASE_NAME, 0.0, T, True),)
+    if options.warm_start is None:
+        return WarmStart(LINE, phases, joint_interpolation(params.q_i, params.q_f, 0.0, T)), settings, {}
+    traj, label = retime.retimed_plan(options.warm_start, robot.arm_joints, params.q_i, T)
+    return WarmStart(label, phases, traj), dataclasses.replace(settings, coupling_homotopy=()), dict(RETIMED_IPOPT)
+
+
+def _landed(builder, built, res, dt: float, substeps: int):
+    """The solution with its control corrected so that the exact integration at ``dt``
+    ends on q_f (:func:`planner.planners.nlp.endpoint.land`), and the Landing."""
+    v = built.phases[0].vars
+    m = len(built.driven)
+    U = res.x[v.slices["U"]].reshape(-1, m)
+    Q_nodes = res.x[v.slices["Q"]].reshape(-1, m)[::substeps]
+    # one phase: its duration is the total, fixed, even when durations are free
+    t_nodes = built.phases[0].nominal * np.arange(v.intervals + 1) / v.intervals
+    landing = endpoint.land(builder.ns, t_nodes, U, Q_nodes, dt, substeps, LANDING_TOL_RAD)
+    x = res.x.copy()
+    x[v.slices["U"]] = landing.U.ravel()
+    return dataclasses.replace(res, x=x), landing
+
+
+PLANNERS = {"nlp-reactionless": partial(plan, name="nlp-reactionless")}
+KINDS = {"ptp-reactionless": ReactionlessPTPParams}

@@ -1,0 +1,74 @@
+"""The report's solves on several cores: each uncached run in a worker process.
+
+Every solver here is single-threaded (BLAS is pinned to one thread by ``planner``), so a
+2-core machine runs two plans at once: the report's NLP plans, 1-2 min each, dominate its
+time. Workers are spawned (not forked: CasADi and coal hold threads and file handles), load
+the problem from its file and return the record or a one-line error; the parent writes the
+records, so the report's files are written by one process only.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+import traceback
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+from planner.errors import PlannerError
+from planner.problems import load_problem
+from planner.registry import solve
+
+MAX_WORKERS = 2  # the 2-core machine the project targets; more would share its cores
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One run's result: the record, or the one-line error (and a traceback for a bug)."""
+
+    record: dict | None
+    error: str | None
+    trace: str | None
+    wall_s: float
+
+
+def one_line(exc: BaseException) -> str:
+    """``Type: first line`` of an exception."""
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"
+
+
+def solve_one(problem_path: str, planner: str, options) -> Outcome:
+    """Solve one run (in a worker or in this process); never raises."""
+    start = time.perf_counter()
+    try:
+        record = solve(load_problem(problem_path), planner, options)
+    except Exception as exc:  # a failed run is reported in its row; the report goes on
+        trace = None if isinstance(exc, PlannerError) else traceback.format_exc()
+        return Outcome(None, one_line(exc), trace, time.perf_counter() - start)
+    return Outcome(record, None, None, time.perf_counter() - start)
+
+
+def worker_count(jobs: int) -> int:
+    """Worker processes for ``jobs`` runs: one per core up to ``MAX_WORKERS``, never more than the jobs."""
+    return max(1, min(jobs, MAX_WORKERS, os.cpu_count() or 1))
+
+
+def solve_all(jobs: list[tuple[str, str, object]], costs: list[float], on_done: Callable[[int, Outcome], None]) -> None:
+    """Solve ``jobs`` (problem file, planner, options), calling ``on_done(index, outcome)`` as each ends.
+
+    ``costs`` (expected seconds per job) order the work longest first, so that the long
+    NLP solves do not end up one after another at the end.
+    """
+    workers = worker_count(len(jobs))
+    order = sorted(range(len(jobs)), key=lambda k: -costs[k])
+    if workers == 1:
+        for i in order:
+            on_done(i, solve_one(*jobs[i]))
+        return
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(solve_one, *jobs[i]): i for i in order}
+        for future in as_completed(futures):
+            on_done(futures[future], future.result())
