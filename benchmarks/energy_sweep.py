@@ -18,10 +18,11 @@ import time
 
 import numpy as np
 
-from planner import registry
+from planner import solving
 from planner.analysis.analyses import spatial_task
 from planner.analysis.energy import cerr, lambda_batch, reactionless_direction
 from planner.analysis.sweep import Grid, axis_values, cerr_chunk
+from planner.options import Options
 from planner.problems import load_problem
 
 
@@ -50,12 +51,12 @@ def main() -> None:
 
     prob = load_problem("energy-spatial-4dof")
     robot = prob.load_robot()
-    opts = registry.Options(grid=args.grid, progress=args.progress)
-    registry.solve(prob, options=registry.Options(grid=4))  # build and load the compiled map once
+    opts = Options(grid=args.grid, progress=args.progress)
+    solving.solve(prob, options=Options(grid=4))  # build and load the compiled map once
     times, rec = [], None
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        rec = registry.solve(prob, options=opts)
+        rec = solving.solve(prob, options=opts)
         times.append(time.perf_counter() - t0)
     m = rec["metrics"]
 

@@ -22,8 +22,9 @@ import statistics
 import tempfile
 import time
 
+from planner.options import Options
 from planner.problems import load_problem
-from planner.registry import Options, solve
+from planner.solving import solve
 
 CASES = (("ptp-3phase", "nlp-3phase", "rns-3phase"), ("deploy-partial", "nlp-deploy", "rns-deploy-partial"))
 

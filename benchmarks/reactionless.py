@@ -26,9 +26,10 @@ import time
 from pathlib import Path
 
 from planner.errors import PlannerError
+from planner.options import Options
 from planner.problems import load_problem
 from planner.record import read_record, write_record
-from planner.registry import Options, solve
+from planner.solving import solve
 from planner.suite import load_suite
 
 PROBLEM = "ptp-reactionless"

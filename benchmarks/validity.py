@@ -19,10 +19,10 @@ import numpy as np
 from planner.model import validity
 from planner.model.collision import CollisionModel
 from planner.model.simulate import simulate
+from planner.options import Options
 from planner.planners.maneuvers import make_plan
 from planner.problems import load_problem
 from planner.record import make_record, solver_info
-from planner.registry import Options
 
 TARGET_S = 1.0
 DT = 1e-3

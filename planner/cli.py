@@ -14,14 +14,24 @@ from pathlib import Path
 
 import numpy as np
 
+from planner import solving
+from planner import suite as st
+from planner.animate import animate
 from planner.errors import PlannerError
+from planner.info import generic_rank, mwm_rank, regular_configuration
+from planner.ipopt_options import parse_pair
+from planner.model.robot import load_robot
+from planner.options import FLAGS, Options, given_options
+from planner.problems import list_problems, load_problem
+from planner.record import check_output_dir, check_output_file, write_record
+from planner.registry import APPLICABLE, restrict, takers
+from planner.report.build import run_report
+from planner.report.plots import plot_compare, plot_record
+from planner.report.reference import update_reference
 from planner.report.tables import print_table
 
 
 def _options(args):
-    from planner.ipopt_options import parse_pair
-    from planner.registry import Options
-
     return Options(
         wheels=getattr(args, "wheels", False),
         objective=getattr(args, "objective", None),
@@ -37,8 +47,6 @@ def _check_plot_dir(path) -> None:
     """Refuse, before any work, a ``--plot`` directory that is an existing non-directory or
     symlink, below a file or in an unwritable place."""
     if path:
-        from planner.record import check_output_dir
-
         check_output_dir(path, "--plot")
 
 
@@ -61,8 +69,6 @@ def _check_within_limits(robot, q: np.ndarray, what: str) -> None:
 
 
 def cmd_info(args) -> int:
-    from planner.info import generic_rank, mwm_rank, regular_configuration
-    from planner.model.robot import load_robot
 
     robot = load_robot(args.robot)
     if args.q is not None and args.q_deg is not None:
@@ -113,8 +119,6 @@ def cmd_info(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from planner.problems import list_problems, load_problem
-
     for name in list_problems():
         prob = load_problem(name)
         planners = ", ".join(f"{p}*" if p == prob.default_planner else p for p in prob.planners)
@@ -126,20 +130,15 @@ def cmd_list(args) -> int:
 
 
 def cmd_solve(args) -> int:
-    from planner.problems import load_problem
-    from planner.record import check_output_file, write_record
-    from planner.registry import solve
 
     prob = load_problem(args.problem)
     options = _options(args)
     if args.out:
         check_output_file(args.out)
     _check_plot_dir(args.plot)
-    record = solve(prob, args.planner, options)
+    record = solving.solve(prob, args.planner, options)
     paths = []
     if args.plot:  # the figures first: a failed plot must leave an earlier --out file as it was
-        from planner.report.plots import plot_record
-
         paths = _plot(plot_record, args.plot, record, prob)
     if args.out:
         try:
@@ -171,7 +170,6 @@ def _validity_status(records, strict: bool) -> int:
 
 def _refuse_unused(options, planners, what: str) -> None:
     """Refuse a run option that none of ``planners`` takes (``what`` names the problem or suite)."""
-    from planner.registry import APPLICABLE, FLAGS, given_options, takers
 
     for name in given_options(options):
         if not any(name in APPLICABLE[p] for p in planners):
@@ -182,8 +180,6 @@ def _refuse_unused(options, planners, what: str) -> None:
 
 
 def cmd_compare(args) -> int:
-    from planner.problems import load_problem
-    from planner.registry import restrict, solve
 
     prob = load_problem(args.problem)
     options = _options(args)
@@ -192,7 +188,7 @@ def cmd_compare(args) -> int:
     records, failed = [], {}
     for name in prob.planners:
         try:
-            records.append(solve(prob, name, restrict(options, name)))
+            records.append(solving.solve(prob, name, restrict(options, name)))
         except PlannerError as exc:  # the other planners' rows are still shown
             failed[name] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             records.append(_failed_row(name, failed[name]))
@@ -200,8 +196,6 @@ def cmd_compare(args) -> int:
     print_table(records)
     records = [r for r in records if r["planner"] not in failed]
     if args.plot and records:
-        from planner.report.plots import plot_compare
-
         for path in _plot(plot_compare, args.plot, records, prob):
             print(f"wrote {path}")
     status = _validity_status(records, args.strict)
@@ -216,8 +210,6 @@ def _failed_row(planner: str, error: str) -> dict:
 
 
 def cmd_suite(args) -> int:
-    from planner import suite as st
-
     out = Path(args.out or f"results/suites/{args.suite}")
     suite = st.load_suite(args.suite)
     planners = st.select_planners(suite, args.planner)
@@ -244,23 +236,17 @@ def cmd_suite(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from planner.report.build import run_report
-
     run_report(Path(args.out), full=args.full, progress=not args.quiet)
     return 0
 
 
 def cmd_animate(args) -> int:
-    from planner.view.scene import animate
-
     path = animate(args.problem, args.planner, args.out, wheels=args.wheels, progress=not args.quiet)
     print(f"wrote {path}")
     return 0
 
 
 def cmd_reference(args) -> int:
-    from planner.report.reference import update_reference
-
     update_reference(only=args.only, progress=not args.quiet)
     return 0
 

@@ -33,6 +33,7 @@ from planner.ipopt_options import check_options
 from planner.limits import Limits, LimitsTable, resolve
 from planner.model.robot import REPO_ROOT, load_robot
 from planner.planners.nlp.settings import ArmSettings
+from planner.registry import planner_names, problem_kinds, takers
 
 PROBLEMS_DIR = REPO_ROOT / "problems"
 
@@ -121,6 +122,9 @@ class Problem:
     nlp: Any = None
     limits: LimitsTable = field(default_factory=LimitsTable)
     rw_planners: tuple[str, ...] = ()  # the planners `planner report` also runs in RW mode
+    # params key -> the problem it names, for kinds whose planner runs other problems'
+    # planners (``SUBPROBLEMS`` of the params class: energy-compare); loaded and checked here
+    subproblems: dict = field(default_factory=dict)
 
     def load_robot(self):
         """The problem's robot, with its joint mapping applied."""
@@ -144,8 +148,6 @@ class Problem:
 def _check_rw_planners(header: Header, objective: str, where: str) -> None:
     """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``; an
     NLP planner among them needs the attitude objective (``objective``: the ``[nlp]`` one)."""
-    from planner.registry import takers
-
     rw, nlp = takers("wheels"), takers("objective")
     for i, pname in enumerate(header.rw_planners):
         if pname not in header.planners:
@@ -187,11 +189,28 @@ def list_problems() -> list[str]:
     return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml"))
 
 
+def _subproblems(params, where: str, stack: tuple[Path, ...]) -> dict:
+    """The problems named by the ``SUBPROBLEMS`` keys of ``params``, loaded; an error names the
+    key. ``stack``: the files being loaded, so that a problem cannot name itself through others."""
+    out = {}
+    for key in getattr(type(params), "SUBPROBLEMS", ()):
+        try:
+            path = problem_path(getattr(params, key))
+            if path.resolve() in stack:
+                raise PlannerError(f"'{getattr(params, key)}' names a problem that is being loaded (a cycle)")
+            out[key] = _load(path, (*stack, path.resolve()))
+        except PlannerError as exc:
+            raise PlannerError(f"{where}.params.{key}: {exc}") from None
+    return out
+
+
 def load_problem(name_or_path: str | Path) -> Problem:
     """Load and validate a problem file; every error names the file and the key."""
-    from planner.registry import planner_names, problem_kinds
-
     path = problem_path(name_or_path)
+    return _load(path, (path.resolve(),))
+
+
+def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
     data = read_toml(path)
     where = str(path)
     params_raw = data.pop("params", None)
@@ -221,6 +240,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
         nlp = build(ArmSettings, nlp_raw, f"{where}.nlp")
         check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
     _check_rw_planners(header, (nlp or ArmSettings()).objective, where)
+    subproblems = _subproblems(params, where, stack)
     return Problem(
         name=header.name,
         kind=header.kind,
@@ -234,4 +254,5 @@ def load_problem(name_or_path: str | Path) -> Problem:
         nlp=nlp,
         limits=limits,
         rw_planners=header.rw_planners,
+        subproblems=subproblems,
     )

@@ -38,10 +38,12 @@ from planner.analysis.sweep import check_scheduler, dask_client
 from planner.config import build, read_toml
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
+from planner.options import Options
 from planner.planners import controllers as ctl
 from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file
 from planner.record import check_output_file, write_record, write_text_atomic
-from planner.registry import Options, restrict, solve
+from planner.registry import restrict
+from planner.solving import solve
 
 SUITES_DIR = PROBLEMS_DIR / "suites"
 BASELINE = "joint-interp"  # every planner's peak deviation is compared with this one's on the same case

@@ -4,11 +4,48 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
 import pytest  # noqa: E402
 
 import planner  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
+
+
+# ------------------------------------------------- independent references shared by the tests
+# (imported as ``from conftest import ...``): Pinocchio's CRBA, not the code under test
+
+
+def crba(robot, q, data=None) -> np.ndarray:
+    """Pinocchio's joint-space inertia at ``q`` (base at the identity pose), symmetric, ordered
+    [v_b, omega_b, qdot, phidot] (base frame)."""
+    data = robot.model.createData() if data is None else data
+    M = pin.crba(robot.model, data, robot.pin_configuration(np.asarray(q)))
+    M = np.triu(M) + np.triu(M, 1).T
+    idx = robot.velocity_index()
+    return M[np.ix_(idx, idx)]
+
+
+def crba_reduced(robot, q):
+    """(M, reduced): the CRBA of :func:`crba` and its block elimination of the base linear
+    velocity, rows/columns [omega_b, qdot, phidot]."""
+    M = crba(robot, q)
+    return M, M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
+
+
+def crba_base_rate(robot, q, qdot, phidot, data=None) -> np.ndarray:
+    """omega_b (3,) [rad/s], base frame, from zero linear and angular momentum (CRBA)."""
+    M = crba(robot, q, data)
+    rest = np.concatenate([qdot, phidot])
+    return np.linalg.solve(M[:6, :6], -M[:6, 6:] @ rest)[3:]
+
+
+def random_q(robot, rng, size=None):
+    """Uniform configurations within the joint limits and [-pi, pi]: (n,), or (size, n)."""
+    lo = np.maximum(robot.lower, -np.pi)
+    hi = np.minimum(robot.upper, np.pi)
+    return rng.uniform(lo, hi, size=(size, robot.n) if size else robot.n)
 
 
 @pytest.fixture(scope="session")

@@ -6,27 +6,24 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import crba_reduced
 
 import planner
-from planner import registry
+from planner import solving
 from planner.analysis import analyses, energy
 from planner.analysis.sweep import Grid, axis_values, cerr_chunk, run_sweep
 from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR
 from planner.model.simulate import Trajectory, simulate
+from planner.options import Options
 from planner.problems import load_problem
 from planner.record import make_record
 
 
 # ------------------------------------------------------------ independent references
 def crba_blocks(robot, q):
-    """Pinocchio CRBA at q, reordered to [v_b, w_b, qdot, phidot], base linear motion eliminated."""
-    data = robot.model.createData()
-    M = pin.crba(robot.model, data, robot.pin_configuration(q))
-    M = np.triu(M) + np.triu(M, 1).T
-    idx = robot.velocity_index()
-    M = M[np.ix_(idx, idx)]
-    red = M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
+    """The CRBA blocks of M~ (base linear motion eliminated): Mwm, Mwr, Mm, Mr."""
+    red = crba_reduced(robot, q)[1]
     n = robot.n
     return {
         "Mwm": red[:3, 3 : 3 + n],
@@ -68,7 +65,7 @@ def planar_problem():
 
 @pytest.fixture(scope="module")
 def planar_record(planar_problem):
-    return registry.solve(planar_problem)
+    return solving.solve(planar_problem)
 
 
 @pytest.fixture(scope="module")
@@ -214,7 +211,7 @@ def test_planar_plots(planar_record, planar_problem, tmp_path):
 def test_param_variation_small(planar_record):
     prob = load_problem("energy-param-variation")
     params = dataclasses.replace(prob.params, alpha_points=2, beta_points=2)  # alpha, beta in {0.1, 1}, {0.5, 1}
-    rec = registry.solve(dataclasses.replace(prob, params=params), options=registry.Options(grid=100))
+    rec = solving.solve(dataclasses.replace(prob, params=params), options=Options(grid=100))
     m = rec["metrics"]
     z = np.asarray(m["mean_cerr_map"])
     assert z.shape == (2, 2) and m["alpha"] == [0.1, 1.0] and m["beta"] == [0.5, 1.0]
@@ -238,7 +235,7 @@ def test_scaled_planar_model_masses():
 # ------------------------------------------------------------------ spatial analysis (5.3.2)
 def test_spatial_small_grid_and_plots(tmp_path):
     prob = load_problem("energy-spatial-4dof")
-    rec = registry.solve(prob, options=registry.Options(grid=8))
+    rec = solving.solve(prob, options=Options(grid=8))
     m = rec["metrics"]
     assert m["points"] == 8**4 and m["grid"] == [8, 8, 8, 8]
     assert 0.9 < m["mean_cerr"] <= 1.0 and m["bound_violations"] == 0
@@ -268,8 +265,8 @@ def test_dask_cluster_equals_local_run():
         # and through the planner with --scheduler
         params = dataclasses.replace(prob.params, chunk=300, slices=())
         small = dataclasses.replace(prob, params=params)
-        rec_d = registry.solve(small, options=registry.Options(grid=5, scheduler=cluster.scheduler_address))
-    rec_l = registry.solve(small, options=registry.Options(grid=5))
+        rec_d = solving.solve(small, options=Options(grid=5, scheduler=cluster.scheduler_address))
+    rec_l = solving.solve(small, options=Options(grid=5))
     for key in local:
         assert np.array_equal(local[key], remote[key]), key
     assert rec_d["metrics"]["mean_cerr"] == rec_l["metrics"]["mean_cerr"]
@@ -279,7 +276,7 @@ def test_dask_cluster_equals_local_run():
 def test_bad_scheduler_address_is_one_line_error():
     prob = load_problem("energy-planar-2dof")
     with pytest.raises(PlannerError, match="dask scheduler"):
-        registry.solve(prob, options=registry.Options(grid=4, scheduler="tcp://127.0.0.1:9"))
+        solving.solve(prob, options=Options(grid=4, scheduler="tcp://127.0.0.1:9"))
 
 
 # ------------------------------------------------------------------ T_sum, T_max (eqs. 24-26)
@@ -348,7 +345,7 @@ def test_energy_compare_ratios(tmp_path):
     prob = load_problem("energy-compare")
     assert len(prob.params.inspection) == 5 and len(prob.params.ptp) == 5
     assert sum(prob.params.ptp_durations) == pytest.approx(100.0)
-    rec = registry.solve(prob, options=registry.Options(dt=1e-2))  # 10 ms steps: T agrees with 1 ms to 1e-4
+    rec = solving.solve(prob, options=Options(dt=1e-2))  # 10 ms steps: T agrees with 1 ms to 1e-4
     m = rec["metrics"]
     for row in m["conditions"]:
         print(

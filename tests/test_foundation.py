@@ -2,8 +2,8 @@
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import crba_reduced, random_q
 
 import planner
 from planner.errors import PlannerError
@@ -12,22 +12,6 @@ from planner.model.attitude import cumulative_product, deviation_deg, quat_exp, 
 from planner.model.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate, wheel_momentum_demand
 
 ROBOTS = ["ets7", "cont3", "planar", "orbiter"]
-
-
-def crba_reduced(robot, q):
-    """Independent reduction: Pinocchio CRBA, then block elimination of the base linear velocity."""
-    data = robot.model.createData()
-    M = pin.crba(robot.model, data, robot.pin_configuration(q))
-    M = np.triu(M) + np.triu(M, 1).T
-    idx = robot.velocity_index()
-    M = M[np.ix_(idx, idx)]
-    return M, M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
-
-
-def random_q(robot, rng, size=None):
-    lo = np.maximum(robot.lower, -np.pi)
-    hi = np.minimum(robot.upper, np.pi)
-    return rng.uniform(lo, hi, size=(size, robot.n) if size else robot.n)
 
 
 @pytest.mark.parametrize("name", ROBOTS)

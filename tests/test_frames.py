@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planner import cli, registry
+from planner import cli, solving
 from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR
 from planner.problems import load_problem
@@ -34,13 +34,13 @@ def test_default_task_frame_is_the_end_effector(renamed):
     problem = load_problem(path)
     robot = problem.load_robot()
     assert robot.end_effector == "Link_EE" and "camera" not in robot.frames
-    rns = registry.solve(problem, "rns-3phase")
-    ij = registry.solve(problem, "inverse-jacobian")
-    ref = registry.solve("ptp-3phase", "inverse-jacobian")
+    rns = solving.solve(problem, "rns-3phase")
+    ij = solving.solve(problem, "inverse-jacobian")
+    ref = solving.solve("ptp-3phase", "inverse-jacobian")
     # the renamed end effector is the same link: the same plan, to round-off
     assert np.allclose(ij["q"], ref["q"], atol=1e-9)
     assert rns["metrics"]["final_task_error_m"] == pytest.approx(
-        registry.solve("ptp-3phase", "rns-3phase")["metrics"]["final_task_error_m"], rel=1e-9
+        solving.solve("ptp-3phase", "rns-3phase")["metrics"]["final_task_error_m"], rel=1e-9
     )
 
 
@@ -49,8 +49,8 @@ def test_frames_table_maps_a_link(renamed):
     path = _ptp(renamed, '\n[frames]\ntask = "link7"\n')
     problem = load_problem(path)
     assert problem.params.task_frame == "link7"
-    rec = registry.solve(problem, "inverse-jacobian")
-    ref = registry.solve("ptp-3phase", "inverse-jacobian")
+    rec = solving.solve(problem, "inverse-jacobian")
+    ref = solving.solve("ptp-3phase", "inverse-jacobian")
     assert not np.allclose(rec["q"], ref["q"], atol=1e-6)
 
 

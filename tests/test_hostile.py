@@ -15,15 +15,16 @@ import time
 import numpy as np
 import pytest
 
-from planner import ipopt_options, registry
+from planner import ipopt_options, registry, solving
 from planner.analysis import energy_compare
 from planner.cli import main
 from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR
+from planner.options import Options
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import write_record
-from planner.registry import Options
 from planner.report import build as report
+from planner.report import grid
 
 
 def _cli(capsys, *argv):
@@ -107,7 +108,7 @@ def test_ipopt_values_are_converted_and_checked_through_the_api(monkeypatch):
     assert ipopt_options.check_pairs((("tol", 1),)) == (("tol", 1.0),)
     _no_solve(monkeypatch)
     with pytest.raises(PlannerError, match="tol"):
-        registry.solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("tol", 0.0),)))
+        solving.solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("tol", 0.0),)))
 
 
 # ------------------------------------------------------------------ 2. sweep grids and sizes
@@ -130,14 +131,14 @@ def test_problem_grid_over_the_sweep_size_limit(tmp_path, monkeypatch):
     monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     path = _copy(tmp_path, "energy-spatial-4dof", "grid = 50 ", "grid = 400 ")
     with pytest.raises(PlannerError, match=rf"{path}\.params\.grid: .*MAX_SWEEP_POINTS"):
-        registry.solve(load_problem(path))
+        solving.solve(load_problem(path))
 
 
 def test_huge_duration_is_refused_before_simulating(tmp_path, monkeypatch):
     _no_solve(monkeypatch)
     path = _copy(tmp_path, "ptp-3phase", "durations = [5.0, 20.0, 5.0]", "durations = [5.0, 1e9, 5.0]")
     with pytest.raises(PlannerError, match=rf"{path}\.params\.durations: .*MAX_SIM_STEPS"):
-        registry.solve(load_problem(path), "joint-interp")
+        solving.solve(load_problem(path), "joint-interp")
 
 
 @pytest.mark.parametrize("dt", [0.0, -1e-3, float("nan"), float("inf")])
@@ -292,7 +293,7 @@ def test_failed_plot_removes_the_record(capsys, tmp_path, monkeypatch):
     def fail(record, problem, outdir):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("planner.report.plots.plot_record", fail)
+    monkeypatch.setattr("planner.cli.plot_record", fail)
     path = _copy(tmp_path, "deploy-full", "duration = 60.0", "duration = 40.0")
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", str(path), "--out", str(out), "--plot", str(tmp_path / "figs"), "--quiet")
@@ -367,7 +368,7 @@ def no_conditions(monkeypatch):
 def test_energy_compare_is_checked_up_front(tmp_path, no_conditions, old, new, key, needle):
     path = _copy(tmp_path, "energy-compare", old, new)
     with pytest.raises(PlannerError) as info:
-        registry.solve(load_problem(path))
+        solving.solve(load_problem(path))
     msg = str(info.value)
     assert msg.startswith(f"{path}.{key}") and needle in msg and "\n" not in msg, msg
 
@@ -532,7 +533,7 @@ def test_reference_slow_flag_is_decided_by_a_warm_run(tmp_path, monkeypatch):
         return rec
 
     monkeypatch.setattr(reference, "planned_runs", lambda: [("p", "q", "", {})])
-    monkeypatch.setattr(registry, "solve", fake_solve)
+    monkeypatch.setattr(solving, "solve", fake_solve)
     (path,) = reference.update_reference(progress=False, directory=tmp_path)
     entry = reference.read_entry(path)
     assert calls == ["q", "q"]
@@ -548,7 +549,7 @@ def test_reference_slow_when_the_warm_run_is_slow_too(tmp_path, monkeypatch):
         return rec
 
     monkeypatch.setattr(reference, "planned_runs", lambda: [("p", "q", "", {})])
-    monkeypatch.setattr(registry, "solve", fake_solve)
+    monkeypatch.setattr(solving, "solve", fake_solve)
     (path,) = reference.update_reference(progress=False, directory=tmp_path)
     assert reference.read_entry(path).slow
 
@@ -564,14 +565,14 @@ def test_compare_shows_the_other_rows_when_one_planner_fails(capsys, tmp_path, m
         'planners = ["rns-deploy-partial", "joint-interp"]',
     )
     path.write_text(_without_rw(path.read_text()))
-    real = registry.solve
+    real = solving.solve
 
     def solve(problem, planner=None, options=None):
         if planner == "rns-deploy-partial":
             raise PlannerError("rns-deploy-partial: the path stops at a singularity")
         return real(problem, planner, options)
 
-    monkeypatch.setattr(registry, "solve", solve)
+    monkeypatch.setattr(solving, "solve", solve)
     code, out, err = _cli(capsys, "compare", str(path), "--quiet")
     line = _one_line(code, err, "rns-deploy-partial", "failed")
     assert "joint-interp" not in line
@@ -625,7 +626,7 @@ def test_wheel_limits_on_a_robot_without_wheels(tmp_path):
     with pytest.raises(
         PlannerError, match=re.escape(f"{path}.limits.wheel_effort: orbiter-7dof has no reaction wheels")
     ):
-        registry.solve(load_problem(path), "joint-interp")
+        solving.solve(load_problem(path), "joint-interp")
 
 
 def test_out_where_root_cannot_write_is_refused_before_solving(capsys, monkeypatch):
@@ -647,7 +648,7 @@ def test_wheels_with_the_energy_objective_is_one_line(capsys, tmp_path):
 def test_api_refuses_an_option_that_does_not_apply(monkeypatch):
     _no_solve(monkeypatch)
     with pytest.raises(PlannerError, match=r"planner 'rns-3phase' does not take --objective \(it applies to: nlp-"):
-        registry.solve("ptp-3phase", "rns-3phase", Options(objective="energy"))
+        solving.solve("ptp-3phase", "rns-3phase", Options(objective="energy"))
 
 
 def test_every_planner_declares_its_options():
@@ -663,7 +664,7 @@ def test_compare_passes_each_planner_only_its_options(capsys, monkeypatch):
         seen[planner] = options
         return {"planner": planner, "mode": "rw", "metrics": {}, "solver": {"status": "success"}}
 
-    monkeypatch.setattr(registry, "solve", solve)
+    monkeypatch.setattr(solving, "solve", solve)
     code, _, _ = _cli(capsys, "compare", "deploy-partial", "--wheels", "--objective", "energy", "--quiet")
     assert code == 0
     assert seen["joint-interp"].wheels and seen["joint-interp"].objective is None
@@ -678,8 +679,8 @@ def test_compare_refuses_an_option_no_planner_takes(capsys, monkeypatch):
 
 def test_report_passes_each_planner_only_its_options():
     prob = load_problem("energy-spatial-4dof")
-    opts = report.run_options(prob, full=False, progress=False)
-    assert registry.restrict(opts, "cerr-map").grid == report.REDUCED_GRID
+    opts = grid.run_options(prob, full=False, progress=False)
+    assert registry.restrict(opts, "cerr-map").grid == grid.REDUCED_GRID
     assert registry.restrict(opts, "joint-interp") == dataclasses.replace(opts, grid=None)
     assert registry.restrict(Options(wheels=True, ipopt=(("tol", 1e-6),)), "rns-3phase") == Options(wheels=True)
 
@@ -716,7 +717,7 @@ def _assert_residual(robot, rec) -> None:
 )
 def test_reactionless_residual_recomputed_independently(problem, planner, resolved):
     # at dt = the record's 10 ms sampling, the record holds every simulated sample
-    rec = registry.solve(problem, planner, Options(dt=0.01))
+    rec = solving.solve(problem, planner, Options(dt=0.01))
     robot = load_problem(problem).load_robot()
     assert len(rec["t"]) >= 100 and len(rec["t"]) == round(rec["t"][-1] / 0.01) + 1
     _assert_residual(robot, rec)

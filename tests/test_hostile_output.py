@@ -115,7 +115,7 @@ def test_failed_record_write_removes_its_figures(capsys, tmp_path, monkeypatch):
     def fail(record, path, what="--out"):
         raise PlannerError(f"{what} {path}: cannot write: No space left on device")
 
-    monkeypatch.setattr("planner.record.write_record", fail)
+    monkeypatch.setattr("planner.cli.write_record", fail)
     figs = tmp_path / "figs"
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", PROBLEM, "--planner", PLANNER, "--out", str(out), "--plot", str(figs))

@@ -11,12 +11,14 @@ from planner.errors import PlannerError
 from planner.model.attitude import deviation_deg
 from planner.model.rns import relative_residual
 from planner.model.simulate import simulate
+from planner.options import Options
 from planner.planners import maneuvers
 from planner.planners.controllers import fold_path, frame_positions
 from planner.planners.maneuvers import make_plan
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import reactionless_mask
-from planner.registry import Options, get_planner, solve
+from planner.registry import get_planner
+from planner.solving import solve
 
 PROBLEMS = ("inspection", "ptp-3phase", "deploy-full", "deploy-partial")
 

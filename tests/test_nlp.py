@@ -11,10 +11,11 @@ import pytest
 
 from planner import cli
 from planner.errors import PlannerError
+from planner.options import Options
 from planner.planners.nlp.problem import NLPProblem, PointFunctions
 from planner.planners.nlp.transcription import hermite5_weights
 from planner.problems import load_problem
-from planner.registry import Options, solve
+from planner.solving import solve
 
 
 def test_quintic_interpolant_reproduces_quintics():

@@ -11,7 +11,7 @@ sampling for the capsule distances, finite differences for derivatives.
 import casadi as ca
 import numpy as np
 import pytest
-from test_foundation import crba_reduced, random_q
+from conftest import crba_reduced, random_q
 from test_nlp import _check_derivatives, _check_point_function
 
 from planner.errors import PlannerError
@@ -19,13 +19,14 @@ from planner.model.collision import CollisionModel
 from planner.model.momentum import free_floating_torque
 from planner.model.rns import relative_residual
 from planner.model.validity import inverse_dynamics
+from planner.options import Options
 from planner.planners.nlp import angle_limits, clearance, conventional, reactionless, torque
 from planner.planners.nlp.fullarm import driven_joints, make_builder
 from planner.planners.nlp.problem import NLPProblem, worst_violation
 from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.warm_start import rns_plan
 from planner.problems import load_problem
-from planner.registry import Options, solve
+from planner.solving import solve
 
 
 def _collision_model(problem, robot) -> CollisionModel:

@@ -10,13 +10,13 @@ inverse dynamics on the executed samples) and by a residual recomputed with Pino
 import coal
 import numpy as np
 import pytest
-from test_foundation import crba_reduced
+from conftest import crba_reduced
 
 from planner import cli
 from planner.model.collision import ROOT_JOINT, CollisionModel
 from planner.model.rns import relative_residual
 from planner.problems import load_problem
-from planner.registry import solve
+from planner.solving import solve
 
 PLANS = [
     ("ptp-orbiter", "rns-3phase"),

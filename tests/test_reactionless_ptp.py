@@ -12,13 +12,14 @@ plan's cost and metrics (also ``slow``).
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import crba_reduced
 from scipy.spatial.transform import Rotation
-from test_foundation import crba_reduced
 from test_records import _reintegrate
 
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.rns import relative_residual
+from planner.options import Options
 from planner.planners.controllers import joint_interpolation
 from planner.planners.nlp import endpoint, pointtopoint
 from planner.planners.nlp.fullarm import make_builder
@@ -27,7 +28,7 @@ from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.warm_start import WarmStart
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import Phase, write_record
-from planner.registry import Options, solve
+from planner.solving import solve
 
 NAME = "ptp-reactionless"
 PROBLEM = PROBLEMS_DIR / f"{NAME}.toml"

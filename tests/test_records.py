@@ -9,14 +9,15 @@ max/final deviation metrics must agree to 1e-3 deg.
 """
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import crba_base_rate
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 from scipy.spatial.transform import Rotation
 
+from planner.options import Options
 from planner.problems import load_problem
-from planner.registry import Options, solve
+from planner.solving import solve
 
 CASES = [
     ("inspection", "rns-inspection", False),
@@ -50,19 +51,6 @@ def robots():
     return get
 
 
-def _crba_base_rate(robot, q, qdot, phidot):
-    """omega_b (3,) from zero linear and angular momentum, via Pinocchio's CRBA at the base identity pose."""
-    data = robot.model.createData()
-    idx = robot.velocity_index()
-    M = pin.crba(robot.model, data, robot.pin_configuration(q))
-    M = np.triu(M) + np.triu(M, 1).T
-    M = M[np.ix_(idx, idx)]
-    # unknowns v_b, omega_b; knowns qdot, phidot: momentum rows 0..5 vanish
-    rest = np.concatenate([qdot, phidot])
-    sol = np.linalg.solve(M[:6, :6], -M[:6, 6:] @ rest)
-    return sol[3:]
-
-
 def _reintegrate(robot, rec):
     t = np.asarray(rec["t"])
     q = np.asarray(rec["q"])
@@ -75,7 +63,7 @@ def _reintegrate(robot, rec):
     wrf = np.stack([np.interp(tf, t, wr[:, k]) for k in range(wr.shape[1])], axis=1) if wr.size else None
     omega = np.array(
         [
-            _crba_base_rate(robot, qf[k], qdf[k], wrf[k] if wrf is not None else np.zeros(robot.nr))
+            crba_base_rate(robot, qf[k], qdf[k], wrf[k] if wrf is not None else np.zeros(robot.nr))
             for k in range(len(tf))
         ]
     )

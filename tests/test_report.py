@@ -22,7 +22,7 @@ from planner.model.validity import verdict
 from planner.problems import list_problems, load_problem
 from planner.record import read_record
 from planner.report import build as report
-from planner.report import paper
+from planner.report import grid, paper
 from planner.report.reference import load_entries
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -270,18 +270,18 @@ def test_chromium_check_detects_a_missing_image(built, tmp_path):
 
 
 def test_reduced_sweep_is_announced():
-    big = [load_problem(n) for n in list_problems() if report.reduced_grid(load_problem(n)) is not None]
+    big = [load_problem(n) for n in list_problems() if grid.reduced_grid(load_problem(n)) is not None]
     for prob in big:
-        assert report.sweep_points(prob) > report.FULL_POINTS_LIMIT
-        assert report.run_options(prob, full=False, progress=False).grid == report.REDUCED_GRID
-        assert report.run_options(prob, full=True, progress=False).grid is None
+        assert grid.sweep_points(prob) > grid.FULL_POINTS_LIMIT
+        assert grid.run_options(prob, full=False, progress=False).grid == grid.REDUCED_GRID
+        assert grid.run_options(prob, full=True, progress=False).grid is None
         note = report.section_notes(report.Section(prob), full=False)[0]
-        assert "reduced grid" in note and f"{report.REDUCED_GRID} points per joint" in note
+        assert "reduced grid" in note and f"{grid.REDUCED_GRID} points per joint" in note
         assert not report.section_notes(report.Section(prob), full=True)
 
 
 def test_cache_key_changes_with_inputs(copied):
-    from planner.registry import Options
+    from planner.options import Options
 
     prob = load_problem(copied[0])
     code = report.source_hash()
@@ -379,8 +379,9 @@ def test_rw_planners_must_take_the_wheels(tmp_path):
 def test_pool_solves_in_worker_processes_like_this_one():
     """Two runs on two spawned workers give the records a solve in this process gives; a
     failure comes back as its one line, not as an exception."""
-    from planner.registry import Options, solve
+    from planner.options import Options
     from planner.report import pool as report_pool
+    from planner.solving import solve
 
     jobs = [
         (str(load_problem("ptp-3phase").path), "joint-interp", Options()),

@@ -8,10 +8,11 @@ import pytest
 
 from planner.cli import main
 from planner.errors import PlannerError
+from planner.options import Options
 from planner.planners.nlp.retime import START_TOL_RAD, retimed_plan
 from planner.problems import load_problem
 from planner.record import write_record
-from planner.registry import Options, solve
+from planner.solving import solve
 
 NAME = "ptp-reactionless"
 

@@ -13,7 +13,7 @@ import pytest
 
 from planner import suite as st
 from planner.errors import PlannerError
-from planner.registry import Options
+from planner.options import Options
 from planner.suite import SUITES_DIR
 
 

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import planner
-from planner import cli, limits
+from planner import cli, limits, solving
 from planner.errors import PlannerError
 from planner.model import validity
 from planner.model.collision import CollisionModel
@@ -108,9 +108,8 @@ def test_clear_motion_is_valid_and_its_clearance_is_the_hand_value(probe):
 )
 def test_windowed_clearance_equals_dense_evaluation(ets7, problem, planner_name):
     """The Lipschitz windows skip samples but never the minimum (real plans of ets7-7dof)."""
-    from planner import registry
 
-    rec = registry.solve(problem, planner_name)
+    rec = solving.solve(problem, planner_name)
     t, q = np.asarray(rec["t"]), np.asarray(rec["q"])
     cm = CollisionModel(ets7)
     dmin, pidx, imin, d = validity.clearance(cm, t, q)
@@ -240,15 +239,14 @@ def test_torques_equal_forward_dynamics(ets7):
 
 def test_wheel_mode_ratios(ets7):
     """RW mode: wheel speed and torque ratios against the URDF's wheel limits (0.2 N m, 628.3 rad/s)."""
-    from planner import registry
     from planner.model.simulate import simulate
+    from planner.options import Options
     from planner.planners.maneuvers import make_plan
     from planner.problems import load_problem
     from planner.record import make_record
-    from planner.registry import Options
 
     # the URDF's wheels saturate: they ride the torque limit, which is valid
-    rec = registry.solve("ptp-3phase", "joint-interp", Options(wheels=True))
+    rec = solving.solve("ptp-3phase", "joint-interp", Options(wheels=True))
     v = rec["validity"]
     speed = np.abs(np.asarray(rec["wheel_rate"])).max()
     assert v["max_rw_speed_ratio"] == pytest.approx(speed / 628.3, rel=1e-9)
@@ -265,9 +263,8 @@ def test_wheel_mode_ratios(ets7):
 
 
 def test_every_planner_record_carries_validity():
-    from planner import registry
 
-    rec = registry.solve("inspection", "rns-inspection")
+    rec = solving.solve("inspection", "rns-inspection")
     v = rec["validity"]
     for key in ("valid", "min_clearance_m", "clearance_pair", "clearance_t", "joint_limit_margin_rad"):
         assert key in v

@@ -20,8 +20,9 @@ from test_report import CHROMIUM, CHROMIUM_FLAGS
 from planner import cli
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
+from planner.options import Options
 from planner.problems import load_problem
-from planner.registry import Options, solve
+from planner.solving import solve
 from planner.view import page as viewer_page
 from planner.view import scene as viewer
 

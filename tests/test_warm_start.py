@@ -2,14 +2,14 @@
 
 import numpy as np
 import pytest
-from test_foundation import crba_reduced
+from conftest import crba_reduced
 
 from planner.model.collision import CollisionModel
 from planner.model.rns import relative_residual
+from planner.options import Options
 from planner.planners.nlp import warm_start as W
 from planner.planners.nlp.reactionless import NullSpace
 from planner.problems import load_problem
-from planner.registry import Options
 from planner.suite import load_suite
 
 

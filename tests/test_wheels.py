@@ -8,15 +8,16 @@ interpolated linearly between samples. The record's own attitude must agree with
 """
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import crba_base_rate
 
 from planner.errors import PlannerError
 from planner.model.attitude import deviation_deg
 from planner.model.simulate import simulate
+from planner.options import Options
 from planner.planners.maneuvers import make_plan
 from planner.problems import load_problem
-from planner.registry import Options, solve
+from planner.solving import solve
 
 SUBSTEPS = 10  # RK4 steps per record interval
 AGREE_DEG = 1e-3  # the acceptance bound of issue 12
@@ -25,15 +26,9 @@ AGREE_DEG = 1e-3  # the acceptance bound of issue 12
 def pinocchio_base_rates(robot, rec) -> np.ndarray:
     """omega_b (N, 3) [rad/s], base frame, from zero total momentum of the full Pinocchio model."""
     data = robot.model.createData()
-    idx = robot.velocity_index()
-    out = []
-    for q, qd, wd in zip(rec["q"], rec["qdot"], rec["wheel_qdot"]):
-        M = pin.crba(robot.model, data, robot.pin_configuration(np.asarray(q)))
-        M = (np.triu(M) + np.triu(M, 1).T)[np.ix_(idx, idx)]
-        rest = np.concatenate([qd, wd])
-        base = -np.linalg.solve(M[:6, :6], M[:6, 6:] @ rest)  # local [v_b, omega_b]
-        out.append(base[3:])
-    return np.array(out)
+    return np.array(
+        [crba_base_rate(robot, q, qd, wd, data) for q, qd, wd in zip(rec["q"], rec["qdot"], rec["wheel_qdot"])]
+    )
 
 
 def _quat_mul(a, b):

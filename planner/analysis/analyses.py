@@ -28,7 +28,16 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.analysis.sweep import CerrTask, Grid, axis_values, check_points, check_scheduler, run_sweep, sweep_cerr
+from planner.analysis.sweep import (
+    CerrTask,
+    Grid,
+    axis_values,
+    cerr_chunk,
+    check_points,
+    check_scheduler,
+    run_sweep,
+    sweep_cerr,
+)
 from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR, load_robot
 from planner.record import relative_path, solver_info
@@ -358,8 +367,6 @@ def run_planar(problem, robot, options) -> dict:
 
 def variation_chunk(tasks: tuple[CerrTask, ...], grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
     """Mean and min C_err of the models ``tasks[start:stop]`` (the whole ``grid`` each)."""
-    from planner.analysis.sweep import cerr_chunk
-
     means, mins = [], []
     for task in tasks[start:stop]:
         c = cerr_chunk(task, grid, 0, grid.size)["cerr"]

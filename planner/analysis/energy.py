@@ -19,10 +19,13 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from planner.errors import PlannerError
+from planner.model.guards import DIV_GUARD
 from planner.model.momentum import reduced_blocks, skew
 from planner.model.rns import cofactor_null_vector
+from planner.model.robot import REPO_ROOT, load_robot
 from planner.model.simulate import wheel_momentum_demand
 
 
@@ -85,7 +88,7 @@ def constant_wheel_capacity_pinv(robot, probes: int = 4, seed: int = 0) -> np.nd
     Q = np.vstack([np.zeros(robot.n), rng.uniform(-np.pi, np.pi, (probes, robot.n))])
     (A,) = robot.reduced_batch(Q)
     wp = wheel_capacity_pinv(A, robot.n, robot.nr)
-    if np.abs(wp - wp[0]).max() > 1e-9 * max(np.abs(wp[0]).max(), 1e-300):
+    if np.abs(wp - wp[0]).max() > 1e-9 * max(np.abs(wp[0]).max(), DIV_GUARD):
         raise PlannerError(f"{robot.urdf.name}: wheel coupling M~_wr changes with q; wheels must be on the base")
     return wp[0]
 
@@ -123,8 +126,6 @@ def linkwise_lambda_function(robot) -> ca.Function:
 
 def _static_first_moment(robot) -> np.ndarray:
     """sum m_i r_i (3,) [kg m] of the bodies the arm does not move, in the base frame."""
-    import pinocchio as pin
-
     model = robot.model
     data = model.createData()
     pin.forwardKinematics(model, data, robot.pin_configuration(np.zeros(robot.n)))
@@ -176,7 +177,7 @@ def reactionless_direction(mwm_sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     """
     nvec = cofactor_null_vector(mwm_sub)
     size = np.linalg.norm(nvec, axis=-1)
-    return nvec / np.maximum(size, 1e-300)[..., None], size
+    return nvec / np.maximum(size, DIV_GUARD)[..., None], size
 
 
 def cerr(v_min: np.ndarray, v_rlm: np.ndarray) -> np.ndarray:
@@ -195,8 +196,8 @@ def davis_kahan_bound(trace_lam_m, gap):
     is singular (``delta -> 0``). Works on numpy arrays and CasADi SX alike.
     """
     if isinstance(trace_lam_m, (ca.SX, ca.MX)):
-        return ca.fmin(1.0, 2.0 * trace_lam_m / ca.fmax(gap, 1e-300))
-    return np.minimum(1.0, 2.0 * np.asarray(trace_lam_m) / np.maximum(gap, 1e-300))
+        return ca.fmin(1.0, 2.0 * trace_lam_m / ca.fmax(gap, DIV_GUARD))
+    return np.minimum(1.0, 2.0 * np.asarray(trace_lam_m) / np.maximum(gap, DIV_GUARD))
 
 
 # ------------------------------------------------------ compiled subchain map
@@ -225,7 +226,11 @@ def jacobi_eigh_sx(a, sweeps: int = JACOBI_SWEEPS, vectors: bool = True):
                 apq = ca.if_else(ca.fabs(m[p][q]) <= 1e-18 * (ca.fabs(app) + ca.fabs(aqq)), 0.0, m[p][q])
                 d = aqq - app
                 # t = tan(theta) with tan(2 theta) = 2 a_pq / (a_qq - a_pp), the smaller root
-                t = ca.if_else(d >= 0, 2.0, -2.0) * apq / ca.fmax(ca.fabs(d) + ca.sqrt(d * d + 4.0 * apq * apq), 1e-300)
+                t = (
+                    ca.if_else(d >= 0, 2.0, -2.0)
+                    * apq
+                    / ca.fmax(ca.fabs(d) + ca.sqrt(d * d + 4.0 * apq * apq), DIV_GUARD)
+                )
                 c = 1.0 / ca.sqrt(1.0 + t * t)
                 s = t * c
                 for r in range(k):
@@ -295,7 +300,7 @@ def coupling_rows(robot, joints, q_fixed, probes: int = 16, seed: int = 0, rtol:
     Q[:, list(joints)] = rng.uniform(-np.pi, np.pi, (probes, len(joints)))
     _, mwm = robot.momentum_batch(Q)
     sub = np.abs(mwm[:, :, list(joints)]).max(axis=(0, 2))
-    rows = tuple(int(i) for i in np.flatnonzero(sub > rtol * max(sub.max(), 1e-300)))
+    rows = tuple(int(i) for i in np.flatnonzero(sub > rtol * max(sub.max(), DIV_GUARD)))
     if len(rows) != len(joints) - 1:
         raise PlannerError(
             f"C_err needs a 1-D reaction null space: {len(joints)} joints but {len(rows)} coupled axes "
@@ -343,7 +348,7 @@ def subchain_map(robot, joints, q_fixed, name: str = "cerr_map", sweeps: int = J
     mr = mp[list(rows), :]
     nvec = cofactor_null_vector(mr)
     det = ca.norm_2(nvec)
-    c_err = ca.fabs(ca.dot(v_min, nvec)) / ca.fmax(det, 1e-300)
+    c_err = ca.fabs(ca.dot(v_min, nvec)) / ca.fmax(det, DIV_GUARD)
     mmt = mr @ mr.T
     sv2 = smallest_eigenvalue_sx(mmt, sweeps)
     # Sigma = mr^T W+_rr mr has the nonzero eigenvalues of G = C^T mr mr^T C (C C^T = W+_rr)
@@ -385,8 +390,6 @@ def energy_costs(t, energy) -> tuple[float, float]:
 
 def record_robot(record: dict):
     """The robot of a record (its URDF path and joint names)."""
-    from planner.model.robot import REPO_ROOT, load_robot
-
     path = REPO_ROOT / record["robot"]
     return load_robot(path, list(record["joint_names"]), record.get("wheel_names"))
 

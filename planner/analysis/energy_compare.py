@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from tqdm import tqdm
@@ -21,12 +22,14 @@ from planner.analysis.analyses import analysis_record
 from planner.analysis.energy import record_energy
 from planner.errors import FieldError, PlannerError
 from planner.model.collision import CollisionModel
+from planner.model.guards import DIV_GUARD
 from planner.model.simulate import MAX_SIM_STEPS
 from planner.model.validity import check, check_configuration
-from planner.planners.maneuvers import validate_params
-from planner.problems import load_problem
+from planner.options import Options
+from planner.planners.maneuvers import HOLDS_BASE, validate_params
+from planner.planners.maneuvers import PLANNERS as MANEUVERS
+from planner.planners.running import run_planner
 from planner.record import relative_path
-from planner.registry import HOLDS_BASE, Options, get_planner, run_planner
 
 # condition tables of the energy-compare file, by task
 _CONDITION_KEYS = {"inspection": "inspection", "ptp": "ptp"}
@@ -72,6 +75,8 @@ class CompareParams:
     inspection_planners: tuple[str, str] = ("rns-inspection", "wrist-inverse-jacobian")
     ptp_planners: tuple[str, str] = ("rns-3phase", "joint-interp")
     ptp_durations: tuple[float, float, float] = field(default=(20.0, 60.0, 20.0), metadata={"min": 1e-3})
+    # the params keys that name problems: loaded with this one (planner.problems)
+    SUBPROBLEMS: ClassVar[tuple[str, ...]] = ("inspection_problem", "ptp_problem")
 
     def __post_init__(self):
         for key in ("inspection_planners", "ptp_planners"):
@@ -94,9 +99,7 @@ def _run_variant(base, planner: str, overrides: dict, options):
     variant = dataclasses.replace(base, params=params)
     robot = variant.load_robot()
     run_opts = Options(wheels=True, dt=options.dt, progress=False)
-    record = run_planner(
-        get_planner(planner), variant, robot, run_opts, f"{base.path} (condition {overrides})", planner
-    )
+    record = run_planner(MANEUVERS[planner], variant, robot, run_opts, f"{base.path} (condition {overrides})", planner)
     record["validity"] = check(record, robot, variant.resolved_limits(robot))
     return record, robot
 
@@ -155,8 +158,8 @@ def check_jobs(problem, jobs: list, options) -> None:
             f"{problem.path}.params.ptp_durations: {total:g} s at a {options.dt:g} s step is over the limit of "
             f"{MAX_SIM_STEPS:.0e} simulation steps (planner.model.simulate.MAX_SIM_STEPS)"
         )
-    _check_planners(problem, "inspection_planners", p.inspection_planners, load_problem(p.inspection_problem))
-    _check_planners(problem, "ptp_planners", p.ptp_planners, load_problem(p.ptp_problem))
+    _check_planners(problem, "inspection_planners", p.inspection_planners, problem.subproblems["inspection_problem"])
+    _check_planners(problem, "ptp_planners", p.ptp_planners, problem.subproblems["ptp_problem"])
     models: dict = {}
     counts = dict.fromkeys(_CONDITION_KEYS, 0)
     for task, base, _, _, overrides in jobs:
@@ -197,8 +200,8 @@ def compare_condition(task: str, base, planners: tuple[str, str], name: str, ove
         row[f"{tag}_violations"] = rec["validity"]["violations"]
         row[f"{tag}_extra"] = {k: v for k, v in m.items() if k.startswith(("camera_", "final_", "wrist_", "phase"))}
     for key in ("T_sum", "T_max"):
-        row[f"{key}_ratio"] = row[f"rw_{key}"] / max(row[f"rl_{key}"], 1e-300)
-        row[f"{key}_reduction"] = 1.0 - row[f"rl_{key}"] / max(row[f"rw_{key}"], 1e-300)
+        row[f"{key}_ratio"] = row[f"rw_{key}"] / max(row[f"rl_{key}"], DIV_GUARD)
+        row[f"{key}_reduction"] = 1.0 - row[f"rl_{key}"] / max(row[f"rw_{key}"], DIV_GUARD)
     return row
 
 
@@ -227,8 +230,7 @@ def _aggregate(rows: list[dict], task: str, kind: str) -> dict:
 def run_energy_compare(problem, robot, options) -> dict:
     """``energy-compare``: Figs. 18-19, inspection and PTP, reactionless vs RW-based, per condition."""
     p = problem.params
-    ins = load_problem(p.inspection_problem)
-    ptp = load_problem(p.ptp_problem)
+    ins, ptp = problem.subproblems["inspection_problem"], problem.subproblems["ptp_problem"]
     jobs = [
         ("inspection", ins, p.inspection_planners, c.name, {"q0": c.q0, "angle": c.angle, "axis": c.axis})
         for c in p.inspection

@@ -24,7 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.analysis.energy import cerr_from_outputs, subchain_map
 from planner.errors import PlannerError
+from planner.model.codegen import BatchFunction
+from planner.model.robot import load_robot
 
 # the most configurations one sweep may evaluate: 4x the paper's 6.25e6-point 4-DoF grid.
 # A sweep keeps about 40 bytes per point in memory (C_err and its diagnostics, then the
@@ -103,9 +106,6 @@ class CerrTask:
 @lru_cache(maxsize=8)
 def _evaluator(task: CerrTask):
     """Build (once per process and task) the robot and the batch map of a task."""
-    from planner.analysis.energy import subchain_map
-    from planner.model.codegen import BatchFunction
-    from planner.model.robot import load_robot
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "sweep_robot.urdf"
@@ -122,8 +122,6 @@ def _evaluator(task: CerrTask):
 
 def cerr_chunk(task: CerrTask, grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
     """C_err and its diagnostics at points ``start..stop-1`` of ``grid`` (see ``energy.cerr_from_outputs``)."""
-    from planner.analysis.energy import cerr_from_outputs
-
     return cerr_from_outputs(_evaluator(task)(grid.points(start, stop)))
 
 

@@ -6,6 +6,7 @@
 - ``attitude``: quaternions and the roll/pitch/yaw deviation
 - ``rns``: the reaction null space (the projector of eq. 4) and its residual
 - ``simulate``: RKMK4 on SO(3) of the free-floating base under a joint-rate law
+- ``guards``: numerical guards (the smallest denominator of a guarded division)
 - ``collision``, ``validity``: link capsules and the base box; the physical validity of a
   record's samples (clearance, joint position/rate/acceleration/torque, wheel limits)
 

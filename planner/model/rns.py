@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
+from planner.model.guards import DIV_GUARD
 
 
 def projector(mwm: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
@@ -78,4 +79,4 @@ def relative_residual(mwm: np.ndarray, qdot: np.ndarray, floor: float = 1e-12) -
     num = np.linalg.norm(np.einsum("...ij,...j->...i", mwm, qdot), axis=-1)
     mnorm = np.linalg.norm(mwm, ord=2, axis=(-2, -1))
     qn = np.linalg.norm(qdot, axis=-1)
-    return np.where(qn < floor, 0.0, num / np.maximum(mnorm * qn, 1e-300))
+    return np.where(qn < floor, 0.0, num / np.maximum(mnorm * qn, DIV_GUARD))

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from planner.errors import PlannerError
 from planner.model.attitude import cumulative_product, dexpinv_body, quat_exp
@@ -384,8 +385,6 @@ def pinocchio_momentum(robot, sim: Simulation, index) -> tuple[np.ndarray, np.nd
     Returns linear (K, 3) and angular (K, 3) momenta (world frame, about the CoM) and,
     for scale, the largest link momentum norm (K,) at each sample.
     """
-    import pinocchio as pin
-
     data = robot.model.createData()
     lin, ang, scale = [], [], []
     for k in np.atleast_1d(index):

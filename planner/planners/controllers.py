@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
+from planner.model.guards import DIV_GUARD
 from planner.model.momentum import reduced_blocks, skew
 from planner.model.rns import cofactor_null_vector
 from planner.model.simulate import Trajectory, integrate_law
@@ -250,7 +251,7 @@ def fold_path(
     mp = mwm[:, :, robot.positioning_index]
     sv = np.linalg.svd(mp, compute_uv=False)[:, -1]
     nv = cofactor_null_vector(mp)
-    gain = np.linalg.norm(nv, axis=1) / np.maximum(np.abs(nv[:, k_fold]), 1e-300)
+    gain = np.linalg.norm(nv, axis=1) / np.maximum(np.abs(nv[:, k_fold]), DIV_GUARD)
     bad = np.flatnonzero((sv < min_singular_value) | (gain > max_gain) | ~np.isfinite(gain))
     if bad.size and bad[0] == 0:
         raise PlannerError(

@@ -443,3 +443,5 @@ PLANS = {
     "rns-deploy-partial": plan_rns_deploy_partial,
 }
 PLANNERS = {name: _planner(name) for name in PLANS}
+# every planner here has the RW mode of eq. (26): the wheels hold the base (energy-compare's premise)
+HOLDS_BASE = frozenset(PLANNERS)

@@ -36,10 +36,14 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from planner.config import read_toml
 from planner.errors import PlannerError
+from planner.model.robot import ROBOTS_DIR, resolve_urdf
 from planner.model.validity import clearance_text, verdict
+from planner.problems import PROBLEMS_DIR, list_problems, load_problem
 from planner.record import read_record, relative_path, write_record, write_text_atomic
 from planner.registry import restrict
+from planner.report.energy_plots import plot_analysis
 from planner.report.files import (
     FIGURES_MANIFEST,
     RECORDS_MANIFEST,
@@ -48,9 +52,11 @@ from planner.report.files import (
     read_manifest,
 )
 from planner.report.files import remove_stale_tmp as _remove_stale_tmp
+from planner.report.grid import FULL_POINTS_LIMIT, REDUCED_GRID, reduced_grid, run_options, sweep_shape
 from planner.report.motion import HEAD as MOTION_HEAD
 from planner.report.motion import group_title, motion_groups, motion_rows
 from planner.report.paper import PaperValue, paper_values
+from planner.report.plots import plot_compare
 from planner.report.pool import Outcome, one_line, solve_all
 from planner.report.reference import load_entries, variant_of
 from planner.report.views import FAILED_NOTE as VIEW_FAILED
@@ -58,50 +64,11 @@ from planner.report.views import section_view, summary_links, view_html
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
-# without --full, a sweep of more than FULL_POINTS_LIMIT configurations runs on
-# REDUCED_GRID points per joint (20^4 = 1.6e5 configurations for the 4-DoF sweep)
-FULL_POINTS_LIMIT = 1_000_000
-REDUCED_GRID = 20
-
-# params fields read as a sweep's points per joint (the value Options.grid overrides)
-# and its swept joints (one lower bound per joint): the schema of planner.analysis.analyses
-_GRID_FIELD = "grid"
-_AXES_FIELD = "lower"
-
 _STANDARD = ("max_dev_deg", "final_dev_deg", "T_sum", "T_max", "max_rw_torque", "max_reactionless_residual")
 _AXIS = ("roll", "pitch", "yaw")
 
 
 # ---------------------------------------------------------------- runs and cache
-
-
-def sweep_shape(problem) -> tuple[int, int] | None:
-    """(points per joint, swept joints) of the problem's own sweep; None: the problem sweeps nothing."""
-    grid = getattr(problem.params, _GRID_FIELD, None)
-    axes = getattr(problem.params, _AXES_FIELD, None)
-    if isinstance(grid, bool) or not isinstance(grid, int) or not isinstance(axes, tuple):
-        return None
-    return grid, len(axes)
-
-
-def sweep_points(problem) -> int | None:
-    """Configurations the problem's own sweep evaluates; None: no sweep."""
-    shape = sweep_shape(problem)
-    return None if shape is None else shape[0] ** shape[1]
-
-
-def reduced_grid(problem) -> int | None:
-    """Points per joint for a default (not ``--full``) run, or None when the problem runs as given."""
-    points = sweep_points(problem)
-    return REDUCED_GRID if points is not None and points > FULL_POINTS_LIMIT else None
-
-
-def run_options(problem, full: bool, progress: bool):
-    """The :class:`planner.registry.Options` of a report run of ``problem``."""
-    from planner.registry import Options
-
-    grid = None if full else reduced_grid(problem)
-    return Options(grid=grid, progress=progress and sys.stderr.isatty())  # progress bars: on a terminal only
 
 
 def _sha256(*chunks: bytes) -> str:
@@ -134,9 +101,6 @@ def input_files(problem) -> list[Path]:
     TOML names in a string value: another problem (``problems/NAME.toml``, e.g. the
     maneuvers an energy comparison re-runs), a robot (``problems/robots/NAME.urdf``) or a
     path relative to the TOML."""
-    from planner.config import read_toml
-    from planner.model.robot import ROBOTS_DIR, resolve_urdf
-    from planner.problems import PROBLEMS_DIR
 
     files = [Path(problem.path).resolve()]
     try:
@@ -286,13 +250,9 @@ def plot_section(records: list[dict], problem, outdir: Path) -> list[Path]:
     paths: list[Path] = []
     moving = [r for r in records if _trajectory(r)]
     if moving:
-        from planner.report.plots import plot_compare
-
         paths += plot_compare(moving, problem, outdir)
     for rec in records:
         if not _trajectory(rec):
-            from planner.report.energy_plots import plot_analysis
-
             paths += plot_analysis(rec, problem, outdir)
     return [Path(p) for p in paths]
 
@@ -688,8 +648,6 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     PlannerError
         After writing the whole report, when a run failed (each failure is in its table row).
     """
-    from planner.problems import list_problems, load_problem
-
     out = _output_dir(Path(out))
     start = time.perf_counter()
     code = source_hash()

@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 from planner.model.attitude import deviation_deg  # noqa: E402
 from planner.planners.controllers import arm_points, base_box, frame_positions  # noqa: E402
 from planner.record import save_figure  # noqa: E402
+from planner.report.energy_plots import plot_analysis
 
 _AXES = ("roll", "pitch", "yaw")
 
@@ -191,8 +192,6 @@ def plot_solve(record: dict, problem, outdir) -> list[Path]:
 def plot_record(record: dict, problem, outdir) -> list[Path]:
     """Figures of any record: trajectories by :func:`plot_solve`, analyses by their own plotter."""
     if record.get("mode") == "analysis":  # sweeps and energy tables carry no trajectory
-        from planner.report.energy_plots import plot_analysis
-
         return plot_analysis(record, problem, outdir)
     return plot_solve(record, problem, outdir)
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from planner.errors import PlannerError
 from planner.problems import load_problem
-from planner.registry import solve
+from planner.solving import solve
 
 MAX_WORKERS = 2  # the 2-core machine the project targets; more would share its cores
 

@@ -36,11 +36,14 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from planner import registry
+from planner import solving
 from planner.config import read_toml
 from planner.errors import PlannerError
 from planner.model.robot import REPO_ROOT
+from planner.options import Options
+from planner.problems import list_problems, load_problem
 from planner.record import write_text_atomic
+from planner.report.grid import reduced_grid
 from planner.report.paper import metric_value
 
 REFERENCE_DIR = REPO_ROOT / "results" / "reference"
@@ -167,9 +170,7 @@ def assert_matches(entry: Entry, record: dict) -> None:
 
 
 def entry_options(options: dict, progress: bool = False):
-    """The :class:`planner.registry.Options` of a stored ``[options]`` table."""
-    from planner.registry import Options
-
+    """The :class:`planner.options.Options` of a stored ``[options]`` table."""
     return Options(
         wheels=bool(options.get("wheels", False)),
         objective=options.get("objective"),
@@ -180,9 +181,7 @@ def entry_options(options: dict, progress: bool = False):
 
 def solve_entry(entry: Entry, problem=None, progress: bool = False) -> dict:
     """A fresh solve of the run behind ``entry``; ``problem`` overrides the named problem (tests)."""
-    from planner.registry import solve
-
-    return solve(
+    return solving.solve(
         problem if problem is not None else entry.problem, entry.planner, entry_options(entry.options, progress)
     )
 
@@ -197,11 +196,9 @@ def planned_runs() -> list[tuple[str, str, str, dict]]:
 
     One run per (problem, planner) with the problem's own settings, and one in RW mode
     (variant ``wheels``) per planner of the problem's ``rw_planners``; a problem whose full
-    sweep is large (see :func:`planner.report.build.reduced_grid`) gets a second, reduced-grid
+    sweep is large (see :func:`planner.report.grid.reduced_grid`) gets a second, reduced-grid
     run, so that CI checks the sweep code on a grid it can afford.
     """
-    from planner.problems import list_problems, load_problem
-    from planner.report.build import reduced_grid
 
     runs = []
     for name in list_problems():
@@ -426,9 +423,9 @@ def warm_solve(problem: str, planner: str, options) -> dict:
     ``REPEAT_MAX_S``), the run is repeated, now warm, and the second record (same values,
     warm time) is returned.
     """
-    record = registry.solve(problem, planner, options)
+    record = solving.solve(problem, planner, options)
     if SLOW_S < float(record["solver"]["solve_time_s"]) <= REPEAT_MAX_S:
-        record = registry.solve(problem, planner, options)
+        record = solving.solve(problem, planner, options)
     return record
 
 

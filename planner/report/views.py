@@ -19,6 +19,8 @@ from pathlib import Path
 
 from planner.errors import PlannerError
 from planner.record import write_text_atomic
+from planner.view.page import ASSETS
+from planner.view.scene import write_view
 
 VIEWS_DIR = "views"
 FAILED_NOTE = "3D view failed"
@@ -39,8 +41,6 @@ def view_path(out: Path, problem_name: str) -> Path:
 
 
 def _key(records: list[dict]) -> str:
-    from planner.view.page import ASSETS
-
     h = hashlib.sha256()
     for rec in records:
         h.update(str((rec.get("report") or {}).get("cache_key") or rec.get("planner")).encode())
@@ -72,8 +72,6 @@ def section_view(section, out: Path, progress: bool = False) -> Path | None:
         return path
     start = time.perf_counter()
     try:
-        from planner.view.scene import write_view
-
         robot = section.problem.load_robot()
         planners = ", ".join(r.get("planner", "?") for r in records)
         write_view(

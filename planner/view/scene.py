@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import PlannerError
+from planner.limits import DEFAULT_CLEARANCE_M
 from planner.model.attitude import deviation_deg
+from planner.model.collision import CollisionModel
 from planner.model.validity import verdict
 from planner.record import check_output_file, write_text_atomic
 from planner.view.geometry import (
@@ -34,10 +36,10 @@ from planner.view.geometry import (
     visual_model,
     wheel_angles,
 )
+from planner.view.page import page_html
 
 __all__ = [
     "FRAME_DT",
-    "animate",
     "base_positions",
     "frame_indices",
     "placements",
@@ -129,8 +131,6 @@ def plan_view(record: dict, robot, geom, drawn, collision, dt: float = FRAME_DT)
 
 def view_data(records: list[dict], robot, title: str, *, limits=None, dt: float = FRAME_DT) -> dict:
     """Everything the page shows, as one JSON-ready dict (see :func:`write_view`)."""
-    from planner.limits import DEFAULT_CLEARANCE_M
-    from planner.model.collision import CollisionModel
 
     if not records:
         raise PlannerError("no records to show")
@@ -188,57 +188,6 @@ def write_view(
         No records, a record without a trajectory or of another robot, no drawable geometry,
         a bad or unwritable ``path``.
     """
-    from planner.view.page import page_html
-
     check_output_file(path, what)  # before the work of drawing every frame
     html_text = page_html(view_data(records, robot, title, limits=limits, dt=dt))
     return write_text_atomic(path, html_text, what)
-
-
-def animate(problem, planners, out, *, wheels: bool = False, progress: bool = False) -> Path:
-    """``planner animate``: solve planners of a problem and write their view to ``out``.
-
-    Parameters
-    ----------
-    problem : str or Path or planner.problems.Problem
-        A problem name, a TOML path or a loaded problem.
-    planners : list of str or None
-        Planner names, shown side by side; None or empty: the problem's default planner.
-    out : str or Path
-        The HTML file to write (``.html`` or ``.htm``); nothing is written when any
-        step fails.
-    wheels : bool
-        RW mode (the wheels hold the base, eq. 26).
-    progress : bool
-        The planners' progress bars (only when stderr is a terminal).
-
-    Returns
-    -------
-    Path
-        ``out``.
-
-    Raises
-    ------
-    PlannerError
-        Unknown problem or planner, a planner given twice, a record without a trajectory,
-        a bad output path, a failed solve.
-    """
-    import sys
-
-    from planner.problems import load_problem
-    from planner.registry import Options, solve
-
-    out = Path(out)
-    if out.suffix.lower() not in (".html", ".htm"):
-        raise PlannerError(f"--out {out}: expected an .html file name")
-    check_output_file(out)  # as solve --out: before solving, never onto a symlink, FIFO or device
-    prob = problem if hasattr(problem, "planners") else load_problem(problem)
-    names = list(planners or [prob.default_planner])
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise PlannerError(f"--planner {twice[0]} given more than once")
-    options = Options(wheels=wheels, progress=progress and sys.stderr.isatty())
-    records = [solve(prob, name, options) for name in names]
-    robot = prob.load_robot()
-    title = f"{prob.name}: {', '.join(names)}" + (" (RW mode)" if wheels else "")
-    return write_view(records, robot, out, title=title, limits=prob.resolved_limits(robot))

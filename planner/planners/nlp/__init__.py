@@ -9,9 +9,13 @@ Modules, from the bottom up:
   (RK4 multiple shooting) and integrated exactly for the record
 - ``conventional``: conventional phases over the driven joints
 - ``clearance``: capsule distances and conservative clearance rows
+- ``angle_limits``: joint angle limits between the evaluation points
+- ``torque``: joint torque limits (free-floating inverse dynamics at the evaluation points)
+- ``wheels``: reaction wheels (``--wheels``): wheel momenta and torques as decision variables
 - ``warm_start``: the RNS plan where it is collision-free, else projected joint interpolation
 - ``assembly``, ``readback``: the multi-phase NLP and its read-back
 - ``fullarm``: the planner functions ``nlp-3phase`` and ``nlp-deploy``
 - ``endpoint``: Newton steps that land an exactly integrated reactionless phase on its end
+- ``retime``: a solved plan re-timed, the warm start of another duration (``--warm-start``)
 - ``pointtopoint``: the fully reactionless planner ``nlp-reactionless`` (kind ``ptp-reactionless``)
 """

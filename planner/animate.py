@@ -1,0 +1,57 @@
+"""``planner animate``: solve planners of a problem and write their 3D view (one HTML file)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from planner.errors import PlannerError
+from planner.options import Options
+from planner.problems import load_problem
+from planner.record import check_output_file
+from planner.solving import solve
+from planner.view.scene import write_view
+
+
+def animate(problem, planners, out, *, wheels: bool = False, progress: bool = False) -> Path:
+    """``planner animate``: solve planners of a problem and write their view to ``out``.
+
+    Parameters
+    ----------
+    problem : str or Path or planner.problems.Problem
+        A problem name, a TOML path or a loaded problem.
+    planners : list of str or None
+        Planner names, shown side by side; None or empty: the problem's default planner.
+    out : str or Path
+        The HTML file to write (``.html`` or ``.htm``); nothing is written when any
+        step fails.
+    wheels : bool
+        RW mode (the wheels hold the base, eq. 26).
+    progress : bool
+        The planners' progress bars (only when stderr is a terminal).
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    PlannerError
+        Unknown problem or planner, a planner given twice, a record without a trajectory,
+        a bad output path, a failed solve.
+    """
+    out = Path(out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise PlannerError(f"--out {out}: expected an .html file name")
+    check_output_file(out)  # as solve --out: before solving, never onto a symlink, FIFO or device
+    prob = problem if hasattr(problem, "planners") else load_problem(problem)
+    names = list(planners or [prob.default_planner])
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise PlannerError(f"--planner {twice[0]} given more than once")
+    options = Options(wheels=wheels, progress=progress and sys.stderr.isatty())
+    records = [solve(prob, name, options) for name in names]
+    robot = prob.load_robot()
+    title = f"{prob.name}: {', '.join(names)}" + (" (RW mode)" if wheels else "")
+    return write_view(records, robot, out, title=title, limits=prob.resolved_limits(robot))

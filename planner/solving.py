@@ -1,0 +1,60 @@
+"""Solving a problem: one planner on one problem, its record with the validity block.
+
+:func:`solve` is what ``planner solve``, the report, the suite and the reference run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+from planner.errors import PlannerError
+from planner.ipopt_options import check_pairs
+from planner.model.simulate import MAX_SIM_STEPS
+from planner.model.validity import ANALYSIS_MODE, check, not_applicable
+from planner.options import Options
+from planner.planners.running import run_planner
+from planner.problems import load_problem
+from planner.registry import check_applicable, get_planner
+
+
+def check_steps(problem, options: Options) -> None:
+    """Refuse a motion whose simulation would exceed ``MAX_SIM_STEPS`` steps of ``options.dt``."""
+    total = getattr(problem.params, "total_time", None)
+    if total is None or total / options.dt <= MAX_SIM_STEPS:
+        return
+    key = "durations" if hasattr(problem.params, "durations") else "duration"
+    raise PlannerError(
+        f"{problem.path}.params.{key}: {total:g} s at a {options.dt:g} s step is {total / options.dt:.3g} "
+        f"simulation steps, over the limit of {MAX_SIM_STEPS:.0e} (planner.model.simulate.MAX_SIM_STEPS)"
+    )
+
+
+def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:
+    """Run one planner on a problem and return its record.
+
+    ``solver.solve_time_s`` is the wall time of the whole planner call (planning and
+    re-simulation), the same span for every planner. The record's ``validity`` block is
+    computed afterwards from its samples alone (:func:`planner.model.validity.check`).
+    """
+    options = options or Options()
+    prob = problem if not isinstance(problem, str) else load_problem(problem)
+    name = planner or prob.default_planner
+    fn = get_planner(name)
+    if name not in prob.planners:
+        raise PlannerError(
+            f"planner '{name}' does not apply to problem '{prob.name}'; applicable: {', '.join(prob.planners)}"
+        )
+    check_applicable(name, options)
+    options = dataclasses.replace(options, ipopt=check_pairs(options.ipopt))
+    check_steps(prob, options)
+    robot = prob.load_robot()
+    start = time.perf_counter()
+    record = run_planner(fn, prob, robot, options, str(prob.path), name)
+    record["solver"]["solve_time_s"] = time.perf_counter() - start
+    if record.get("mode") == ANALYSIS_MODE:
+        record.setdefault("validity", not_applicable())
+    else:
+        record["validity"] = check(record, robot, prob.resolved_limits(robot))
+    record.setdefault("options", {"wheels": options.wheels, "objective": options.objective, "grid": options.grid})
+    return record
