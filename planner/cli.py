@@ -21,7 +21,9 @@ from planner.errors import PlannerError
 from planner.info import generic_rank, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
+from planner.model.validity import check_joint_limits
 from planner.options import FLAGS, Options, given_options
+from planner.planners.nlp.settings import ARM_OBJECTIVES
 from planner.problems import list_problems, load_problem
 from planner.record import check_output_dir, check_output_file, write_record
 from planner.registry import APPLICABLE, restrict, takers
@@ -58,18 +60,7 @@ def _plot(fn, path, *args) -> list:
         raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
-def _check_within_limits(robot, q: np.ndarray, what: str) -> None:
-    """One line for a configuration outside the URDF's joint limits (angles shown in degrees)."""
-    for k in np.flatnonzero((q < robot.lower) | (q > robot.upper)):
-        lo, hi = np.rad2deg([robot.lower[k], robot.upper[k]])
-        raise PlannerError(
-            f"{what}: joint {robot.arm_joints[k]} = {np.rad2deg(q[k]):.6g} deg is outside its limits "
-            f"[{lo:.6g}, {hi:.6g}] deg"
-        )
-
-
 def cmd_info(args) -> int:
-
     robot = load_robot(args.robot)
     if args.q is not None and args.q_deg is not None:
         raise PlannerError("give either --q or --q-deg, not both")
@@ -82,7 +73,7 @@ def cmd_info(args) -> int:
     else:
         q = regular_configuration(robot, generic)
     if given:
-        _check_within_limits(robot, q, "--q" if args.q is not None else "--q-deg")
+        check_joint_limits(robot, robot.lower, robot.upper, q, "--q" if args.q is not None else "--q-deg", ".6g")
     mw, mwm = robot.momentum_matrices(q)
     sv = np.linalg.svd(mwm, compute_uv=False)
     if mwm_rank(sv) < generic:
@@ -273,7 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def run_flags(s):
         s.add_argument("--wheels", action="store_true", help="RW mode: wheels hold the base (eq. 26)")
-        s.add_argument("--objective", choices=["attitude", "energy"], help="NLP objective")
+        s.add_argument("--objective", choices=ARM_OBJECTIVES, help="NLP objective")
         s.add_argument("--grid", type=int, help="sweep points per joint (small runs)")
         s.add_argument("--scheduler", help="dask.distributed scheduler address for sweeps")
         s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
@@ -303,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--planner", action="append", help="planner name (repeatable; default: the suite's planners)")
     s.add_argument("--cases", type=int, help="solve only the first N cases (small runs)")
     s.add_argument("--scheduler", help="dask.distributed scheduler address: solve the cases on its workers")
-    s.add_argument("--objective", choices=["attitude", "energy"], help="NLP objective")
+    s.add_argument("--objective", choices=ARM_OBJECTIVES, help="NLP objective")
     s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
     s.add_argument("--out", help="output directory (default results/suites/NAME)")
     s.add_argument("--quiet", action="store_true", help="no progress output")

@@ -122,6 +122,16 @@ def clearance(cmodel: CollisionModel, t: np.ndarray, q: np.ndarray):
     return float(d[i]), int(pair[i]), i, d
 
 
+def check_joint_limits(robot, lower, upper, q, where: str, fmt: str = ".2f") -> None:
+    """Refuse a configuration ``q`` (n,) [rad] outside ``lower``/``upper`` (n,) [rad]: one line
+    naming ``where``, the first joint out and its limits, in degrees formatted by ``fmt``."""
+    for k in np.flatnonzero((q < lower) | (q > upper)):
+        raise PlannerError(
+            f"{where}: joint {robot.arm_joints[k]} = {np.rad2deg(q[k]):{fmt}} deg is outside its limits "
+            f"[{np.rad2deg(lower[k]):{fmt}}, {np.rad2deg(upper[k]):{fmt}}] deg"
+        )
+
+
 def check_configuration(robot, limits, q, where: str, cmodel: CollisionModel | None = None) -> None:
     """Refuse a problem's configuration outside the joint limits or in collision.
 
@@ -129,11 +139,7 @@ def check_configuration(robot, limits, q, where: str, cmodel: CollisionModel | N
     colliding pair and its penetration depth.
     """
     q = np.asarray(q, dtype=float)
-    for k in np.flatnonzero((q < limits.lower) | (q > limits.upper)):
-        raise PlannerError(
-            f"{where}: joint {robot.arm_joints[k]} = {np.rad2deg(q[k]):.2f} deg is outside its limits "
-            f"[{np.rad2deg(limits.lower[k]):.2f}, {np.rad2deg(limits.upper[k]):.2f}] deg"
-        )
+    check_joint_limits(robot, limits.lower, limits.upper, q, where)
     cmodel = cmodel or CollisionModel(robot, limits.exclude_pairs)
     d, pidx = cmodel.clearance(q[None, :])
     if d[0] < 0:

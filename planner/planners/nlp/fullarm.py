@@ -26,7 +26,7 @@ from planner.planners.nlp.conventional import energy_function
 from planner.planners.nlp.problem import solve_nlp, worst_violation
 from planner.planners.nlp.reactionless import NullSpace, momentum_function
 from planner.planners.nlp.readback import read_solution
-from planner.planners.nlp.settings import ArmSettings, ipopt_options
+from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_options
 from planner.planners.nlp.torque import needed as torque_needed
 from planner.planners.nlp.torque import torque_function
 from planner.planners.nlp.warm_start import WarmStart, choose
@@ -36,8 +36,10 @@ from planner.record import make_record, solver_info
 
 def _settings(settings: ArmSettings, options) -> ArmSettings:
     if options.objective is not None:
-        if options.objective not in ("attitude", "energy"):
-            raise PlannerError(f"--objective: expected 'attitude' or 'energy', got '{options.objective}'")
+        if options.objective not in ARM_OBJECTIVES:
+            raise PlannerError(
+                f"--objective: expected {' or '.join(map(repr, ARM_OBJECTIVES))}, got '{options.objective}'"
+            )
         settings = dataclasses.replace(settings, objective=options.objective)
     return settings
 

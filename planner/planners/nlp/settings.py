@@ -58,6 +58,11 @@ def ipopt_options(settings, options) -> dict:
     return opts
 
 
+# the objectives of the 3-phase and deployment NLPs (``--objective``), and all of [nlp] objective
+ARM_OBJECTIVES = ("attitude", "energy")
+OBJECTIVES = (*ARM_OBJECTIVES, "motion")  # motion: nlp-reactionless (least joint motion)
+
+
 @dataclass(frozen=True)
 class ArmSettings:
     """Settings of the full-arm NLP (:mod:`planner.planners.nlp.fullarm`).
@@ -111,7 +116,7 @@ class ArmSettings:
     joints: tuple[str, ...] = ()
     intervals: tuple[int, ...] | None = None
     substeps: int = field(default=4, metadata={"min": 1, "max": 16})
-    objective: Literal["attitude", "energy", "motion"] = "attitude"
+    objective: Literal[OBJECTIVES] = "attitude"
     w_peak: float = field(default=1.0, metadata={"min": 0.0})
     w_rate: float = field(default=0.01, metadata={"min": 0.0})
     w_final: float = field(default=0.0, metadata={"min": 0.0})
