@@ -13,6 +13,7 @@ driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
@@ -131,8 +132,33 @@ def make_builder(
     return Builder(robot, ws, settings, limits, functions, ns, cl, driven, wheels)
 
 
-def _extra(settings, ws, robot, builder, built, sol, cmodel, history) -> dict:
+@dataclass(frozen=True)
+class PlanSetup:
+    """What an NLP plan is solved with: the record's planner ``name``, the ``[nlp]``
+    settings, the warm start, the problem's collision model and the planned wheels (None:
+    free-floating)."""
+
+    name: str
+    settings: ArmSettings
+    ws: WarmStart
+    cmodel: CollisionModel
+    wheels: WheelModel | None = None
+
+
+@dataclass(frozen=True)
+class Solved:
+    """An NLP solve's outcome: the builder, the NLP it built, IPOPT's result of the last
+    mesh and the mesh history (per mesh: 'intervals', 'cost', 'iterations', 'ipopt_time_s')."""
+
+    builder: Builder
+    built: object
+    res: object
+    history: list
+
+
+def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
     """The record's NLP metrics: warm start, switches, clearance rows, mesh history."""
+    settings, ws, cmodel, built, history = setup.settings, setup.ws, setup.cmodel, solved.built, solved.history
     return {
         "objective": settings.objective,
         "warm_start": ws.name,
@@ -143,7 +169,7 @@ def _extra(settings, ws, robot, builder, built, sol, cmodel, history) -> dict:
         "switch_mismatch_rad": sol.switch_mismatch_rad,
         "rl_integration_defect_rad": sol.rl_defect_rad,
         "clearance_rows": built.clearance_rows,
-        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in builder.cl.certified],
+        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in solved.builder.cl.certified],
         "nlp_node_t": sol.node_t.tolist(),
         "mesh_history": history,
         "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])
@@ -186,16 +212,16 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
         history.append(
             {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
         )
-    return record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel, wheels)
+    return record_of(
+        problem, robot, options, PlanSetup(name, settings, ws, cmodel, wheels), Solved(builder, built, res, history)
+    )
 
 
-def record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel, wheels=None) -> dict:
+def record_of(problem, robot, options, setup: PlanSetup, solved: Solved) -> dict:
     """The SPEC record of a solved NLP: the plan read back (the reactionless phases
-    integrated again at ``options.dt``), simulated, with the solver block and NLP metrics.
-
-    history : per mesh, {'intervals', 'cost', 'iterations', 'ipopt_time_s'}
-    """
-    sol = read_solution(built, builder.ns, res.x, options.dt)
+    integrated again at ``options.dt``), simulated, with the solver block and NLP metrics."""
+    built, res, history, wheels = solved.built, solved.res, solved.history, setup.wheels
+    sol = read_solution(built, solved.builder.ns, res.x, options.dt)
     sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
     solver = solver_info(
         status="success",
@@ -209,10 +235,10 @@ def record_of(problem, robot, options, name, settings, ws, builder, built, res, 
         variables=int(built.nlp["x"].numel()),
         constraints=int(built.nlp["g"].numel()),
     )
-    extra = _extra(settings, ws, robot, builder, built, sol, cmodel, history)
+    extra = _extra(setup, robot, solved, sol)
     if sol.node_quat is not None:
         extra["nlp_base_quat"] = sol.node_quat.tolist()
-    return make_record(problem.name, name, robot, sim, sol.phases, solver, extra)
+    return make_record(problem.name, setup.name, robot, sim, sol.phases, solver, extra)
 
 
 PLANNERS = {

@@ -40,7 +40,7 @@ from planner.planners.controllers import joint_interpolation
 from planner.planners.maneuvers import _finite_q, validate_params
 from planner.planners.nlp import endpoint, retime
 from planner.planners.nlp.assembly import mesh_intervals
-from planner.planners.nlp.fullarm import check_guard, driven_joints, make_builder, record_of, solve
+from planner.planners.nlp.fullarm import PlanSetup, Solved, check_guard, driven_joints, make_builder, record_of, solve
 from planner.planners.nlp.settings import ArmSettings, ipopt_options
 from planner.planners.nlp.warm_start import WarmStart, min_clearance
 from planner.record import Phase
@@ -216,7 +216,9 @@ def _solved(problem, robot, options, name, settings, ws, ipopt, cmodel, driven) 
         {"intervals": list(intervals), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
     ]
     res, landing = _landed(builder, built, res, options.dt, settings.substeps)
-    record = record_of(problem, robot, options, name, settings, ws, builder, built, res, history, cmodel)
+    record = record_of(
+        problem, robot, options, PlanSetup(name, settings, ws, cmodel), Solved(builder, built, res, history)
+    )
     record["metrics"].update(
         **endpoint_metrics(np.asarray(record["q"]), params.q_f),
         continuation=[dict(stage) for stage in res.stages],
