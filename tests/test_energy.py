@@ -6,11 +6,12 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import crba_reduced
+from conftest import crba, crba_reduced
 
 import planner
 from planner import solving
-from planner.analysis import analyses, energy
+from planner.analysis import analyses, energy, jacobi
+from planner.analysis.planar import PlanarModel, planar_urdf, robot_from_text
 from planner.analysis.sweep import Grid, axis_values, cerr_chunk, run_sweep
 from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR
@@ -70,7 +71,7 @@ def planar_record(planar_problem):
 
 @pytest.fixture(scope="module")
 def planar_robot(planar_problem):
-    return analyses.robot_from_text(analyses.planar_urdf(planar_problem.params.model), "planar-2dof")
+    return robot_from_text(planar_urdf(planar_problem.params.model), "planar-2dof")
 
 
 # ------------------------------------------------------------------ Lambda (eq. 15)
@@ -136,7 +137,7 @@ def test_jacobi_eigh_matches_numpy():
     rng = np.random.default_rng(7)
     a = ca.SX.sym("a", 4, 4)
     sym = 0.5 * (a + a.T)
-    vals, vecs = energy.jacobi_eigh_sx(sym)
+    vals, vecs = jacobi.jacobi_eigh_sx(sym)
     f = ca.Function("j", [a], [ca.vertcat(*vals), ca.horzcat(*[ca.vertcat(*c) for c in vecs])])
     for scale in (1.0, 1e6):
         for _ in range(50):
@@ -157,7 +158,7 @@ def test_cerr_needs_one_dimensional_rns(ets7):
 
 # ------------------------------------------------------------------ planar analysis (5.3.1)
 def test_shipped_planar_urdf_is_the_problem_model(planar_problem):
-    text = analyses.planar_urdf(planar_problem.params.model)
+    text = planar_urdf(planar_problem.params.model)
     assert (ROBOTS_DIR / "planar-2dof.urdf").read_text() == text
     robot = planar_problem.load_robot()
     assert robot.arm_joints == ("joint1", "joint2") and robot.wheel_joints == ("rw_z",)
@@ -221,8 +222,8 @@ def test_param_variation_small(planar_record):
 
 
 def test_scaled_planar_model_masses():
-    model = analyses.PlanarModel()
-    robot = analyses.robot_from_text(analyses.planar_urdf(model, alpha=0.3, beta=0.5))
+    model = PlanarModel()
+    robot = robot_from_text(planar_urdf(model, alpha=0.3, beta=0.5))
     assert robot.mass == pytest.approx(model.base_mass + model.wheel_mass + 2 * 0.3 * model.link_mass)
     # the arm's own inertia about joint 1 at q = 0 (two rods in line, l* = 0.5): rod formulas
     lam_m, _ = energy.lambdas_batch(robot.reduced_batch(np.zeros((1, 2)))[0], 2, 1)
@@ -316,27 +317,52 @@ def test_energy_series_and_record_costs_equal_dense(ets7):
     assert T[::100].sum() > 10 * lam_m_part.sum()
 
 
-def test_rw_compensation_holds_base_pinocchio(ets7):
-    """Eq. (26) wheel rates give zero total angular momentum with omega_b = 0 (Pinocchio check)."""
+def crba_held_wheels(robot, q, qdot):
+    """Wheel rates (nr,) and generalized wheel momenta dT/dphidot (nr,) that hold the base still
+    (omega_b = 0, zero linear and angular momentum), solved on Pinocchio's CRBA."""
+    M = crba(robot, q)
+    n = robot.n
+    free = np.r_[0:3, 6 + n : 6 + n + robot.nr]  # v_b and phidot; omega_b = 0
+    x = np.zeros(len(M))
+    x[6 : 6 + n] = qdot
+    x[free] = np.linalg.solve(M[:6, free], -M[:6, 6 : 6 + n] @ qdot)
+    return x[6 + n :], M[6 + n :] @ x
+
+
+def test_simulated_wheels_hold_base_pinocchio(ets7):
+    """RW mode, ideal wheels: the eq. (26) wheel rates and torques of the simulation against Pinocchio.
+
+    The wheel rates give zero total angular momentum with omega_b = 0, the wheels' energy is the
+    Lambda_r part of eq. (15), and each step's torque changes the wheel momenta by what the next
+    node needs: tau = -d/dt (M~_wm qdot) for wheels on the base axes.
+    """
     q0 = np.deg2rad([-20, -40, 0, -60, 180, 180, 0])
-    t = np.linspace(0, 20, 4001)
-    q, qd = wavy(q0).sample(t)
-    phidot, torque = energy.rw_compensation(ets7, t, q, qd)
+    h = 5e-3
+    sim = simulate(ets7, wavy(q0), dt=h, wheels=True, wheel_limits=(np.inf, np.inf))
+    q, qd, phidot, torque = sim.q, sim.qdot, sim.wheel_rate, sim.wheel_torque
+    assert len(sim.t) == 4001 and not sim.saturated.any()
+    assert np.abs(sim.omega).max() < 1e-12
     data = ets7.model.createData()
-    for k in range(0, len(t), 400):
-        M = np.array(ets7.f_full(q[k]))
-        rest = np.concatenate([np.zeros(3), qd[k], phidot[k]])
+    for k in range(0, len(sim.t) - 1, 400):
+        phid_ref, s_ref = crba_held_wheels(ets7, q[k], qd[k])
+        assert np.abs(phidot[k] - phid_ref).max() < 1e-9 * np.abs(phid_ref).max()
+        M = crba(ets7, q[k])
+        rest = np.concatenate([sim.omega[k], qd[k], phidot[k]])
         v_b = -np.linalg.solve(M[:3, :3], M[:3, 3:] @ rest)  # zero linear momentum
-        v = ets7.pin_velocity(v_b, np.zeros(3), qd[k], phidot[k])
+        v = ets7.pin_velocity(v_b, sim.omega[k], qd[k], phidot[k])
         hg = pin.computeCentroidalMomentum(ets7.model, data, ets7.pin_configuration(q[k]), v)
         assert np.abs(hg.angular).max() < 1e-9 * max(1.0, np.abs(M[3:6, 6 : 6 + ets7.n] @ qd[k]).max())
         # the wheels' kinetic energy is the Lambda_r part of eq. (15)
         _, lr, b = crba_lambda(ets7, q[k])
         assert 0.5 * phidot[k] @ b["Mr"] @ phidot[k] == pytest.approx(0.5 * qd[k] @ lr @ qd[k], rel=1e-9)
-    # eq. (26): tau = -d/dt (M~_wm qdot) for wheels on the base axes (spin inertia 0.11 each)
+        # eq. (26): the held wheel momentum is -M~_wm qdot (equal wheels on the base axes), and the
+        # step's torque carries it to the next node's
+        assert np.abs(s_ref + b["Mwm"] @ qd[k]).max() < 1e-9 * np.abs(s_ref).max()
+        _, s_next = crba_held_wheels(ets7, q[k + 1], qd[k + 1])
+        assert np.abs(torque[k] - (s_next - s_ref) / h).max() < 1e-9 * np.abs(torque).max()
     _, mwm = ets7.momentum_batch(q)
-    h = np.einsum("kij,kj->ki", mwm, qd)
-    assert np.allclose(torque, -np.gradient(h, t, axis=0), atol=1e-9 * np.abs(torque).max())
+    coupling = np.einsum("kij,kj->ki", mwm, qd)
+    assert np.allclose(torque, -np.diff(coupling, axis=0) / h, atol=1e-9 * np.abs(torque).max())
     assert np.abs(torque).max() > 1e-3
 
 

@@ -6,7 +6,8 @@
 * The local minimum-energy motion (eq. 16): the smallest singular vector of Lambda.
 * C_err (eq. 17): direction cosine between that motion and the reactionless motion
   (the cofactor null vector of the coupling inertia of a subchain with a 1-D RNS).
-* T_sum, T_max (eqs. 24-25) of any record, and the wheel compensation of eq. (26).
+* T_sum, T_max (eqs. 24-25) of any record. The wheel compensation of eq. (26) is the
+  simulator's (:func:`planner.model.simulate.wheel_momentum_demand`).
 
 Notation as in :mod:`planner.model.momentum`: ``A`` is the reduced inertia over
 ``[omega_b, qdot, phidot]``; ``W = M~_wr M~_r^-1 M~_wr^T`` is the wheels' capacity to
@@ -21,12 +22,12 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from planner.analysis.jacobi import JACOBI_SWEEPS, smallest_eigenpair_sx, smallest_eigenvalue_sx
 from planner.errors import PlannerError
 from planner.model.guards import DIV_GUARD
 from planner.model.momentum import reduced_blocks, skew
 from planner.model.rns import cofactor_null_vector
 from planner.model.robot import REPO_ROOT, load_robot
-from planner.model.simulate import wheel_momentum_demand
 
 
 # ----------------------------------------------------------------- Lambda (eq. 15)
@@ -141,26 +142,7 @@ def _static_first_moment(robot) -> np.ndarray:
     return total
 
 
-# -------------------------------------------------- minimum-energy motion (eq. 16, 17)
-def min_energy_motion(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Local minimum-energy motion of eq. (16): smallest singular value and vector.
-
-    Lambda is symmetric positive definite, so its SVD is its eigendecomposition; the
-    batched ``eigh`` is used (cheaper, same vectors).
-
-    Parameters
-    ----------
-    lam : (N, k, k) [kg m^2]
-
-    Returns
-    -------
-    sigma : (N,) smallest singular value [kg m^2]
-    v : (N, k) unit right singular vector (sign arbitrary)
-    """
-    w, v = np.linalg.eigh(lam)
-    return w[..., 0], v[..., :, 0]
-
-
+# ---------------------------------------------------------------- C_err (eqs. 16-17)
 def reactionless_direction(mwm_sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit reactionless motion of a subchain with a 1-D reaction null space.
 
@@ -201,76 +183,6 @@ def davis_kahan_bound(trace_lam_m, gap):
 
 
 # ------------------------------------------------------ compiled subchain map
-JACOBI_SWEEPS = 6  # cyclic sweeps; quadratic convergence reaches double precision for k <= 4 well before
-
-
-def jacobi_eigh_sx(a, sweeps: int = JACOBI_SWEEPS, vectors: bool = True):
-    """Eigen-decomposition of a small symmetric SX matrix by cyclic Jacobi rotations.
-
-    Branch-free and trigonometry-free (the rotation's tangent ``|t| <= 1`` from the
-    classic formula, written so that a zero off-diagonal entry gives t = 0), so it
-    compiles into short straight-line C for the batch evaluator.
-
-    Returns eigenvalues (list of k SX) and, with ``vectors``, the eigenvectors (list of
-    k columns, each a list of k SX), in no particular order.
-    """
-    k = a.shape[0]
-    m = [[a[i, j] for j in range(k)] for i in range(k)]
-    v = [[ca.SX(1.0 if i == j else 0.0) for j in range(k)] for i in range(k)]
-    for _ in range(sweeps):
-        for p in range(k - 1):
-            for q in range(p + 1, k):
-                app, aqq = m[p][p], m[q][q]
-                # converged entries are set to zero: further rotations would drive them into
-                # subnormal numbers, which are two orders of magnitude slower to compute with
-                apq = ca.if_else(ca.fabs(m[p][q]) <= 1e-18 * (ca.fabs(app) + ca.fabs(aqq)), 0.0, m[p][q])
-                d = aqq - app
-                # t = tan(theta) with tan(2 theta) = 2 a_pq / (a_qq - a_pp), the smaller root
-                t = (
-                    ca.if_else(d >= 0, 2.0, -2.0)
-                    * apq
-                    / ca.fmax(ca.fabs(d) + ca.sqrt(d * d + 4.0 * apq * apq), DIV_GUARD)
-                )
-                c = 1.0 / ca.sqrt(1.0 + t * t)
-                s = t * c
-                for r in range(k):
-                    if r in (p, q):
-                        continue
-                    arp, arq = m[r][p], m[r][q]
-                    m[r][p] = m[p][r] = c * arp - s * arq
-                    m[r][q] = m[q][r] = s * arp + c * arq
-                m[p][p] = app - t * apq
-                m[q][q] = aqq + t * apq
-                m[p][q] = m[q][p] = ca.SX(0.0)
-                if vectors:
-                    for r in range(k):
-                        vrp, vrq = v[r][p], v[r][q]
-                        v[r][p] = c * vrp - s * vrq
-                        v[r][q] = s * vrp + c * vrq
-    values = [m[i][i] for i in range(k)]
-    return values, ([[v[r][i] for r in range(k)] for i in range(k)] if vectors else None)
-
-
-def smallest_eigenpair_sx(a, sweeps: int = JACOBI_SWEEPS):
-    """Smallest eigenvalue (SX) and its unit eigenvector (SX column) of a symmetric SX matrix."""
-    values, vectors = jacobi_eigh_sx(a, sweeps)
-    best, vec = values[0], vectors[0]
-    for val, col in zip(values[1:], vectors[1:]):
-        smaller = val < best
-        best = ca.if_else(smaller, val, best)
-        vec = [ca.if_else(smaller, x, y) for x, y in zip(col, vec)]
-    return best, ca.vertcat(*vec)
-
-
-def smallest_eigenvalue_sx(a, sweeps: int = JACOBI_SWEEPS):
-    """Smallest eigenvalue (SX) of a symmetric SX matrix."""
-    values, _ = jacobi_eigh_sx(a, sweeps, vectors=False)
-    best = values[0]
-    for val in values[1:]:
-        best = ca.fmin(best, val)
-    return best
-
-
 @dataclass(frozen=True)
 class SubchainMap:
     """A map x (k,) -> C_err and its diagnostics for a subchain with frozen joints.
@@ -316,7 +228,7 @@ def subchain_map(robot, joints, q_fixed, name: str = "cerr_map", sweeps: int = J
     the whole analysis (numpy only slices the results):
 
     * Lambda restricted to the subchain (eq. 15) and its smallest eigenpair by
-      :func:`jacobi_eigh_sx` (eq. 16: Lambda is SPD, its SVD is its eigen-decomposition);
+      :func:`planner.analysis.jacobi.jacobi_eigh_sx` (eq. 16: Lambda is SPD, its SVD is its eigen-decomposition);
     * the reactionless motion: the cofactor null vector of the coupled rows of M~_wm;
     * ``cerr`` (eq. 17), ``sigma_min`` [kg m^2] (smallest eigenvalue of Lambda),
       ``sv_min`` [kg m^2] (smallest singular value of the coupled rows: zero at a
@@ -370,7 +282,7 @@ def cerr_from_outputs(outputs) -> dict:
     return {key: np.asarray(val).reshape(-1) for key, val in zip(SubchainMap.OUTPUTS, outputs)}
 
 
-# ------------------------------------------------------- T_sum, T_max (eqs. 24-26)
+# ------------------------------------------------------- T_sum, T_max (eqs. 24-25)
 def energy_series(robot, q, qdot) -> np.ndarray:
     """T(t) = qdot^T Lambda qdot / 2 (eq. 15) at samples q, qdot (K, n) -> (K,) [J]."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -408,29 +320,3 @@ def record_energy(record: dict, robot=None) -> dict:
     energy = energy_series(robot, record["q"], record["qdot"])
     t_sum, t_max = energy_costs(t, energy)
     return {"T_sum": t_sum, "T_max": t_max}
-
-
-def rw_compensation(robot, t, q, qdot) -> tuple[np.ndarray, np.ndarray]:
-    """Wheel rates and torques that hold the base attitude (eq. 26).
-
-    Parameters
-    ----------
-    t : (K,) [s]; q, qdot : (K, n) joint angles [rad] and rates [rad/s]
-
-    Returns
-    -------
-    phidot : (K, nr) wheel rates relative to the base [rad/s] with omega_b = 0
-    torque : (K, nr) wheel torques tau = d/dt(wheel momentum) [N m]; for wheels on
-        the base axes ``tau = -d/dt(M~_wm qdot)`` of eq. (26)
-    """
-    t = np.asarray(t, dtype=float)
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    qdot = np.atleast_2d(np.asarray(qdot, dtype=float))
-    (A,) = robot.reduced_batch(q)
-    n, nr = robot.n, robot.nr
-    demand = wheel_momentum_demand(A, qdot, n, nr)
-    b = reduced_blocks(A, n, nr)
-    mrm = A[:, 3 + n :, 3 : 3 + n]
-    phidot = np.linalg.solve(b["Mr"], (demand - np.einsum("kij,kj->ki", mrm, qdot))[..., None])[..., 0]
-    torque = np.gradient(demand, t, axis=0)
-    return phidot, torque
