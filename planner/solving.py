@@ -10,7 +10,7 @@ import time
 
 from planner.errors import PlannerError
 from planner.ipopt_options import check_pairs
-from planner.model.simulate import MAX_SIM_STEPS
+from planner.model.simulate import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 from planner.options import Options
 from planner.planners.running import run_planner
@@ -21,13 +21,13 @@ from planner.registry import check_applicable, get_planner
 def check_steps(problem, options: Options) -> None:
     """Refuse a motion whose simulation would exceed ``MAX_SIM_STEPS`` steps of ``options.dt``."""
     total = getattr(problem.params, "total_time", None)
-    if total is None or total / options.dt <= MAX_SIM_STEPS:
+    if total is None:
         return
     key = "durations" if hasattr(problem.params, "durations") else "duration"
-    raise PlannerError(
-        f"{problem.path}.params.{key}: {total:g} s at a {options.dt:g} s step is {total / options.dt:.3g} "
-        f"simulation steps, over the limit of {MAX_SIM_STEPS:.0e} (planner.model.simulate.MAX_SIM_STEPS)"
-    )
+    try:
+        step_count(total, options.dt)
+    except PlannerError as exc:
+        raise PlannerError(f"{problem.path}.params.{key}: {exc}") from None
 
 
 def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:

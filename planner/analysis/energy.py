@@ -7,7 +7,7 @@
 * C_err (eq. 17): direction cosine between that motion and the reactionless motion
   (the cofactor null vector of the coupling inertia of a subchain with a 1-D RNS).
 * T_sum, T_max (eqs. 24-25) of any record. The wheel compensation of eq. (26) is the
-  simulator's (:func:`planner.model.simulate.wheel_momentum_demand`).
+  simulator's (:func:`planner.model.zero_momentum.wheel_momentum_demand`).
 
 Notation as in :mod:`planner.model.momentum`: ``A`` is the reduced inertia over
 ``[omega_b, qdot, phidot]``; ``W = M~_wr M~_r^-1 M~_wr^T`` is the wheels' capacity to

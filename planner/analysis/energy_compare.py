@@ -23,7 +23,7 @@ from planner.analysis.energy import record_energy
 from planner.errors import FieldError, PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.guards import DIV_GUARD
-from planner.model.simulate import MAX_SIM_STEPS
+from planner.model.simulate import step_count
 from planner.model.validity import check, check_configuration
 from planner.options import Options
 from planner.planners.maneuvers import HOLDS_BASE, validate_params
@@ -153,11 +153,10 @@ def check_jobs(problem, jobs: list, options) -> None:
     """
     p = problem.params
     total = float(sum(p.ptp_durations))
-    if total / options.dt > MAX_SIM_STEPS:
-        raise PlannerError(
-            f"{problem.path}.params.ptp_durations: {total:g} s at a {options.dt:g} s step is over the limit of "
-            f"{MAX_SIM_STEPS:.0e} simulation steps (planner.model.simulate.MAX_SIM_STEPS)"
-        )
+    try:
+        step_count(total, options.dt)
+    except PlannerError as exc:
+        raise PlannerError(f"{problem.path}.params.ptp_durations: {exc}") from None
     _check_planners(problem, "inspection_planners", p.inspection_planners, problem.subproblems["inspection_problem"])
     _check_planners(problem, "ptp_planners", p.ptp_planners, problem.subproblems["ptp_problem"])
     models: dict = {}

@@ -99,6 +99,65 @@ class SymbolicKinematics:
     link_inertia: list
 
 
+def _jacobians(chain: list, ndof: int, point):
+    """Linear (3, ndof) and angular (3, ndof) Jacobians of a ``point`` moved by the joints of ``chain``."""
+    jv = ca.SX.zeros(3, ndof)
+    jw = ca.SX.zeros(3, ndof)
+    for col, kind, axis, origin in chain:
+        if kind == "revolute":
+            jw[:, col] = axis
+            jv[:, col] = ca.cross(axis, point - origin)
+        else:
+            jv[:, col] = axis
+    return jv, jw
+
+
+def _inertia(model: pin.Model, rot: dict, pos: dict, chain: dict, n: int, ndof: int) -> tuple[ca.SX, tuple[list, ...]]:
+    """The locked-base-pose inertia M (6 + ndof square), summed over the bodies with mass, and the
+    lists (link_com, link_jv, link_jw, link_mass, link_inertia) of :class:`SymbolicKinematics`."""
+    big = 6 + ndof
+    M = ca.SX.zeros(big, big)
+    link_com, link_jv, link_jw, link_mass, link_inertia = [], [], [], [], []
+    for jid in range(1, model.njoints):
+        inertia = model.inertias[jid]
+        mass = float(inertia.mass)
+        if mass <= 0.0:
+            continue
+        r = rot[jid]
+        com = pos[jid] + r @ ca.DM(inertia.lever)
+        ic = r @ ca.DM(inertia.inertia) @ r.T
+        jv, jw = _jacobians(chain[jid], ndof, com)
+        # body velocity: v_com = v_b + omega x com + Jv qd ; omega_body = omega + Jw qd
+        # i.e. v_com = [E, -[com x], Jv] x, omega_body = [0, E, Jw] x
+        Pv = ca.horzcat(ca.SX.eye(3), -skew(com), jv)
+        Pw = ca.horzcat(ca.SX.zeros(3, 3), ca.SX.eye(3), jw)
+        M += mass * (Pv.T @ Pv) + Pw.T @ ic @ Pw
+        if any(col < n for col, *_ in chain[jid]):  # bodies moved by the arm (eqs. 9, 22)
+            link_com.append(com)
+            link_jv.append(jv[:, :n])
+            link_jw.append(jw[:, :n])
+            link_mass.append(mass)
+            link_inertia.append(ic)
+    return M, (link_com, link_jv, link_jw, link_mass, link_inertia)
+
+
+def _frame_kinematics(model: pin.Model, frames: list[str], rot: dict, pos: dict, chain: dict, n: int, ndof: int):
+    """The dicts (frame_pos, frame_rot, frame_jv, frame_jw) of :class:`SymbolicKinematics`, by frame name."""
+    frame_pos, frame_rot, frame_jv, frame_jw = {}, {}, {}, {}
+    for name in frames:
+        if not model.existFrame(name):
+            raise PlannerError(f"frame '{name}' not found in the URDF")
+        fr = model.frames[model.getFrameId(name)]
+        jid = fr.parentJoint
+        p = pos[jid] + rot[jid] @ ca.DM(fr.placement.translation)
+        frame_pos[name] = p
+        frame_rot[name] = rot[jid] @ ca.DM(fr.placement.rotation)
+        jv, jw = _jacobians(chain[jid], ndof, p)
+        frame_jv[name] = jv[:, :n]
+        frame_jw[name] = jw[:, :n]
+    return frame_pos, frame_rot, frame_jv, frame_jw
+
+
 def build_symbolic(model: pin.Model, arm_ids: list[int], wheel_ids: list[int], frames: list[str]) -> SymbolicKinematics:
     """Walk the Pinocchio joint tree and build the SX momentum and kinematics expressions.
 
@@ -141,56 +200,10 @@ def build_symbolic(model: pin.Model, arm_ids: list[int], wheel_ids: list[int], f
             pos[jid] = p0 + world_axis * angle
         chain[jid] = chain[parent] + ([(col_of[jid], kind, world_axis, p0)] if jid in col_of else [])
 
-    def jacobians(jid: int, point):
-        jv = ca.SX.zeros(3, ndof)
-        jw = ca.SX.zeros(3, ndof)
-        for col, kind, axis, origin in chain[jid]:
-            if kind == "revolute":
-                jw[:, col] = axis
-                jv[:, col] = ca.cross(axis, point - origin)
-            else:
-                jv[:, col] = axis
-        return jv, jw
-
-    big = 6 + ndof
-    M = ca.SX.zeros(big, big)
-    link_com, link_jv, link_jw, link_mass, link_inertia = [], [], [], [], []
-    for jid in range(1, model.njoints):
-        inertia = model.inertias[jid]
-        mass = float(inertia.mass)
-        if mass <= 0.0:
-            continue
-        r = rot[jid]
-        com = pos[jid] + r @ ca.DM(inertia.lever)
-        ic = r @ ca.DM(inertia.inertia) @ r.T
-        jv, jw = jacobians(jid, com)
-        # body velocity: v_com = v_b + omega x com + Jv qd ; omega_body = omega + Jw qd
-        # i.e. v_com = [E, -[com x], Jv] x, omega_body = [0, E, Jw] x
-        Pv = ca.horzcat(ca.SX.eye(3), -skew(com), jv)
-        Pw = ca.horzcat(ca.SX.zeros(3, 3), ca.SX.eye(3), jw)
-        M += mass * (Pv.T @ Pv) + Pw.T @ ic @ Pw
-        if any(col < n for col, *_ in chain[jid]):  # bodies moved by the arm (eqs. 9, 22)
-            link_com.append(com)
-            link_jv.append(jv[:, :n])
-            link_jw.append(jw[:, :n])
-            link_mass.append(mass)
-            link_inertia.append(ic)
-
+    M, (link_com, link_jv, link_jw, link_mass, link_inertia) = _inertia(model, rot, pos, chain, n, ndof)
     Mv = M[:3, :3]
     A = M[3:, 3:] - M[3:, :3] @ ca.solve(Mv, M[:3, 3:])
-
-    frame_pos, frame_rot, frame_jv, frame_jw = {}, {}, {}, {}
-    for name in frames:
-        if not model.existFrame(name):
-            raise PlannerError(f"frame '{name}' not found in the URDF")
-        fr = model.frames[model.getFrameId(name)]
-        jid = fr.parentJoint
-        p = pos[jid] + rot[jid] @ ca.DM(fr.placement.translation)
-        frame_pos[name] = p
-        frame_rot[name] = rot[jid] @ ca.DM(fr.placement.rotation)
-        jv, jw = jacobians(jid, p)
-        frame_jv[name] = jv[:, :n]
-        frame_jw[name] = jw[:, :n]
+    frame_pos, frame_rot, frame_jv, frame_jw = _frame_kinematics(model, frames, rot, pos, chain, n, ndof)
     joint_pos = [pos[jid] for jid in arm_ids]
     return SymbolicKinematics(
         q=q,

@@ -4,7 +4,8 @@ The base attitude never feeds back into the joint motion, so a run has two stage
 1. the joint trajectory, given as samples with a C1 interpolant or integrated from a
    joint-velocity law ``qdot = f(t, q)`` (RK4, compiled by CasADi ``mapaccum``);
 2. the base attitude on SO(3) by a 4th-order Runge-Kutta-Munthe-Kaas scheme, with
-   the base rate from angular-momentum conservation (eq. 2, zero momentum):
+   the base rate from angular-momentum conservation (eq. 2, zero momentum, solved in
+   :mod:`planner.model.zero_momentum`):
    free-floating mode (wheels locked) ``omega_b = -M~_w^-1 M~_wm qdot``; RW mode, the
    wheel torque of eq. (26), held over each control step, drives the wheel momenta and
    ``[omega_b, phidot]`` solve the coupled momentum equations.
@@ -28,6 +29,7 @@ import pinocchio as pin
 from planner.errors import PlannerError
 from planner.model.attitude import cumulative_product, dexpinv_body, quat_exp
 from planner.model.momentum import held_base_inertia, reduced_blocks
+from planner.model.zero_momentum import base_rates, saturated_momenta, wheel_momentum_demand, wheel_rate_map
 
 # the most steps one simulation or law integration may take: 1000 s at the default 1 ms
 # step. The batch matrices take about 3 kB per step (3 GB at the cap); beyond it a run
@@ -35,14 +37,18 @@ from planner.model.momentum import held_base_inertia, reduced_blocks
 MAX_SIM_STEPS = 1_000_000
 
 
-def _steps(t0: float, t1: float, dt: float) -> int:
-    """Steps of at most ``dt`` covering [t0, t1]; PlannerError beyond ``MAX_SIM_STEPS`` or for dt <= 0."""
+def step_count(duration: float, dt: float) -> int:
+    """Steps of at most ``dt`` covering ``duration`` [s]; PlannerError beyond ``MAX_SIM_STEPS`` or for dt <= 0.
+
+    Every integration over a motion takes this count (a simulation, a law's integration, a
+    reactionless phase of the record), and a problem's motion is refused up front by it.
+    """
     if not (np.isfinite(dt) and dt > 0):
         raise PlannerError(f"simulation step dt must be a positive number of seconds, got {dt!r}")
-    span = (t1 - t0) / dt
+    span = duration / dt
     if not np.isfinite(span) or span > MAX_SIM_STEPS:
         raise PlannerError(
-            f"a {t1 - t0:g} s motion at a {dt:g} s step needs {span:.3g} steps, over the limit of "
+            f"{duration:g} s at a {dt:g} s step is {span:.3g} simulation steps, over the limit of "
             f"{MAX_SIM_STEPS:.0e} (planner.model.simulate.MAX_SIM_STEPS)"
         )
     return max(1, int(np.ceil(span - 1e-9)))
@@ -123,7 +129,7 @@ def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) 
     Returns a Trajectory through the RK4 nodes, with qdot = law(t_k, q_k).
     """
     q0 = np.asarray(q0, dtype=float)
-    nsteps = _steps(t0, t1, dt)
+    nsteps = step_count(t1 - t0, dt)
     h = (t1 - t0) / nsteps
     n = q0.size
     t = ca.SX.sym("t")
@@ -179,87 +185,6 @@ class Simulation:
     motion_energy: np.ndarray
 
 
-def _solve(a, b):
-    return np.linalg.solve(a, b[..., None])[..., 0]
-
-
-def _coupled_system(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
-    """K (N, 3+nr, 3+nr) and r (N, 3+nr) of zero momentum with free wheels: K [omega_b, phidot] = r + [0, s].
-
-    s (N, nr) are the generalized wheel momenta dT/dphidot.
-    """
-    b = reduced_blocks(A, n, nr)
-    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
-    idx = np.r_[0:3, 3 + n : 3 + n + nr]
-    mrm = A[:, 3 + n :, 3 : 3 + n]
-    return A[:, idx][:, :, idx], np.concatenate([-h_c, -np.einsum("kij,kj->ki", mrm, qdot)], axis=1)
-
-
-def base_rates(A: np.ndarray, qdot: np.ndarray, n: int, nr: int, wheel_momentum=None):
-    """Base angular velocity and wheel rates from zero angular momentum.
-
-    Parameters
-    ----------
-    A : (N, 3+n+nr, 3+n+nr) reduced inertias
-    qdot : (N, n) joint rates
-    wheel_momentum : (N, nr) generalized wheel momenta dT/dphidot, or None for locked wheels
-
-    Returns omega (N, 3) and wheel rates (N, nr).
-    """
-    if wheel_momentum is None or nr == 0:
-        b = reduced_blocks(A, n, nr)
-        return -_solve(b["Mw"], np.einsum("kij,kj->ki", b["Mwm"], qdot)), np.zeros((len(qdot), nr))
-    K, r = _coupled_system(A, qdot, n, nr)
-    r[:, 3:] += wheel_momentum
-    sol = _solve(K, r)
-    return sol[:, :3], sol[:, 3:]
-
-
-def wheel_momentum_demand(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> np.ndarray:
-    """Wheel momenta that keep omega_b = 0 (eq. 26 integrated): (N, nr)."""
-    b = reduced_blocks(A, n, nr)
-    h_c = np.einsum("kij,kj->ki", b["Mwm"], qdot)
-    phidot = -np.einsum("kij,kj->ki", np.linalg.pinv(b["Mwr"]), h_c)
-    mrm = A[:, 3 + n :, 3 : 3 + n]
-    return np.einsum("kij,kj->ki", b["Mr"], phidot) + np.einsum("kij,kj->ki", mrm, qdot)
-
-
-def _wheel_rate_map(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np.ndarray, np.ndarray]:
-    """phidot = G s + g per node, affine in the wheel momenta s: G (N, nr, nr), g (N, nr)."""
-    K, r = _coupled_system(A, qdot, n, nr)
-    Kinv = np.linalg.inv(K)
-    return Kinv[:, 3:, 3:], np.einsum("kij,kj->ki", Kinv[:, 3:], r)
-
-
-def saturated_momenta(demand, G, g, h: float, effort, speed):
-    """Wheel momenta (N + 1, nr), torques (N, nr) and saturated steps (N,) of limited wheels.
-
-    Each step's torque tracks the demanded momentum ``demand`` (N + 1, nr): (demand_{k+1}
-    - s_k) / h, clipped at ``effort`` (nr,) [N m]; where the wheel rate G s + g would
-    then pass ``speed`` (nr,) [rad/s], that wheel's momentum is set so that it lands on
-    the limit (a torque that speeds it up further is not given).
-    """
-    N = len(demand) - 1
-    s = np.empty_like(demand)
-    tau = np.empty((N, demand.shape[1]))
-    sat = np.zeros(N, dtype=bool)
-    s[0] = demand[0]
-    for k in range(N):
-        want = (demand[k + 1] - s[k]) / h
-        step = np.clip(want, -effort, effort)
-        nxt = s[k] + h * step
-        rate = G[k + 1] @ nxt + g[k + 1]
-        over = np.abs(rate) > speed
-        if over.any():  # move the offending wheels' momenta onto the limit (G's diagonal is their gain)
-            target = np.sign(rate) * speed
-            nxt = nxt + np.where(over, (target - rate) / np.diag(G[k + 1]), 0.0)
-            step = np.clip((nxt - s[k]) / h, -effort, effort)
-            nxt = s[k] + h * step
-        sat[k] = bool(np.any(np.abs(step - want) > 1e-12 * np.maximum(1.0, np.abs(want))))
-        s[k + 1], tau[k] = nxt, step
-    return s, tau, sat
-
-
 def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentum):
     """RW mode: base rates at the nodes (N + 1, 3) and step midpoints (N, 3), wheel rates,
     torques (N, nr) and saturated steps (N,), from a planned ``wheel_momentum`` or from
@@ -288,7 +213,7 @@ def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentu
         w, phid = base_rates(A, qd, n, nr, s_nodes)
         if np.any(np.abs(torque) > effort) or np.any(np.abs(phid) > speed):
             # the wheel-rate map (an inverse per node) only where the demand exceeds a limit
-            G, g = _wheel_rate_map(A, qd, n, nr)
+            G, g = wheel_rate_map(A, qd, n, nr)
             s_nodes, torque, saturated = saturated_momenta(s_nodes, G, g, h, effort, speed)
             w = None
     if w is None:
@@ -327,7 +252,7 @@ def simulate(
     """
     if wheels and robot.nr == 0:
         raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
-    nsteps = _steps(traj.t0, traj.t1, dt)
+    nsteps = step_count(traj.t1 - traj.t0, dt)
     h = (traj.t1 - traj.t0) / nsteps
     t = traj.t0 + h * np.arange(nsteps + 1)
     tm = t[:-1] + h / 2

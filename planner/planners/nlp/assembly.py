@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.simulate import base_rates
+from planner.model.zero_momentum import base_rates
 from planner.planners.nlp import angle_limits, conventional, reactionless, torque, wheels
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.problem import NLPProblem

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planner.planners.nlp.reactionless import RK4_STAGES, RK4_WEIGHTS, NullSpace, _control_weights, integrate
+from planner.planners.nlp.reactionless import RK4_STAGES, NullSpace, _control_weights, integrate, rk4_step
 
 SEGMENT_INTERVALS = 10  # mesh intervals per shooting segment
 MAX_NEWTON_STEPS = 10  # per integration step size
@@ -48,14 +48,9 @@ def _segment_function(ns: NullSpace, intervals: int, substeps: int, h: float) ->
     m = len(ns.driven)
     s0, U = ca.MX.sym("s0", m), ca.MX.sym("U", m, intervals + 1)
     uc = [U @ ca.DM(_control_weights(intervals, substeps, c)) for c in RK4_STAGES]
-    pu = ns._point_velocity
     q = s0
     for j in range(intervals * substeps):
-        k, ks = None, []
-        for i, c in enumerate(RK4_STAGES):
-            k = pu(q if k is None else q + c * h * k, uc[i][:, j])
-            ks.append(k)
-        q = q + h / 6.0 * sum(w * k for w, k in zip(RK4_WEIGHTS, ks))
+        q = rk4_step(ns._point_velocity, q, h, [u[:, j] for u in uc])
     return ca.Function("segment", [s0, U], [q, ca.jacobian(q, s0), ca.jacobian(q, ca.vec(U))])
 
 

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.simulate import Trajectory
+from planner.model.simulate import Trajectory, step_count
 from planner.planners.nlp.problem import NLPProblem, PointFunctions, compile_point
 
 RK4_STAGES = (0.0, 0.5, 0.5, 1.0)  # stage times as fractions of a step
@@ -110,6 +110,20 @@ class NullSpace:
         return np.linalg.solve(mwm @ np.swapaxes(mwm, 1, 2), mu[..., None])[..., 0]
 
 
+def rk4_step(f, q, h, stage_args):
+    """One RK4 step of length h from q for qdot = f(q, a), numpy or CasADi alike.
+
+    ``stage_args`` are the four stages' a (the control or the time at the step fractions
+    :data:`RK4_STAGES`). The record's integration and the landing's segments both step
+    with it, so that they integrate the same dynamics the same way.
+    """
+    k, ks = None, []
+    for c, a in zip(RK4_STAGES, stage_args):
+        k = f(q if k is None else q + c * h * k, a)
+        ks.append(k)
+    return q + h / 6.0 * sum(w * k for w, k in zip(RK4_WEIGHTS, ks))
+
+
 def control_at(U: np.ndarray, t_nodes: np.ndarray, t: np.ndarray) -> np.ndarray:
     """The piecewise-linear control (len(t), m) at times t from node values U (K, m)."""
     return np.stack([np.interp(t, t_nodes, U[:, j]) for j in range(U.shape[1])], axis=1)
@@ -123,14 +137,14 @@ def integrate(ns: NullSpace, t_nodes: np.ndarray, U: np.ndarray, q_known: np.nda
     ns : the null space of the driven joints
     t_nodes : (K,) control node times [s]; U : (K, m) control nodes [rad/s]
     q_known : (m,) driven angles [rad] at the start (or, ``backward``, at the end)
-    dt : largest step [s]
+    dt : largest step [s]; PlannerError beyond :data:`planner.model.simulate.MAX_SIM_STEPS` steps
 
     Returns
     -------
     (t (S,), q (S, m), qdot (S, m)) on a uniform grid over the phase.
     """
     t0, t1 = float(t_nodes[0]), float(t_nodes[-1])
-    steps = max(1, int(np.ceil((t1 - t0) / dt - 1e-9)))
+    steps = step_count(t1 - t0, dt)
     t = np.linspace(t0, t1, steps + 1)
     order = t[::-1] if backward else t
     q = np.empty((steps + 1, len(q_known)))
@@ -141,11 +155,7 @@ def integrate(ns: NullSpace, t_nodes: np.ndarray, U: np.ndarray, q_known: np.nda
 
     for k in range(steps):
         ta, h = order[k], order[k + 1] - order[k]
-        k1 = f(q[k], ta)
-        k2 = f(q[k] + 0.5 * h * k1, ta + 0.5 * h)
-        k3 = f(q[k] + 0.5 * h * k2, ta + 0.5 * h)
-        k4 = f(q[k] + h * k3, ta + h)
-        q[k + 1] = q[k] + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        q[k + 1] = rk4_step(f, q[k], h, [ta + c * h for c in RK4_STAGES])
     if backward:
         q = q[::-1]
     if not np.all(np.isfinite(q)):
