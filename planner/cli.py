@@ -29,7 +29,7 @@ from planner.record import check_output_dir, check_output_file, write_record
 from planner.registry import APPLICABLE, restrict, takers
 from planner.report.build import run_report
 from planner.report.plots import plot_compare, plot_record
-from planner.report.reference import update_reference
+from planner.report.reference_update import update_reference
 from planner.report.tables import print_table
 
 

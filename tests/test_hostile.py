@@ -24,7 +24,10 @@ from planner.options import Options
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import write_record
 from planner.report import build as report
+from planner.report import figures as report_figures
 from planner.report import grid
+from planner.report.cache import cached_record
+from planner.report.files import RECORDS_MANIFEST, STALE_TMP_S, remove_stale_tmp
 
 
 def _cli(capsys, *argv):
@@ -180,7 +183,7 @@ def test_report_prunes_only_the_files_it_wrote(tmp_path, monkeypatch):
     path = _copy(src, "ptp-3phase", planners, two)
     path.write_text(_without_rw(path.read_text().replace('default_planner = "rns-3phase"\n', "", 1)))
     out = tmp_path / "out"
-    monkeypatch.setattr(report, "plot_section", _fake_figures(["a.png", "b.png"]))
+    monkeypatch.setattr(report_figures, "plot_section", _fake_figures(["a.png", "b.png"]))
     report.run_report(out, progress=False, problems=[path])
     records, figures = out / "records", out / "figures" / "ptp-3phase"
     assert (records / "ptp-3phase__inverse-jacobian.json").is_file() and (figures / "b.png").is_file()
@@ -192,7 +195,7 @@ def test_report_prunes_only_the_files_it_wrote(tmp_path, monkeypatch):
     path.write_text(
         path.read_text().replace('planners = ["joint-interp", "inverse-jacobian"]', 'planners = ["joint-interp"]')
     )
-    monkeypatch.setattr(report, "plot_section", _fake_figures(["a.png"]))
+    monkeypatch.setattr(report_figures, "plot_section", _fake_figures(["a.png"]))
     report.run_report(out, progress=False, problems=[path])
     assert not (records / "ptp-3phase__inverse-jacobian.json").exists()  # its own record of a dropped run
     assert not (figures / "b.png").exists()  # its own figure no longer drawn
@@ -203,26 +206,26 @@ def test_report_prunes_only_the_files_it_wrote(tmp_path, monkeypatch):
 
 def test_report_failure_is_not_fatal_to_files_it_did_not_write(tmp_path):
     out = tmp_path / "out"
-    assert report._cached(out / "records" / "none.json", "k") is None
+    assert cached_record(out / "records" / "none.json", "k") is None
     for text in ("[]", "null", "3", '"x"', '{"report": []}', '{"report": null}'):
         path = tmp_path / "rec.json"
         path.write_text(text)
-        assert report._cached(path, "k") is None, text
+        assert cached_record(path, "k") is None, text
 
 
 def test_report_removes_its_own_stale_temporary_files(tmp_path):
     records = tmp_path / "records"
     records.mkdir()
-    old = time.time() - 2 * report.STALE_TMP_S
+    old = time.time() - 2 * STALE_TMP_S
     stale = records / ".ptp-3phase__joint-interp.json.abc123.tmp"
     fresh = records / ".ptp-3phase__rns-3phase.json.def456.tmp"
-    manifest_tmp = records / f".{report.RECORDS_MANIFEST}.x1.tmp"
+    manifest_tmp = records / f".{RECORDS_MANIFEST}.x1.tmp"
     other = records / ".notes.tmp"
     for p in (stale, fresh, manifest_tmp, other):
         p.write_text("{")
     for p in (stale, manifest_tmp, other):
         os.utime(p, (old, old))
-    report._remove_stale_tmp(tmp_path)
+    remove_stale_tmp(tmp_path)
     assert not stale.exists() and not manifest_tmp.exists()
     assert fresh.exists() and other.exists()
 
@@ -521,9 +524,9 @@ def test_param_variation_range_must_be_ordered(tmp_path):
 
 
 def test_reference_slow_flag_is_decided_by_a_warm_run(tmp_path, monkeypatch):
-    from planner.report import reference
+    from planner.report import reference, reference_update
 
-    times = iter([reference.SLOW_S + 20.0, 1.0])  # cold (compiling), then warm
+    times = iter([reference_update.SLOW_S + 20.0, 1.0])  # cold (compiling), then warm
     calls = []
 
     def fake_solve(problem, planner, options):
@@ -532,25 +535,25 @@ def test_reference_slow_flag_is_decided_by_a_warm_run(tmp_path, monkeypatch):
         rec["solver"]["solve_time_s"] = next(times)
         return rec
 
-    monkeypatch.setattr(reference, "planned_runs", lambda: [("p", "q", "", {})])
+    monkeypatch.setattr(reference_update, "planned_runs", lambda: [("p", "q", "", {})])
     monkeypatch.setattr(solving, "solve", fake_solve)
-    (path,) = reference.update_reference(progress=False, directory=tmp_path)
+    (path,) = reference_update.update_reference(progress=False, directory=tmp_path)
     entry = reference.read_entry(path)
     assert calls == ["q", "q"]
     assert not entry.slow and entry.solve_time_s == 1.0
 
 
 def test_reference_slow_when_the_warm_run_is_slow_too(tmp_path, monkeypatch):
-    from planner.report import reference
+    from planner.report import reference, reference_update
 
     def fake_solve(problem, planner, options):
         rec = {"metrics": {"T_sum": 2.0}, "solver": {"cost": None, "iterations": 0, "return_status": "sweep"}}
-        rec["solver"]["solve_time_s"] = reference.SLOW_S + 5.0
+        rec["solver"]["solve_time_s"] = reference_update.SLOW_S + 5.0
         return rec
 
-    monkeypatch.setattr(reference, "planned_runs", lambda: [("p", "q", "", {})])
+    monkeypatch.setattr(reference_update, "planned_runs", lambda: [("p", "q", "", {})])
     monkeypatch.setattr(solving, "solve", fake_solve)
-    (path,) = reference.update_reference(progress=False, directory=tmp_path)
+    (path,) = reference_update.update_reference(progress=False, directory=tmp_path)
     assert reference.read_entry(path).slow
 
 

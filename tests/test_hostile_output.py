@@ -20,7 +20,8 @@ from planner.errors import PlannerError
 from planner.info import generic_rank
 from planner.record import save_figure
 from planner.report import build as report
-from planner.report.files import STALE_TMP_S, plain_names
+from planner.report import figures as report_figures
+from planner.report.files import RECORDS_MANIFEST, STALE_TMP_S, plain_names
 from planner.view import scene as viewer
 
 PROBLEM = "ptp-3phase"
@@ -76,7 +77,7 @@ def test_manifest_names_must_be_plain_file_names(name, ok):
 def test_report_never_deletes_what_a_manifest_names_outside_its_directory(tmp_path, monkeypatch):
     path = _small(tmp_path)
     out = tmp_path / "out"
-    monkeypatch.setattr(report, "plot_section", _fake_figures(["a.png"]))
+    monkeypatch.setattr(report_figures, "plot_section", _fake_figures(["a.png"]))
     report.run_report(out, progress=False, problems=[path])
     absolute = _victim(tmp_path, "absolute.png")
     up = _victim(tmp_path, "up.png")
@@ -84,7 +85,7 @@ def test_report_never_deletes_what_a_manifest_names_outside_its_directory(tmp_pa
     figures = out / "figures" / PROBLEM
     # a changed key: the figures are redrawn and the listed ones no longer drawn are pruned
     (figures / "manifest.json").write_text(json.dumps({"key": "old", "files": [str(absolute), "../../../up.png"]}))
-    manifest = out / "records" / report.RECORDS_MANIFEST
+    manifest = out / "records" / RECORDS_MANIFEST
     manifest.write_text(json.dumps({"records": [str(record), "../../record.json", ".."]}))
     report.run_report(out, progress=False, problems=[path])
     for p in (absolute, up, record):
@@ -268,7 +269,7 @@ def test_report_removes_stale_temporaries_in_every_directory_it_writes(tmp_path,
     link.symlink_to(target)
     for p in [*stale, *others, target]:
         os.utime(p, (old, old))
-    monkeypatch.setattr(report, "plot_section", _fake_figures(["a.png"]))
+    monkeypatch.setattr(report_figures, "plot_section", _fake_figures(["a.png"]))
     report.run_report(out, progress=False, problems=[_small(tmp_path)])
     left = [p for p in stale if p.exists()]
     assert not left, f"stale temporaries left: {left}"
@@ -300,7 +301,7 @@ def test_empty_argument_is_refused(capsys, tmp_path, monkeypatch, argv, needle):
     def boom(*args, **kwargs):
         raise AssertionError("the command ran although an argument is empty")
 
-    monkeypatch.setattr("planner.report.build.run_report", boom)
+    monkeypatch.setattr("planner.cli.run_report", boom)
     monkeypatch.setattr("planner.suite.run_suite", boom)
     monkeypatch.chdir(tmp_path)
     code, _, err = _cli(capsys, *argv, "--quiet") if argv[0] != "info" else _cli(capsys, *argv)

@@ -1,6 +1,6 @@
 """Regression: a fresh solve of every (problem, planner) reproduces results/reference/.
 
-Entries whose solve took longer than ``planner.report.reference.SLOW_S`` at update time are
+Entries whose solve took longer than ``planner.report.reference_update.SLOW_S`` at update time are
 marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` rewrites
 the data (the only writer).
 """
@@ -16,6 +16,8 @@ from planner.errors import PlannerError
 from planner.model.robot import resolve_urdf
 from planner.problems import load_problem
 from planner.report import reference as ref
+from planner.report import reference_update as ref_update
+from planner.report import reference_values as ref_values
 
 ENTRIES = ref.load_entries()
 
@@ -26,14 +28,14 @@ def _param(entry):
 
 def policy_mismatches(entry, record) -> list[str]:
     """How ``entry`` departs from the reference policy for a fresh ``record`` of its run: every
-    value :func:`planner.report.reference.values_of` regresses is stored, nothing else is, and each
-    carries exactly the (rtol, atol, reason) of :func:`planner.report.reference.tolerance`."""
-    fresh = {v.path for v in ref.values_of(record)}
+    value :func:`planner.report.reference_values.values_of` regresses is stored, nothing else is, and each
+    carries exactly the (rtol, atol, reason) of :func:`planner.report.reference_values.tolerance`."""
+    fresh = {v.path for v in ref_values.values_of(record)}
     stored = {v.path: v for v in entry.values}
     out = [f"{entry.id} {p}: regressed by values_of but missing from the entry" for p in sorted(fresh - set(stored))]
     out += [f"{entry.id} {p}: stored but not a regressed value of the record" for p in sorted(set(stored) - fresh)]
     for path in sorted(fresh & set(stored)):
-        v, want = stored[path], ref.tolerance(record, path)
+        v, want = stored[path], ref_values.tolerance(record, path)
         if (v.rtol, v.atol, v.reason) != want:
             out.append(f"{entry.id} {path}: tolerance {(v.rtol, v.atol, v.reason)} is not the policy's {want}")
     return out
@@ -41,7 +43,7 @@ def policy_mismatches(entry, record) -> list[str]:
 
 @pytest.mark.parametrize("entry", [_param(e) for e in ENTRIES])
 def test_reference(entry):
-    record = ref.solve_entry(entry)
+    record = ref_update.solve_entry(entry)
     ref.assert_matches(entry, record)
     bad = policy_mismatches(entry, record)
     assert not bad, "\n".join(bad) + "\nrun `planner reference update` (the only writer)"
@@ -66,7 +68,7 @@ def _possible_tolerances(entry, path: str) -> set:
     solver's return status is read off the stored reasons; counts and iterations either way)."""
     statuses = {m["it"] or m["det"] for v in entry.values if (m := _STATUS.match(v.reason))} or {"closed_form"}
     return {
-        ref.tolerance(_stub(path, value, iterations, status), path)
+        ref_values.tolerance(_stub(path, value, iterations, status), path)
         for status in statuses
         for value in (1, 1.5)
         for iterations in (0, 1)
@@ -91,7 +93,7 @@ def test_every_entry_has_the_policy_tolerances():
 
 def test_policy_check_catches_a_loosened_or_deleted_value():
     entry = _cheapest_simulated_entry()
-    record = ref.solve_entry(entry)
+    record = ref_update.solve_entry(entry)
     assert not policy_mismatches(entry, record)
     first, *rest = entry.values
     loose = dataclasses.replace(entry, values=(dataclasses.replace(first, rtol=1.0), *rest))
@@ -125,7 +127,7 @@ def test_digest_sees_each_kind_of_hand_edit():
 
 
 def test_reference_covers_every_run():
-    planned = {(p, pl, v) for p, pl, v, _ in ref.planned_runs()}
+    planned = {(p, pl, v) for p, pl, v, _ in ref_update.planned_runs()}
     stored = {(e.problem, e.planner, e.variant) for e in ENTRIES}
     missing, stale = sorted(planned - stored), sorted(stored - planned)
     assert not missing and not stale, f"missing {missing}, stale {stale}: run `planner reference update`"
@@ -154,7 +156,7 @@ def test_assert_near_equal():
 def test_entry_round_trip(tmp_path):
     rec = {"metrics": {"max_dev_deg": [0.1, 2.0, 0.0], "T_sum": 12.5, "points": 10}, "solver": {"cost": 3.0}}
     rec["solver"].update(status="success", return_status="Solve_Succeeded", iterations=12, solve_time_s=11.0)
-    entry = ref.make_entry("p", "q", "grid=5", {"grid": 5}, rec)
+    entry = ref_update.make_entry("p", "q", "grid=5", {"grid": 5}, rec)
     path = tmp_path / "e.toml"
     path.write_text(ref.entry_toml(entry))
     back = ref.read_entry(path)
@@ -206,12 +208,12 @@ def test_changed_link_mass_fails_with_entry_and_values(tmp_path):
     # control: the copied problem with an unchanged copy of the URDF still matches
     shutil.copy(urdf, tmp_path / "same.urdf")
     same = _copy_problem(entry, tmp_path, "same.urdf")
-    ref.assert_matches(entry, ref.solve_entry(entry, problem=same))
+    ref.assert_matches(entry, ref_update.solve_entry(entry, problem=same))
 
     link, old, new = _heavier_link_copy(urdf, robot.arm_joints, tmp_path / "heavy.urdf")
     heavy = _copy_problem(entry, tmp_path, "heavy.urdf")
     assert heavy.load_robot().mass == pytest.approx(robot.mass + new - old)
-    record = ref.solve_entry(entry, problem=heavy)
+    record = ref_update.solve_entry(entry, problem=heavy)
     with pytest.raises(AssertionError) as info:
         ref.assert_matches(entry, record)
     message = str(info.value)

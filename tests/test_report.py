@@ -23,7 +23,11 @@ from planner.problems import list_problems, load_problem
 from planner.record import read_record
 from planner.report import build as report
 from planner.report import grid, paper
+from planner.report.cache import cache_key, input_files, source_hash
 from planner.report.reference import load_entries
+from planner.report.render import section_notes
+from planner.report.rows import _num, claim_rows, figure_caption, main_rows
+from planner.report.sections import Run, Section
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -177,11 +181,11 @@ def test_every_record_has_validity_shown_in_tables_and_captions(built):
             assert "valid" in block and "violations" in block
             if block["valid"] is not None:
                 assert {"min_clearance_m", "clearance_pair", "max_torque_ratio"} <= set(block)
-        head, rows = report.main_rows(s)
+        head, rows = main_rows(s)
         col = head.index("valid")
         assert [r[col] for r in rows] == [verdict(run.record["validity"]) for run in s.runs]
         for fig in s.figures:
-            caption = report.figure_caption(s, fig)
+            caption = figure_caption(s, fig)
             if any(run.record["validity"]["valid"] is not None for run in s.runs):
                 assert "plans:" in caption and html.escape(caption) in html_text
 
@@ -275,23 +279,23 @@ def test_reduced_sweep_is_announced():
         assert grid.sweep_points(prob) > grid.FULL_POINTS_LIMIT
         assert grid.run_options(prob, full=False, progress=False).grid == grid.REDUCED_GRID
         assert grid.run_options(prob, full=True, progress=False).grid is None
-        note = report.section_notes(report.Section(prob), full=False)[0]
+        note = section_notes(Section(prob), full=False)[0]
         assert "reduced grid" in note and f"{grid.REDUCED_GRID} points per joint" in note
-        assert not report.section_notes(report.Section(prob), full=True)
+        assert not section_notes(Section(prob), full=True)
 
 
 def test_cache_key_changes_with_inputs(copied):
     from planner.options import Options
 
     prob = load_problem(copied[0])
-    code = report.source_hash()
-    key = report.cache_key(prob, prob.default_planner, Options(), code)
-    assert key == report.cache_key(prob, prob.default_planner, Options(progress=True), code)
-    assert key != report.cache_key(prob, prob.default_planner, Options(wheels=True), code)
-    assert key != report.cache_key(prob, prob.default_planner, Options(), code + "x")
+    code = source_hash()
+    key = cache_key(prob, prob.default_planner, Options(), code)
+    assert key == cache_key(prob, prob.default_planner, Options(progress=True), code)
+    assert key != cache_key(prob, prob.default_planner, Options(wheels=True), code)
+    assert key != cache_key(prob, prob.default_planner, Options(), code + "x")
     other = [p for p in prob.planners if p != prob.default_planner]
     if other:
-        assert key != report.cache_key(prob, other[0], Options(), code)
+        assert key != cache_key(prob, other[0], Options(), code)
 
 
 def test_input_files_follow_references(copied, tmp_path):
@@ -301,7 +305,7 @@ def test_input_files_follow_references(copied, tmp_path):
     text = re.sub(r"(?m)^description\s*=.*$", f'description = "{other}"', src.read_text())
     dst = tmp_path / src.name
     dst.write_text(text)
-    files = report.input_files(load_problem(dst))
+    files = input_files(load_problem(dst))
     assert load_problem(other).path.resolve() in files
     assert dst.resolve() in files
 
@@ -316,14 +320,14 @@ def test_paper_column_and_claims():
             assert all(p in prob.planners for p in v.versus), f"{name}: {v}"
         # records with chosen numbers: the claims table must combine them as the paper does
         recs = {p: {"metrics": {"max_dev_deg": [1.0 + i, 2.0 + i, 3.0 + i]}} for i, p in enumerate(prob.planners)}
-        section = report.Section(prob, [report.Run(prob, p, record=r) for p, r in recs.items()])
-        head, rows = report.claim_rows(section)
+        section = Section(prob, [Run(prob, p, record=r) for p, r in recs.items()])
+        head, rows = claim_rows(section)
         assert head[:3] == ["paper's statement", "source", "paper"]
         for v, row in zip(vals, rows):
             assert row[2] == v.display()
             ours = v.ours(recs, prob.default_planner)
-            assert row[3].split(" ")[0] == report._num(ours)
-        _, main = report.main_rows(section)
+            assert row[3].split(" ")[0] == _num(ours)
+        _, main = main_rows(section)
         for v in vals:
             row = next(r for r in main if r[0] == (v.planner or prob.default_planner))
             assert v.display() in row[-1]
@@ -357,14 +361,14 @@ def test_rw_planners_run_beside_the_free_floating_ones(tmp_path):
     free, rw = (read_record(out / "records" / f"deploy-full__{stem}.json") for stem in ("rns-deploy", "rns-deploy__rw"))
     assert free["mode"] == "free-floating" and rw["mode"] == "rw"
     assert section.records() == {"rns-deploy": section.runs[0].record}
-    head, rows = report.main_rows(section)
+    head, rows = main_rows(section)
     mode = head.index("mode")
     assert [(row[0], row[mode]) for row in rows] == [("rns-deploy", "free-floating"), ("rns-deploy + wheels", "rw")]
     assert "rns-deploy + wheels" in (out / "summary.md").read_text()
     # the figures draw the free-floating plan only, and their captions say so
     assert section.figures
     for fig in section.figures:
-        caption = report.figure_caption(section, fig)
+        caption = figure_caption(section, fig)
         assert "rns-deploy valid" in caption and "wheels" not in caption
 
 

@@ -1,0 +1,115 @@
+"""The report's run plan: a Section per problem, holding a Run per (problem, planner), and
+running them: a record cached under an unchanged key (:mod:`planner.report.cache`) is
+reused, the others are solved on several cores (:mod:`planner.report.pool`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from planner.record import read_record, write_record
+from planner.registry import restrict
+from planner.report.cache import cache_key, cached_record, record_path
+from planner.report.grid import run_options
+from planner.report.pool import Outcome, solve_all
+from planner.report.reference import load_entries, variant_of
+
+
+@dataclass
+class Run:
+    """One (problem, planner) run of a report; ``wheels``: in RW mode (the problem's ``rw_planners``)."""
+
+    problem: object
+    planner: str
+    record: dict | None = None
+    error: str | None = None
+    cached: bool = False
+    wall_s: float = 0.0
+    wheels: bool = False
+
+    @property
+    def label(self) -> str:
+        """The run's name in tables and logs: the planner, ``+ wheels`` in RW mode."""
+        return f"{self.planner} + wheels" if self.wheels else self.planner
+
+    @property
+    def stem(self) -> str:
+        """The run's record file name without the problem and suffix."""
+        return f"{self.planner}__rw" if self.wheels else self.planner
+
+
+@dataclass
+class Section:
+    """One problem of a report: its runs, figures and notes."""
+
+    problem: object
+    runs: list[Run] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    written: list[Path] = field(default_factory=list)
+    view: Path | None = None  # DIR/views/PROBLEM.html (planner.report.views)
+
+    def records(self) -> dict[str, dict]:
+        """The free-floating runs' records by planner (figures, the paper's numbers)."""
+        return {r.planner: r.record for r in self.runs if r.record is not None and not r.wheels}
+
+
+def plan_sections(problems) -> list[Section]:
+    """A Section per problem: a Run per planner of ``planners``, then one in RW mode per planner of ``rw_planners``."""
+    return [
+        Section(p, [Run(p, name) for name in p.planners] + [Run(p, name, wheels=True) for name in p.rw_planners])
+        for p in problems
+    ]
+
+
+def log(progress: bool, text: str) -> None:
+    """Print one progress line on stderr when ``progress``."""
+    if progress:
+        print(text, file=sys.stderr, flush=True)
+
+
+def _store(run: Run, outcome: Outcome, options, key: str, out: Path, progress: bool) -> None:
+    """Keep a solved run's record (written, then read back in its JSON form) or its error."""
+    path = record_path(out, run.problem.name, run.stem)
+    run.wall_s = outcome.wall_s
+    if outcome.record is None:
+        run.error = outcome.error
+        path.unlink(missing_ok=True)  # no stale record of an earlier run stands in for it
+        if progress and outcome.trace:  # a bug: show where
+            print(outcome.trace, file=sys.stderr, end="")
+        return
+    rec = outcome.record
+    rec["report"] = {"cache_key": key, "options": dataclasses.asdict(options) | {"progress": None}}
+    write_record(rec, path, "report record")
+    run.record = read_record(path)  # the JSON form (NaN -> None), as a cached run sees it
+
+
+def run_all(sections: list[Section], full: bool, progress: bool, code: str, out: Path) -> None:
+    """Every run of the report: cached records reused, the others solved (on several cores)."""
+    total = sum(len(s.runs) for s in sections)
+    jobs, costs, pending = [], [], []
+    # the reference's solve times order the work (the longest first); unknown runs last
+    expected = {(e.problem, e.planner, e.variant): e.solve_time_s for e in load_entries()}
+    for i, (s, run) in enumerate(((sec, r) for sec in sections for r in sec.runs), start=1):
+        options = dataclasses.replace(restrict(run_options(s.problem, full, progress), run.planner), wheels=run.wheels)
+        key = cache_key(s.problem, run.planner, options, code)
+        cached = cached_record(record_path(out, s.problem.name, run.stem), key)
+        if cached is not None:
+            run.record, run.cached = cached, True
+            log(progress, f"[{i}/{total}] {s.problem.name} / {run.label}: cached")
+            continue
+        log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
+        jobs.append((str(s.problem.path), run.planner, options))
+        costs.append(expected.get((s.problem.name, run.planner, variant_of(options.wheels, options.grid)), 0.0))
+        pending.append((i, s, run, options, key))
+
+    def done(k: int, outcome: Outcome) -> None:
+        i, s, run, options, key = pending[k]
+        _store(run, outcome, options, key, out, progress)
+        what = f"FAILED: {run.error}" if run.error else "solved"
+        log(progress, f"[{i}/{total}] {s.problem.name} / {run.label}: {what} ({run.wall_s:.2f} s)")
+
+    solve_all(jobs, costs, done)
