@@ -39,7 +39,7 @@ from planner.config import build, read_toml
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.options import Options
-from planner.planners import controllers as ctl
+from planner.planners.frames import frame_positions
 from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file
 from planner.record import check_output_file, write_record, write_text_atomic
 from planner.registry import restrict
@@ -140,7 +140,7 @@ def draw_cases(robot, cmodel: CollisionModel, gen: Generate, where: str) -> list
 
 def _case(base: Problem, robot, name: str, q_i: np.ndarray, q_f: np.ndarray) -> Problem:
     """The base problem with q_i, q_f and the task target at q_f's task frame."""
-    target = ctl.frame_positions(robot, base.params.task_frame, q_f[None, :])[0][0]
+    target = frame_positions(robot, base.params.task_frame, q_f[None, :])[0][0]
     params = dataclasses.replace(
         base.params, q_i=tuple(map(float, q_i)), q_f=tuple(map(float, q_f)), target=tuple(map(float, target))
     )

@@ -13,8 +13,9 @@ from planner.model.rns import relative_residual
 from planner.model.simulate import simulate
 from planner.options import Options
 from planner.planners import maneuvers
-from planner.planners.controllers import fold_path, frame_positions
+from planner.planners.frames import frame_positions
 from planner.planners.maneuvers import make_plan
+from planner.planners.rns_path import fold_path
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import reactionless_mask
 from planner.registry import get_planner

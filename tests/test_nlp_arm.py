@@ -20,7 +20,7 @@ from planner.model.momentum import free_floating_torque
 from planner.model.rns import relative_residual
 from planner.model.validity import inverse_dynamics
 from planner.options import Options
-from planner.planners.nlp import angle_limits, clearance, conventional, reactionless, torque
+from planner.planners.nlp import angle_limits, capsules, clearance, conventional, reactionless, torque
 from planner.planners.nlp.fullarm import driven_joints, make_builder
 from planner.planners.nlp.problem import NLPProblem, worst_violation
 from planner.planners.nlp.settings import ArmSettings
@@ -168,7 +168,7 @@ def test_segment_distance_against_dense_sampling(seed):
     rng = np.random.default_rng(seed)
     x = ca.SX.sym("x", 12)
     for p1, p2 in ((False, False), (True, False), (False, True), (True, True)):
-        f = ca.Function("d", [x], [clearance.segment_distance(x[:3], x[3:6], x[6:9], x[9:], p1, p2)])
+        f = ca.Function("d", [x], [capsules.segment_distance(x[:3], x[3:6], x[6:9], x[9:], p1, p2)])
         for _ in range(20):
             a, b, c, d = rng.normal(size=(4, 3))
             if rng.uniform() < 0.3:  # nearly parallel segments
@@ -187,7 +187,7 @@ def test_box_bound_is_below_the_true_distance():
     rng = np.random.default_rng(6)
     half = np.array([1.25, 1.25, 1.0])
     x = ca.SX.sym("x", 6)
-    f = ca.Function("b", [x], [clearance.box_distance_bound(x[:3], x[3:], half)])
+    f = ca.Function("b", [x], [capsules.box_distance_bound(x[:3], x[3:], half)])
     tight = 0
     for _ in range(300):
         a = rng.uniform(-2.5, 2.5, 3)
@@ -212,7 +212,7 @@ def test_cylinder_bound_is_below_the_true_distance():
     rng = np.random.default_rng(16)
     radius, half_length = 0.8, 1.0
     f_seg, f_pt = (
-        ca.Function("c", [x], [clearance.cylinder_distance_bound(x[:3], x[-3:], radius, half_length, n == 3)])
+        ca.Function("c", [x], [capsules.cylinder_distance_bound(x[:3], x[-3:], radius, half_length, n == 3)])
         for n in (6, 3)
         for x in [ca.SX.sym("x", n)]
     )

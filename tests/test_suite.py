@@ -14,6 +14,7 @@ import pytest
 from planner import suite as st
 from planner.errors import PlannerError
 from planner.options import Options
+from planner.planners.frames import frame_positions
 from planner.suite import SUITES_DIR
 
 
@@ -87,7 +88,7 @@ def test_a_case_is_the_base_problem_with_its_target_at_q_f(suite):
     c = suite.cases[0]
     assert c.kind == "ptp" and c.robot == "ets7-7dof" and c.name == "ptp-random-01"
     robot = c.load_robot()
-    x, _ = st.ctl.frame_positions(robot, c.params.task_frame, np.array([c.params.q_f]))
+    x, _ = frame_positions(robot, c.params.task_frame, np.array([c.params.q_f]))
     assert np.allclose(x[0], c.params.target)
 
 

@@ -32,8 +32,8 @@ def skew(v):
     )
 
 
-def _axis_rotation(axis: np.ndarray, angle):
-    """Rodrigues rotation about a constant unit ``axis`` by a symbolic ``angle``."""
+def axis_rotation(axis: np.ndarray, angle):
+    """Rodrigues rotation matrix (3, 3) about a constant unit ``axis`` (3,) by a symbolic ``angle`` [rad] (CasADi)."""
     k = skew(ca.DM(axis))
     return ca.DM.eye(3) + ca.sin(angle) * k + (1 - ca.cos(angle)) * (k @ k)
 
@@ -193,7 +193,7 @@ def build_symbolic(model: pin.Model, arm_ids: list[int], wheel_ids: list[int], f
         angle = q[col_of[jid]] if jid in arm_ids else 0.0  # wheels at rest
         world_axis = r0 @ ca.DM(axis)
         if kind == "revolute":
-            rot[jid] = r0 @ _axis_rotation(axis, angle)
+            rot[jid] = r0 @ axis_rotation(axis, angle)
             pos[jid] = p0
         else:
             rot[jid] = r0

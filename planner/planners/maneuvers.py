@@ -1,11 +1,7 @@
 """The paper's maneuvers (section 4) and the conventional baselines, as registered planners.
 
-Problem kinds (``[params]`` schemas of ``problems/*.toml``):
-
-* ``inspection`` (4.1): hand-camera rotation by eq. (7) vs. the wrist-only inverse Jacobian;
-* ``ptp`` (4.2): the 3-phase method vs. JS-C, IJ-C and TJ-C;
-* ``deploy-full`` (4.3.1): fully reactionless deployment from the stowed configuration;
-* ``deploy-partial`` (4.3.2): conventional phase, then reactionless phase.
+Problem kinds ``inspection`` (4.1), ``ptp`` (4.2), ``deploy-full`` (4.3.1) and
+``deploy-partial`` (4.3.2); their ``[params]`` schemas are in :mod:`planner.planners.kinds`.
 
 Every planner builds a joint trajectory, simulates it with :func:`planner.model.simulate.simulate`
 (free-floating, or RW mode with ``options.wheels``: eq. 26 holds the base) and returns the
@@ -14,200 +10,19 @@ SPEC record with the problem kind's own extra metrics.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
 from planner.errors import FieldError, PlannerError
-from planner.model.attitude import deviation_deg
 from planner.model.collision import CollisionModel
 from planner.model.simulate import Trajectory, integrate_law, simulate
 from planner.model.validity import check_configuration
 from planner.planners import controllers as ctl
+from planner.planners.kinds import DeployFullParams, DeployPartialParams, InspectionParams, PTPParams
+from planner.planners.rns_path import FoldPath, fold_index, fold_path
 from planner.record import Phase, make_record, solver_info
-
-_POS = {"min": 0.0}
-
-
-# ------------------------------------------------------------------ schemas
-
-
-@dataclass(frozen=True)
-class RNSPathSettings:
-    """``[params.rns]``: the reactionless fold path of eqs. (10)-(11).
-
-    fold_joint : the elbow (default: last positioning joint)
-    k_p : feedback gain of eq. (11) [1/s]
-    min_singular_value : stop the path before sigma_min(M~_wm,P) falls below this [kg m^2]
-    max_path_gain : stop the path before |dq_P / dtheta_fold| = |n| / |n_fold| exceeds this
-    trace_step : fold-angle step of the geometric pre-trace [rad] (``trace_step_deg``)
-    """
-
-    fold_joint: str | None = None
-    k_p: float = field(default=1.0, metadata=_POS)
-    min_singular_value: float = field(default=1.0, metadata=_POS)
-    max_path_gain: float = field(default=20.0, metadata={"min": 1.0})
-    trace_step: float = field(default=math.radians(0.05), metadata={"min": 1e-6, "max": 0.1})
-
-
-@dataclass(frozen=True)
-class DLSSettings:
-    """``[params.dls]``: damped least squares (damping switched on below the manipulability threshold)."""
-
-    damping: float = field(default=0.05, metadata=_POS)
-    threshold: float = field(default=0.01, metadata=_POS)
-
-
-def _finite_q(q: tuple, what: str) -> tuple:
-    if any(not math.isfinite(v) for v in q):
-        raise PlannerError(f"{what}: configuration is not finite")
-    return q
-
-
-@dataclass(frozen=True)
-class InspectionParams:
-    """Kind ``inspection`` (paper 4.1).
-
-    q0 : initial configuration (n,) [rad] (``q0_deg``)
-    duration : rotation time [s]
-    angle : camera rotation [rad] (``angle_deg``) about ``axis`` (base frame)
-    k_g : gradient gain of eq. (7) [1/(m^2 s)]; weight : diagonal of A (eq. 8)
-    k_o : orientation feedback gain [1/s] (0 = the paper's pure feed-forward)
-    camera_frame : the link that turns ("": the arm's end effector; ``[frames] task``)
-    wrist_frame : the wrist centre of eq. (7) (``[frames] wrist``)
-    """
-
-    q0: tuple[float, ...]
-    duration: float = field(default=20.0, metadata={"min": 1e-3})
-    angle: float = math.pi
-    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    k_g: float = field(default=100.0, metadata=_POS)
-    weight: tuple[float, float, float] = field(default=(1.0, 1.0, 1.0), metadata=_POS)
-    k_o: float = field(default=1.0, metadata=_POS)
-    camera_frame: str = ""
-    wrist_frame: str = "wrist"
-    dls: DLSSettings = field(default_factory=DLSSettings)
-
-    def __post_init__(self):
-        _finite_q(self.q0, "q0")
-
-    @property
-    def total_time(self) -> float:
-        return self.duration
-
-    def extras(self, robot, sim) -> dict:
-        """Wrist deflection max [mm] (Fig. 6) and final camera orientation error [rad]."""
-        xw, _ = ctl.frame_positions(robot, self.wrist_frame, sim.q)
-        _, rot = ctl.frame_positions(robot, self.camera_frame, sim.q[[0, -1]])
-        r_des = ctl.axis_rotation_np(self.axis, self.angle) @ rot[0]
-        err = r_des.T @ rot[1]
-        vee = 0.5 * np.array([err[2, 1] - err[1, 2], err[0, 2] - err[2, 0], err[1, 0] - err[0, 1]])
-        return {
-            "wrist_deflection_max_mm": float(1e3 * np.linalg.norm(xw - xw[0], axis=1).max()),
-            "camera_orientation_error_rad": float(np.arctan2(np.linalg.norm(vee), (np.trace(err) - 1) / 2)),
-        }
-
-
-class _EndpointMotion:
-    """Shared by the kinds that move from ``q_i`` to ``q_f`` over consecutive ``durations``."""
-
-    def __post_init__(self):
-        _finite_q(self.q_i, "q_i")
-        _finite_q(self.q_f, "q_f")
-
-    @property
-    def total_time(self) -> float:
-        return float(sum(self.durations))
-
-    def final_joint_error(self, sim) -> float:
-        """Largest final joint error to q_f [rad]."""
-        return float(np.abs(sim.q[-1] - np.asarray(self.q_f)).max())
-
-
-@dataclass(frozen=True)
-class PTPParams(_EndpointMotion):
-    """Kind ``ptp`` (paper 4.2).
-
-    q_i, q_f : initial and final configurations [rad] (``*_deg``)
-    target : task-space target of IJ-C / TJ-C [m] (``task_frame`` position, base frame)
-    task_frame : the link IJ-C / TJ-C steer ("": the arm's end effector; ``[frames] task``)
-    durations : phases I, II, III [s] (JS-C, IJ-C and TJ-C run over their sum)
-    fold_angle : theta_fold of FA-1 and FA-2 [rad] (``fold_angle_deg``)
-    ij_gain : IJ-C position feedback [1/s]; tj_gain : TJ-C gain [1/(m^2 s)]
-    """
-
-    q_i: tuple[float, ...]
-    q_f: tuple[float, ...]
-    target: tuple[float, float, float]
-    durations: tuple[float, float, float] = field(default=(5.0, 20.0, 5.0), metadata={"min": 1e-3})
-    fold_angle: float = -math.pi
-    task_frame: str = ""
-    ij_gain: float = field(default=1.0, metadata=_POS)
-    tj_gain: float = field(default=20.0, metadata=_POS)
-    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
-    dls: DLSSettings = field(default_factory=DLSSettings)
-
-    def extras(self, robot, sim) -> dict:
-        """Final joint error to q_f [rad] (max over joints) and final task-space error [m]."""
-        x, _ = ctl.frame_positions(robot, self.task_frame, sim.q[-1:])
-        return {
-            "final_joint_error_rad": self.final_joint_error(sim),
-            "final_task_error_m": float(np.linalg.norm(x[0] - np.asarray(self.target))),
-        }
-
-
-@dataclass(frozen=True)
-class DeployFullParams:
-    """Kind ``deploy-full`` (paper 4.3.1).
-
-    q0 : stowed configuration [rad]; fold_target : fold angle to unfold toward [rad]
-    duration : motion time [s]; report_time : time of the reported configuration [s] (Fig. 10)
-    """
-
-    q0: tuple[float, ...]
-    fold_target: float
-    duration: float = field(default=60.0, metadata={"min": 1e-3})
-    report_time: float = field(default=30.0, metadata=_POS)
-    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
-
-    def __post_init__(self):
-        _finite_q(self.q0, "q0")
-        if self.report_time > self.duration:
-            raise PlannerError(f"report_time {self.report_time} s is after the end of the motion ({self.duration} s)")
-
-    @property
-    def total_time(self) -> float:
-        return self.duration
-
-    def extras(self, robot, sim) -> dict:
-        k = int(np.argmin(np.abs(sim.t - self.report_time)))
-        return {"report_time_s": float(sim.t[k]), "q_at_report_rad": sim.q[k].tolist()}
-
-
-@dataclass(frozen=True)
-class DeployPartialParams(_EndpointMotion):
-    """Kind ``deploy-partial`` (paper 4.3.2).
-
-    q_i : stowed configuration [rad]; q_f : final configuration [rad]
-    durations : conventional phase, reactionless phase [s] (joint-interp runs over their sum)
-    fold_angle : fold angle of the switch configuration [rad], reached from q_f along the RNS path
-    """
-
-    q_i: tuple[float, ...]
-    q_f: tuple[float, ...]
-    durations: tuple[float, float] = field(default=(20.0, 10.0), metadata={"min": 1e-3})
-    fold_angle: float = -math.pi
-    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
-
-    def extras(self, robot, sim) -> dict:
-        """Pitch deviation (max |pitch| [deg], the paper's figure of merit) and final joint error [rad]."""
-        return {
-            "max_pitch_dev_deg": float(np.abs(deviation_deg(sim.quat)[:, 1]).max()),
-            "final_joint_error_rad": self.final_joint_error(sim),
-        }
-
 
 KINDS = {
     "inspection": InspectionParams,
@@ -235,12 +50,12 @@ class Plan:
     paths: tuple = ()
 
 
-def _fold_path(robot, params, q0, target, duration, dt, key: str) -> ctl.FoldPath:
+def _fold_path(robot, params, q0, target, duration, dt, key: str) -> FoldPath:
     """The RNS fold path from ``q0`` (the params field ``key``); a path that cannot start
     names that field and the guards that stopped it."""
     r = params.rns
     try:
-        return ctl.fold_path(
+        return fold_path(
             robot, q0, r.fold_joint, target, duration, r.k_p, r.min_singular_value, r.max_path_gain, r.trace_step, dt
         )
     except PlannerError as exc:
@@ -253,20 +68,16 @@ def _fold_path(robot, params, q0, target, duration, dt, key: str) -> ctl.FoldPat
 def plan_rns_inspection(params: InspectionParams, robot, options) -> Plan:
     """Eq. (7): reactionless camera rotation with wrist-position stabilisation."""
     d = params.dls
-    law = ctl.inspection_law(
-        robot,
-        params.q0,
-        params.axis,
-        params.angle,
-        params.duration,
-        params.k_g,
-        params.weight,
-        params.k_o,
-        d.damping,
-        d.threshold,
-        params.camera_frame,
-        params.wrist_frame,
+    settings = ctl.InspectionSettings(
+        k_g=params.k_g,
+        weight=params.weight,
+        k_o=params.k_o,
+        damping=d.damping,
+        threshold=d.threshold,
+        camera=params.camera_frame,
+        wrist=params.wrist_frame,
     )
+    law = ctl.inspection_law(robot, params.q0, params.axis, params.angle, params.duration, settings)
     traj = integrate_law(law, params.q0, 0.0, params.duration, options.dt)
     return Plan(traj, [Phase("inspection", 0.0, params.duration, True)])
 
@@ -385,7 +196,7 @@ def validate_params(problem, robot):
     rns = getattr(params, "rns", None)
     if rns is not None:
         try:
-            i_fold, _ = ctl.fold_index(robot, rns.fold_joint)
+            i_fold, _ = fold_index(robot, rns.fold_joint)
         except PlannerError as exc:
             raise PlannerError(f"{where}.rns.fold_joint: {exc}") from None
         lo, hi = limits.lower[i_fold], limits.upper[i_fold]

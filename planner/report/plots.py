@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from planner.model.attitude import deviation_deg  # noqa: E402
-from planner.planners.controllers import arm_points, base_box, frame_positions  # noqa: E402
+from planner.planners.frames import arm_points, base_box, frame_positions  # noqa: E402
 from planner.record import save_figure  # noqa: E402
 from planner.report.energy_plots import plot_analysis
 

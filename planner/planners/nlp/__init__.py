@@ -8,7 +8,8 @@ Modules, from the bottom up:
 - ``reactionless``: the null-space dynamics qdot = P(q) u over the driven joints, in the NLP
   (RK4 multiple shooting) and integrated exactly for the record
 - ``conventional``: conventional phases over the driven joints
-- ``clearance``: capsule distances and conservative clearance rows
+- ``capsules``: capsules around the collision elements, the base shape, conservative smooth distances
+- ``clearance``: the conservative clearance rows over the capsule distances (points and intervals)
 - ``angle_limits``: joint angle limits between the evaluation points
 - ``torque``: joint torque limits (free-floating inverse dynamics at the evaluation points)
 - ``wheels``: reaction wheels (``--wheels``): wheel momenta and torques as decision variables

@@ -37,7 +37,8 @@ from planner.model.collision import CollisionModel
 from planner.model.simulate import Trajectory
 from planner.model.validity import accelerations
 from planner.planners.controllers import joint_interpolation
-from planner.planners.maneuvers import _finite_q, validate_params
+from planner.planners.kinds import final_joint_error, finite_q
+from planner.planners.maneuvers import validate_params
 from planner.planners.nlp import endpoint, retime
 from planner.planners.nlp.assembly import mesh_intervals
 from planner.planners.nlp.fullarm import PlanSetup, Solved, check_guard, driven_joints, make_builder, record_of, solve
@@ -88,8 +89,8 @@ class ReactionlessPTPParams:
     duration: float = field(default=120.0, metadata={"min": 1e-3})
 
     def __post_init__(self):
-        _finite_q(self.q_i, "q_i")
-        _finite_q(self.q_f, "q_f")
+        finite_q(self.q_i, "q_i")
+        finite_q(self.q_f, "q_f")
 
     @property
     def total_time(self) -> float:
@@ -103,7 +104,7 @@ def endpoint_metrics(q: np.ndarray, q_f) -> dict:
     """Final joint error to q_f [rad] (max over joints) and the joint travel
     sum_j int |qdot_j| dt [rad] of the samples q (N, n)."""
     return {
-        "final_joint_error_rad": float(np.abs(q[-1] - np.asarray(q_f)).max()),
+        "final_joint_error_rad": final_joint_error(q, q_f),
         "joint_travel_rad": float(np.abs(np.diff(q, axis=0)).sum()),
     }
 

@@ -1,0 +1,202 @@
+"""The problem kinds of the paper's maneuvers: their ``[params]`` schemas and record metrics.
+
+Kinds (the schemas of ``problems/*.toml``, registered by :mod:`planner.planners.maneuvers`):
+
+* ``inspection`` (4.1): hand-camera rotation by eq. (7) vs. the wrist-only inverse Jacobian;
+* ``ptp`` (4.2): the 3-phase method vs. JS-C, IJ-C and TJ-C;
+* ``deploy-full`` (4.3.1): fully reactionless deployment from the stowed configuration;
+* ``deploy-partial`` (4.3.2): conventional phase, then reactionless phase.
+
+Each params dataclass's ``extras(robot, sim)`` gives the kind's own record metrics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.model.attitude import deviation_deg
+from planner.planners.controllers import axis_rotation_np
+from planner.planners.frames import frame_positions
+
+_POS = {"min": 0.0}
+
+
+@dataclass(frozen=True)
+class RNSPathSettings:
+    """``[params.rns]``: the reactionless fold path of eqs. (10)-(11).
+
+    fold_joint : the elbow (default: last positioning joint)
+    k_p : feedback gain of eq. (11) [1/s]
+    min_singular_value : stop the path before sigma_min(M~_wm,P) falls below this [kg m^2]
+    max_path_gain : stop the path before |dq_P / dtheta_fold| = |n| / |n_fold| exceeds this
+    trace_step : fold-angle step of the geometric pre-trace [rad] (``trace_step_deg``)
+    """
+
+    fold_joint: str | None = None
+    k_p: float = field(default=1.0, metadata=_POS)
+    min_singular_value: float = field(default=1.0, metadata=_POS)
+    max_path_gain: float = field(default=20.0, metadata={"min": 1.0})
+    trace_step: float = field(default=math.radians(0.05), metadata={"min": 1e-6, "max": 0.1})
+
+
+@dataclass(frozen=True)
+class DLSSettings:
+    """``[params.dls]``: damped least squares (damping switched on below the manipulability threshold)."""
+
+    damping: float = field(default=0.05, metadata=_POS)
+    threshold: float = field(default=0.01, metadata=_POS)
+
+
+def finite_q(q: tuple, what: str) -> tuple:
+    """``q`` (a params configuration), refused (naming ``what``) when a value is not finite."""
+    if any(not math.isfinite(v) for v in q):
+        raise PlannerError(f"{what}: configuration is not finite")
+    return q
+
+
+def final_joint_error(q: np.ndarray, q_f) -> float:
+    """Largest final joint error to ``q_f`` (n,) [rad] of the samples ``q`` (N, n): max_j |q_N,j - q_f,j|."""
+    return float(np.abs(q[-1] - np.asarray(q_f)).max())
+
+
+@dataclass(frozen=True)
+class InspectionParams:
+    """Kind ``inspection`` (paper 4.1).
+
+    q0 : initial configuration (n,) [rad] (``q0_deg``)
+    duration : rotation time [s]
+    angle : camera rotation [rad] (``angle_deg``) about ``axis`` (base frame)
+    k_g : gradient gain of eq. (7) [1/(m^2 s)]; weight : diagonal of A (eq. 8)
+    k_o : orientation feedback gain [1/s] (0 = the paper's pure feed-forward)
+    camera_frame : the link that turns ("": the arm's end effector; ``[frames] task``)
+    wrist_frame : the wrist centre of eq. (7) (``[frames] wrist``)
+    """
+
+    q0: tuple[float, ...]
+    duration: float = field(default=20.0, metadata={"min": 1e-3})
+    angle: float = math.pi
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    k_g: float = field(default=100.0, metadata=_POS)
+    weight: tuple[float, float, float] = field(default=(1.0, 1.0, 1.0), metadata=_POS)
+    k_o: float = field(default=1.0, metadata=_POS)
+    camera_frame: str = ""
+    wrist_frame: str = "wrist"
+    dls: DLSSettings = field(default_factory=DLSSettings)
+
+    def __post_init__(self):
+        finite_q(self.q0, "q0")
+
+    @property
+    def total_time(self) -> float:
+        return self.duration
+
+    def extras(self, robot, sim) -> dict:
+        """Wrist deflection max [mm] (Fig. 6) and final camera orientation error [rad]."""
+        xw, _ = frame_positions(robot, self.wrist_frame, sim.q)
+        _, rot = frame_positions(robot, self.camera_frame, sim.q[[0, -1]])
+        r_des = axis_rotation_np(self.axis, self.angle) @ rot[0]
+        err = r_des.T @ rot[1]
+        vee = 0.5 * np.array([err[2, 1] - err[1, 2], err[0, 2] - err[2, 0], err[1, 0] - err[0, 1]])
+        return {
+            "wrist_deflection_max_mm": float(1e3 * np.linalg.norm(xw - xw[0], axis=1).max()),
+            "camera_orientation_error_rad": float(np.arctan2(np.linalg.norm(vee), (np.trace(err) - 1) / 2)),
+        }
+
+
+class _EndpointMotion:
+    """Shared by the kinds that move from ``q_i`` to ``q_f`` over consecutive ``durations``."""
+
+    def __post_init__(self):
+        finite_q(self.q_i, "q_i")
+        finite_q(self.q_f, "q_f")
+
+    @property
+    def total_time(self) -> float:
+        return float(sum(self.durations))
+
+
+@dataclass(frozen=True)
+class PTPParams(_EndpointMotion):
+    """Kind ``ptp`` (paper 4.2).
+
+    q_i, q_f : initial and final configurations [rad] (``*_deg``)
+    target : task-space target of IJ-C / TJ-C [m] (``task_frame`` position, base frame)
+    task_frame : the link IJ-C / TJ-C steer ("": the arm's end effector; ``[frames] task``)
+    durations : phases I, II, III [s] (JS-C, IJ-C and TJ-C run over their sum)
+    fold_angle : theta_fold of FA-1 and FA-2 [rad] (``fold_angle_deg``)
+    ij_gain : IJ-C position feedback [1/s]; tj_gain : TJ-C gain [1/(m^2 s)]
+    """
+
+    q_i: tuple[float, ...]
+    q_f: tuple[float, ...]
+    target: tuple[float, float, float]
+    durations: tuple[float, float, float] = field(default=(5.0, 20.0, 5.0), metadata={"min": 1e-3})
+    fold_angle: float = -math.pi
+    task_frame: str = ""
+    ij_gain: float = field(default=1.0, metadata=_POS)
+    tj_gain: float = field(default=20.0, metadata=_POS)
+    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+    dls: DLSSettings = field(default_factory=DLSSettings)
+
+    def extras(self, robot, sim) -> dict:
+        """Final joint error to q_f [rad] (max over joints) and final task-space error [m]."""
+        x, _ = frame_positions(robot, self.task_frame, sim.q[-1:])
+        return {
+            "final_joint_error_rad": final_joint_error(sim.q, self.q_f),
+            "final_task_error_m": float(np.linalg.norm(x[0] - np.asarray(self.target))),
+        }
+
+
+@dataclass(frozen=True)
+class DeployFullParams:
+    """Kind ``deploy-full`` (paper 4.3.1).
+
+    q0 : stowed configuration [rad]; fold_target : fold angle to unfold toward [rad]
+    duration : motion time [s]; report_time : time of the reported configuration [s] (Fig. 10)
+    """
+
+    q0: tuple[float, ...]
+    fold_target: float
+    duration: float = field(default=60.0, metadata={"min": 1e-3})
+    report_time: float = field(default=30.0, metadata=_POS)
+    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+
+    def __post_init__(self):
+        finite_q(self.q0, "q0")
+        if self.report_time > self.duration:
+            raise PlannerError(f"report_time {self.report_time} s is after the end of the motion ({self.duration} s)")
+
+    @property
+    def total_time(self) -> float:
+        return self.duration
+
+    def extras(self, robot, sim) -> dict:
+        k = int(np.argmin(np.abs(sim.t - self.report_time)))
+        return {"report_time_s": float(sim.t[k]), "q_at_report_rad": sim.q[k].tolist()}
+
+
+@dataclass(frozen=True)
+class DeployPartialParams(_EndpointMotion):
+    """Kind ``deploy-partial`` (paper 4.3.2).
+
+    q_i : stowed configuration [rad]; q_f : final configuration [rad]
+    durations : conventional phase, reactionless phase [s] (joint-interp runs over their sum)
+    fold_angle : fold angle of the switch configuration [rad], reached from q_f along the RNS path
+    """
+
+    q_i: tuple[float, ...]
+    q_f: tuple[float, ...]
+    durations: tuple[float, float] = field(default=(20.0, 10.0), metadata={"min": 1e-3})
+    fold_angle: float = -math.pi
+    rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+
+    def extras(self, robot, sim) -> dict:
+        """Pitch deviation (max |pitch| [deg], the paper's figure of merit) and final joint error [rad]."""
+        return {
+            "max_pitch_dev_deg": float(np.abs(deviation_deg(sim.quat)[:, 1]).max()),
+            "final_joint_error_rad": final_joint_error(sim.q, self.q_f),
+        }

@@ -1,0 +1,158 @@
+"""The reactionless fold path of the positioning subchain (eqs. 10-11, paper 4.2.2 and 4.3).
+
+The 1-D reaction null space of the positioning subchain, driven by its fold (elbow)
+joint: the time law of eqs. (10)-(11), and a geometric pre-trace that finds how far the
+path can go before an algorithmic singularity or a turning point of the fold joint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.model.guards import DIV_GUARD
+from planner.model.rns import cofactor_null_vector
+from planner.model.simulate import Trajectory, integrate_law
+from planner.planners.controllers import coupling_sx, embed_rates, quintic_sx
+
+
+@dataclass(frozen=True)
+class FoldPath:
+    """A reactionless path of the positioning subchain driven by its fold (elbow) joint.
+
+    traj : the motion on [0, duration] (eqs. 10-11)
+    target : the fold angle asked for [rad]
+    reached : the fold angle the path reaches at the end [rad]
+    limited : True when the path stops short of ``target`` (singularity or turning point)
+    min_singular_value : smallest singular value of M~_wm,P along the pre-traced path [kg m^2]
+    max_gain : largest |dq_P / dtheta_fold| = |n| / |n_fold| along it
+    fold : index of the fold joint in the arm
+    """
+
+    traj: Trajectory
+    target: float
+    reached: float
+    limited: bool
+    min_singular_value: float
+    max_gain: float
+    fold: int
+
+    def info(self, prefix: str) -> dict:
+        """Record fields describing the path, keys prefixed by ``prefix``."""
+        return {
+            f"{prefix}_fold_target_rad": self.target,
+            f"{prefix}_fold_reached_rad": self.reached,
+            f"{prefix}_fold_limited": self.limited,
+            f"{prefix}_min_singular_value": self.min_singular_value,
+            f"{prefix}_max_path_gain": self.max_gain,
+        }
+
+
+def _null_vector_sx(robot):
+    return cofactor_null_vector(coupling_sx(robot)[:, [int(i) for i in robot.positioning_index]])
+
+
+def fold_index(robot, fold_joint: str | None) -> tuple[int, int]:
+    """Index of the fold joint in the arm and within the positioning subchain (default: its last joint)."""
+    name = fold_joint or robot.positioning_joints[-1]
+    if name not in robot.positioning_joints:
+        raise PlannerError(
+            f"fold joint '{name}' is not in the positioning subchain ({', '.join(robot.positioning_joints)})"
+        )
+    k = robot.positioning_joints.index(name)
+    return int(robot.positioning_index[k]), k
+
+
+def elbow_law(robot, k_fold: int, theta0: float, theta1: float, duration: float, k_p: float) -> ca.Function:
+    """Eqs. (10)-(11): qdot_P = theta_f,ref / n_f * n, theta_f,ref = theta_f,des' + k_p (theta_f,des - theta_f).
+
+    ``n`` is the cofactor null vector of M~_wm,P (the positioning columns of the whole
+    arm's coupling matrix at the current q); the wrist joints stay frozen. The desired
+    fold angle moves from ``theta0`` to ``theta1`` [rad] with a quintic profile over
+    ``duration`` [s]; ``k_p`` [1/s] is the feedback gain.
+    """
+    t = ca.SX.sym("t")
+    q = robot.sym.q
+    nvec = _null_vector_sx(robot)
+    s, sd = quintic_sx(t, 0.0, duration)
+    i_fold = int(robot.positioning_index[k_fold])
+    ref = (theta1 - theta0) * sd + k_p * (theta0 + (theta1 - theta0) * s - q[i_fold])
+    qd = embed_rates(robot, robot.positioning_index, ref / nvec[k_fold] * nvec)
+    return ca.Function("elbow_law", [t, q], [qd], ["t", "q"], ["qdot"])
+
+
+def _path_law(robot, k_fold: int, span: float, gain_cap: float) -> ca.Function:
+    """Geometric RNS path dq/dsigma = span * n / n_f, sigma in [0, 1] (the fold angle moves by ``span``).
+
+    |n_f| is floored at |n| / ``gain_cap`` so the trace stays finite past a turning point
+    (n_f -> 0); nodes beyond the cut are discarded by :func:`fold_path` anyway.
+    """
+    sig = ca.SX.sym("sigma")
+    nvec = _null_vector_sx(robot)
+    nf = nvec[k_fold]
+    floor = ca.norm_2(nvec) / gain_cap
+    safe = ca.if_else(ca.fabs(nf) < floor, ca.if_else(nf < 0, -floor, floor), nf)
+    qd = embed_rates(robot, robot.positioning_index, span * nvec / safe)
+    return ca.Function("rns_path", [sig, robot.sym.q], [qd])
+
+
+def fold_path(
+    robot,
+    q0,
+    fold_joint: str | None,
+    target: float,
+    duration: float,
+    k_p: float,
+    min_singular_value: float,
+    max_gain: float,
+    trace_step: float,
+    dt: float,
+) -> FoldPath:
+    """Reactionless fold/unfold motion from ``q0`` toward fold angle ``target`` (paper 4.2.2, 4.3).
+
+    The 1-D reaction null space of the positioning subchain ends where M~_wm,P loses
+    rank (an algorithmic singularity: the null space becomes 2-D and the path
+    branches) and cannot be parametrised by the fold angle where n_f -> 0 (the fold
+    angle turns back). The path is first traced geometrically in the fold angle (step
+    ``trace_step`` [rad]); it is cut at the first node where the smallest singular
+    value of M~_wm,P drops below ``min_singular_value`` [kg m^2] or the gain
+    |n| / |n_f| exceeds ``max_gain``. The time law of eqs. (10)-(11) then drives the fold
+    angle to the reachable end with a quintic profile over ``duration`` [s].
+    """
+    q0 = robot.check_q(q0, "initial configuration")
+    i_fold, k_fold = fold_index(robot, fold_joint)
+    theta0 = float(q0[i_fold])
+    span = target - theta0
+    if abs(span) < 1e-9:
+        raise PlannerError(f"the fold joint is already at its target {np.rad2deg(target):.2f} deg")
+    nodes = max(2, int(np.ceil(abs(span) / trace_step)))
+    pre = integrate_law(_path_law(robot, k_fold, span, 10.0 * max_gain), q0, 0.0, 1.0, 1.0 / nodes)
+    sig = np.linspace(0.0, 1.0, nodes + 1)
+    qs, _ = pre.sample(sig)
+    _, mwm = robot.momentum_batch(qs)
+    mp = mwm[:, :, robot.positioning_index]
+    sv = np.linalg.svd(mp, compute_uv=False)[:, -1]
+    nv = cofactor_null_vector(mp)
+    gain = np.linalg.norm(nv, axis=1) / np.maximum(np.abs(nv[:, k_fold]), DIV_GUARD)
+    bad = np.flatnonzero((sv < min_singular_value) | (gain > max_gain) | ~np.isfinite(gain))
+    if bad.size and bad[0] == 0:
+        raise PlannerError(
+            f"the reactionless path cannot start: sigma_min(M~_wm,P) = {sv[0]:.3g} kg m^2, "
+            f"|n|/|n_fold| = {gain[0]:.3g} at the initial configuration"
+        )
+    last = bad[0] - 1 if bad.size else nodes
+    reached = float(qs[last, i_fold])
+    law = elbow_law(robot, k_fold, theta0, reached, duration, k_p)
+    traj = integrate_law(law, q0, 0.0, duration, dt)
+    return FoldPath(
+        traj=traj,
+        target=float(target),
+        reached=reached,
+        limited=bool(bad.size),
+        min_singular_value=float(sv[: last + 1].min()),
+        max_gain=float(gain[: last + 1].max()),
+        fold=i_fold,
+    )
