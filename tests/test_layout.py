@@ -149,7 +149,6 @@ def test_package_inits_import_only_below_them(graph):
             assert not edges[m], f"{path} imports {edges[m]}"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 15: the oversized modules are split in the next step")
 def test_module_and_function_sizes(graph):
     modules, _ = graph
     long_modules = [
