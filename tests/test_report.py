@@ -26,8 +26,9 @@ from planner.report import grid, paper
 from planner.report.cache import cache_key, input_files, source_hash
 from planner.report.reference import load_entries
 from planner.report.render import section_notes
-from planner.report.rows import _num, claim_rows, figure_caption, main_rows
+from planner.report.rows import claim_rows, figure_caption, main_rows
 from planner.report.sections import Run, Section
+from planner.report.tables import cell
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -326,7 +327,7 @@ def test_paper_column_and_claims():
         for v, row in zip(vals, rows):
             assert row[2] == v.display()
             ours = v.ours(recs, prob.default_planner)
-            assert row[3].split(" ")[0] == _num(ours)
+            assert row[3].split(" ")[0] == cell(ours)
         _, main = main_rows(section)
         for v in vals:
             row = next(r for r in main if r[0] == (v.planner or prob.default_planner))

@@ -7,7 +7,6 @@ as HTML and Markdown.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from planner.model.validity import clearance_text, verdict
@@ -15,21 +14,10 @@ from planner.report.motion import HEAD as MOTION_HEAD
 from planner.report.motion import group_title, motion_groups, motion_rows
 from planner.report.paper import PaperValue, paper_values
 from planner.report.sections import Run, Section
+from planner.report.tables import cell, metric_cells
 
 _STANDARD = ("max_dev_deg", "final_dev_deg", "T_sum", "T_max", "max_rw_torque", "max_reactionless_residual")
 _AXIS = ("roll", "pitch", "yaw")
-
-
-def _num(v, spec: str = ".4g") -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-"
-    return format(v, spec)
-
-
-def _vec(v) -> str:
-    if not isinstance(v, list) or not v:
-        return "-"
-    return " / ".join(_num(x, ".3g") for x in v)
 
 
 def metric_label(path: str) -> str:
@@ -80,9 +68,9 @@ def _cell(v) -> str | None:
     if isinstance(v, bool):
         return str(v).lower()
     if isinstance(v, (int, float)):
-        return _num(v)
+        return cell(v)
     if isinstance(v, list) and 0 < len(v) <= 4 and all(isinstance(x, (int, float)) for x in v):
-        return _vec(v)
+        return cell(v)
     return None
 
 
@@ -134,19 +122,14 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
             [
                 run.label,
                 str(run.record.get("mode", "-")),
-                _vec(m.get("max_dev_deg")),
-                _vec(m.get("final_dev_deg")),
-                _num(m.get("T_sum")),
-                _num(m.get("T_max")),
-                _num(m.get("max_rw_torque")),
-                _num(m.get("max_reactionless_residual"), ".2e"),
-                _num(s.get("cost")),
-                _num(s.get("solve_time_s"), ".3f") + (" (cached)" if run.cached else ""),
+                *metric_cells(m),
+                cell(s.get("cost")),
+                cell(s.get("solve_time_s"), ".3f") + (" (cached)" if run.cached else ""),
                 _status(run),
                 verdict(v),
                 clearance_text(v),
                 "; ".join((v or {}).get("violations", [])),
-                ", ".join(f"{k} {_num(x)}" for k, x in _extras(run.record)),
+                ", ".join(f"{k} {cell(x)}" for k, x in _extras(run.record)),
                 paper,
             ]
         )
@@ -163,7 +146,7 @@ def claim_rows(section: Section) -> tuple[list[str], list[list[str]]]:
         agrees = {True: "yes", False: "no", None: "-"}[v.holds(ours)]
         unit = f" {v.unit}" if v.unit and ours is not None else ""
         planners = (v.planner or section.problem.default_planner, *v.versus)
-        rows.append([v.label, v.source, v.display(), _num(ours) + unit, agrees, _plans_valid(recs, planners)])
+        rows.append([v.label, v.source, v.display(), cell(ours) + unit, agrees, _plans_valid(recs, planners)])
     return head, rows
 
 
@@ -223,7 +206,7 @@ def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
 def other_metrics(section: Section) -> list[str]:
     """Markdown list of every planner's metrics beyond the summary table's (all of them, uncut)."""
     items = [(run.label, _extras(run.record)) for run in section.runs if run.record is not None]
-    lines = [f"- {name}: " + ", ".join(f"{k} {_num(x)}" for k, x in extra) for name, extra in items if extra]
+    lines = [f"- {name}: " + ", ".join(f"{k} {cell(x)}" for k, x in extra) for name, extra in items if extra]
     return ["Other metrics:", "", *lines, ""] if lines else []
 
 

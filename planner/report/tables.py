@@ -2,15 +2,37 @@
 
 from __future__ import annotations
 
+import math
+
 from planner.model.validity import clearance_text, verdict
 
+# the metric columns of every plan table, the terminal's (planner solve / compare) and the
+# report's: the record's metric and its number format (a roll/pitch/yaw vector: .3g each)
+METRIC_COLUMNS = (
+    ("max_dev_deg", ".3g"),
+    ("final_dev_deg", ".3g"),
+    ("T_sum", ".4g"),
+    ("T_max", ".4g"),
+    ("max_rw_torque", ".4g"),
+    ("max_reactionless_residual", ".2e"),
+)
+TERMINAL_SEP = "/"  # between a vector's entries: compact on a terminal, spaced in the report
+REPORT_SEP = " / "
 
-def _fmt(v, spec=".4g"):
-    if v is None:
+
+def cell(v, spec: str = ".4g", sep: str = REPORT_SEP) -> str:
+    """A table cell of a number (``spec``) or a vector of numbers (each .3g, joined by ``sep``);
+    ``-`` for a missing or non-finite number or an empty vector."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-"
     if isinstance(v, (list, tuple)):
-        return "/".join(_fmt(x, ".3g") for x in v)
+        return sep.join(cell(x, ".3g", sep) for x in v) if v else "-"
     return format(v, spec)
+
+
+def metric_cells(metrics: dict, sep: str = REPORT_SEP) -> list[str]:
+    """The :data:`METRIC_COLUMNS` cells of a record's ``metrics``."""
+    return [cell(metrics.get(key), spec, sep) for key, spec in METRIC_COLUMNS]
 
 
 def _print_analysis(record) -> None:
@@ -18,8 +40,8 @@ def _print_analysis(record) -> None:
     print(f"{record['problem']} / {record['planner']}")
     for key, val in record["metrics"].items():
         if val is not None and not isinstance(val, (list, dict)):
-            print(f"  {key:28s} {_fmt(val, '.6g')}")
-    print(f"  {'solve_time_s':28s} {_fmt(record['solver'].get('solve_time_s'), '.3f')}")
+            print(f"  {key:28s} {cell(val, '.6g', TERMINAL_SEP)}")
+    print(f"  {'solve_time_s':28s} {cell(record['solver'].get('solve_time_s'), '.3f')}")
 
 
 def print_table(records) -> None:
@@ -51,13 +73,8 @@ def print_table(records) -> None:
             [
                 r["planner"],
                 r.get("mode", "-"),
-                _fmt(m.get("max_dev_deg")),
-                _fmt(m.get("final_dev_deg")),
-                _fmt(m.get("T_sum")),
-                _fmt(m.get("T_max")),
-                _fmt(m.get("max_rw_torque")),
-                _fmt(m.get("max_reactionless_residual"), ".2e"),
-                _fmt(s.get("solve_time_s"), ".3f"),
+                *metric_cells(m, TERMINAL_SEP),
+                cell(s.get("solve_time_s"), ".3f"),
                 s.get("status", "-"),
                 verdict(r.get("validity")),
                 clearance_text(r.get("validity")),
