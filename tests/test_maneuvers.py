@@ -14,6 +14,7 @@ from planner.model.simulate import simulate
 from planner.options import Options
 from planner.planners import maneuvers
 from planner.planners.frames import frame_positions
+from planner.planners.kinds import RNSPathSettings
 from planner.planners.maneuvers import make_plan
 from planner.planners.rns_path import fold_path
 from planner.problems import PROBLEMS_DIR, load_problem
@@ -192,7 +193,7 @@ def test_rns_3phase_fold_path_stops_before_singularity(run, robot, problems):
 def test_fold_path_refuses_a_singular_start(robot):
     # arm straight up (q = 0) is singular: M~_wm,P loses rank
     with pytest.raises(PlannerError, match="cannot start"):
-        fold_path(robot, np.zeros(robot.n), None, -math.pi, 5.0, 1.0, 1.0, 20.0, 1e-3, 1e-3)
+        fold_path(robot, np.zeros(robot.n), -math.pi, 5.0, RNSPathSettings(trace_step=1e-3), 1e-3)
 
 
 def _roll(rec):

@@ -55,9 +55,7 @@ def _fold_path(robot, params, q0, target, duration, dt, key: str) -> FoldPath:
     names that field and the guards that stopped it."""
     r = params.rns
     try:
-        return fold_path(
-            robot, q0, r.fold_joint, target, duration, r.k_p, r.min_singular_value, r.max_path_gain, r.trace_step, dt
-        )
+        return fold_path(robot, q0, target, duration, r, dt)
     except PlannerError as exc:
         raise FieldError(
             f"params.{key}",

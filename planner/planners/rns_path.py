@@ -17,6 +17,7 @@ from planner.model.guards import DIV_GUARD
 from planner.model.rns import cofactor_null_vector
 from planner.model.simulate import Trajectory, integrate_law
 from planner.planners.controllers import coupling_sx, embed_rates, quintic_sx
+from planner.planners.kinds import RNSPathSettings
 
 
 @dataclass(frozen=True)
@@ -99,18 +100,7 @@ def _path_law(robot, k_fold: int, span: float, gain_cap: float) -> ca.Function:
     return ca.Function("rns_path", [sig, robot.sym.q], [qd])
 
 
-def fold_path(
-    robot,
-    q0,
-    fold_joint: str | None,
-    target: float,
-    duration: float,
-    k_p: float,
-    min_singular_value: float,
-    max_gain: float,
-    trace_step: float,
-    dt: float,
-) -> FoldPath:
+def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, dt: float) -> FoldPath:
     """Reactionless fold/unfold motion from ``q0`` toward fold angle ``target`` (paper 4.2.2, 4.3).
 
     The 1-D reaction null space of the positioning subchain ends where M~_wm,P loses
@@ -120,8 +110,12 @@ def fold_path(
     ``trace_step`` [rad]); it is cut at the first node where the smallest singular
     value of M~_wm,P drops below ``min_singular_value`` [kg m^2] or the gain
     |n| / |n_f| exceeds ``max_gain``. The time law of eqs. (10)-(11) then drives the fold
-    angle to the reachable end with a quintic profile over ``duration`` [s].
+    angle to the reachable end with a quintic profile over ``duration`` [s]. ``rns``: the fold
+    joint, the gain k_p of eq. (11), the guards and ``trace_step`` (``[params.rns]``); ``dt``:
+    the simulation step [s].
     """
+    fold_joint, k_p, trace_step = rns.fold_joint, rns.k_p, rns.trace_step
+    min_singular_value, max_gain = rns.min_singular_value, rns.max_path_gain
     q0 = robot.check_q(q0, "initial configuration")
     i_fold, k_fold = fold_index(robot, fold_joint)
     theta0 = float(q0[i_fold])
