@@ -150,7 +150,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
     cmodel = CollisionModel(robot, limits.exclude_pairs)
     driven = driven_joints(robot, settings, str(problem.path))
     ws, settings, ipopt = _warm_start(params, robot, options, settings)
-    record = _solved(problem, robot, options, name, settings, ws, ipopt, cmodel, driven)
+    record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), ipopt, driven)
     repairs = []
     for _ in range(MAX_REPAIRS):
         ratios = limit_ratios(record, limits)
@@ -168,7 +168,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
         settings = dataclasses.replace(tightened, coupling_homotopy=())
         landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
         ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
-        record = _solved(problem, robot, options, name, settings, ws, dict(RETIMED_IPOPT), cmodel, driven)
+        record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), dict(RETIMED_IPOPT), driven)
     record["metrics"]["limit_repairs"] = repairs
     return record
 
@@ -200,10 +200,11 @@ def tightened_margins(settings: ArmSettings, rate_ratio: float, accel_ratio: flo
     return dataclasses.replace(settings, **changes)
 
 
-def _solved(problem, robot, options, name, settings, ws, ipopt, cmodel, driven) -> dict:
-    """One solve from ``ws``, the landing and the record (:func:`plan`)."""
-    params = problem.params
-    ws = dataclasses.replace(ws, min_clearance_m=min_clearance(ws, cmodel))
+def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> dict:
+    """One solve from ``setup.ws`` (``ipopt``: options over the settings'), the landing and the
+    record (:func:`plan`)."""
+    params, name, settings, cmodel = problem.params, setup.name, setup.settings, setup.cmodel
+    ws = dataclasses.replace(setup.ws, min_clearance_m=min_clearance(setup.ws, cmodel))
     check_guard(problem, robot, settings, ws, driven)
     intervals = mesh_intervals(settings, ws.phases)
     builder = make_builder(problem, robot, settings, ws, cmodel)
@@ -217,9 +218,7 @@ def _solved(problem, robot, options, name, settings, ws, ipopt, cmodel, driven) 
         {"intervals": list(intervals), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
     ]
     res, landing = _landed(builder, built, res, options.dt, settings.substeps)
-    record = record_of(
-        problem, robot, options, PlanSetup(name, settings, ws, cmodel), Solved(builder, built, res, history)
-    )
+    record = record_of(problem, robot, options, dataclasses.replace(setup, ws=ws), Solved(builder, built, res, history))
     record["metrics"].update(
         **endpoint_metrics(np.asarray(record["q"]), params.q_f),
         continuation=[dict(stage) for stage in res.stages],
