@@ -27,13 +27,13 @@ from pathlib import Path
 
 from planner.errors import PlannerError
 from planner.options import Options
+from planner.planners.nlp.pointtopoint import END_TOL_RAD
 from planner.problems import load_problem
 from planner.record import read_record, write_record
 from planner.solving import solve
 from planner.suite import load_suite
 
 PROBLEM = "ptp-reactionless"
-END_TOL_RAD = 1e-4
 
 
 def _cases(n: int) -> list:

@@ -244,3 +244,23 @@ def test_a_malformed_entry_names_file_and_key(tmp_path, old, new, key):
     path.write_text(src.replace(old, new, 1))
     with pytest.raises(PlannerError, match=re.escape(f"{path}.{key}")):
         ref.read_entry(path)
+
+
+def _fake_record(iterations: int) -> dict:
+    metrics = {"final_joint_error_rad": 5e-6, "landing_defect_rad": 4e-10, "landing_steps": 2, "T_sum": 1.0}
+    return {"metrics": metrics, "solver": {"cost": 0.3, "iterations": iterations, "return_status": "Solve_Succeeded"}}
+
+
+def test_landing_residuals_are_not_regressed_and_an_nlp_end_error_has_the_end_tolerance_floor():
+    nlp = {v.path: v for v in ref_values.values_of(_fake_record(iterations=100))}
+    assert "metrics.landing_defect_rad" not in nlp and "metrics.landing_steps" not in nlp
+    assert nlp["metrics.final_joint_error_rad"].atol == 1e-4
+    assert nlp["metrics.T_sum"].atol == 1e-9  # the other floors stay
+    # a closed-form planner's end error is a result to round-off: the 1e-9 rad floor
+    law = {v.path: v for v in ref_values.values_of(_fake_record(iterations=0))}
+    assert law["metrics.final_joint_error_rad"].atol == 1e-9
+    # a 10x wrong end error of an NLP plan above the end tolerance still fails
+    entry_value = nlp["metrics.final_joint_error_rad"]
+    ref.assert_near_equal(5e-5, entry_value.value, entry_value.rtol, entry_value.atol, "ok")
+    with pytest.raises(AssertionError):
+        ref.assert_near_equal(5e-4, entry_value.value, entry_value.rtol, entry_value.atol, "end error")

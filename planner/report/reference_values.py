@@ -9,14 +9,30 @@ from __future__ import annotations
 
 import re
 
+from planner.planners.nlp.pointtopoint import END_TOL_RAD
 from planner.report.paper import metric_value
 from planner.report.reference import RefValue
 
 # metrics whose value is noise, not a result: never regressed. max_reactionless_residual
 # and the NLP's switch_mismatch_rad and rl_integration_defect_rad are round-off or
 # integration error (1e-15..1e-5; the planners' own tests bound them); argmin_q can jump
-# between symmetric, equal minima of a sweep on round-off.
-_SKIP_METRICS = frozenset({"max_reactionless_residual", "switch_mismatch_rad", "rl_integration_defect_rad", "argmin_q"})
+# between symmetric, equal minima of a sweep on round-off. nlp-reactionless's
+# landing_defect_rad and landing_steps are the Newton residual and step count of its
+# landing, which stops anywhere below pointtopoint.LANDING_TOL_RAD.
+_SKIP_METRICS = frozenset(
+    {
+        "max_reactionless_residual",
+        "switch_mismatch_rad",
+        "rl_integration_defect_rad",
+        "argmin_q",
+        "landing_defect_rad",
+        "landing_steps",
+    }
+)
+
+# an NLP plan's end error to q_f: the landed controls integrated at the record's step, so an
+# iterate's; every value below the end tolerance is the same result
+_ITERATE_FLOORS = {"final_joint_error_rad": (END_TOL_RAD, "rad", "any end error below the planner's end tolerance")}
 
 # the validity block's numbers that are regressed (the violations follow from them)
 _VALIDITY_VALUES = (
@@ -59,6 +75,9 @@ def tolerance(record: dict, path: str) -> tuple[float, float, str]:
     if isinstance(_raw(record, path), int):
         return 0.0, 0.0, "a count: must match exactly"
     atol, unit, why = _floor(path)
+    key = path.split(".")[-1].split("[")[0]
+    if _iterations(record) > 0 and key in _ITERATE_FLOORS:
+        atol, unit, why = _ITERATE_FLOORS[key]
     floor = f"floor {atol:g}{' ' + unit if unit else ''}: {why}"
     kind = record.get("solver", {}).get("return_status") or "run"
     if _iterations(record) > 0:

@@ -62,6 +62,7 @@ RETIMED_IPOPT = {
     "warm_start_mult_bound_push": 1e-6,
 }
 LANDING_TOL_RAD = 1e-9  # [rad] the shooting defects the landing's Newton steps aim for
+END_TOL_RAD = 1e-4  # [rad] a plan ends within this of q_f (the study's 'reached', issue 16's acceptance)
 PHASE_NAME = "reactionless q_i -> q_f"
 # the named problem's settings when it has no [nlp] table: 120 s at 1 rad/s needs a fine
 # mesh (the path loops) and the coupling continuation
