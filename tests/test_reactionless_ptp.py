@@ -210,3 +210,13 @@ def test_margins_are_tightened_by_the_excess_only():
     capped = pointtopoint.tightened_margins(s, 3.0, 1.0)
     assert capped.rate_margin == pointtopoint.MAX_MARGIN
     assert pointtopoint.tightened_margins(capped, 3.0, 1.0) is None
+
+
+def test_the_kept_solve_is_the_last_within_limits_else_the_least_excess():
+    # the measured case: a 120 s re-timing at 1.065, repaired to 1.026, then 1.133
+    assert pointtopoint.least_excess([(0.71, 1.065), (0.71, 1.026), (0.71, 1.133)]) == 1
+    assert pointtopoint.least_excess([(0.71, 1.065), (0.71, 0.99)]) == 1  # repaired: the last
+    assert pointtopoint.least_excess([(0.9, 0.98)]) == 0
+    # within limits, the last is kept even when an earlier solve had smaller ratios
+    assert pointtopoint.least_excess([(0.5, 1.2), (0.97, 0.999)]) == 1
+    assert pointtopoint.least_excess([(1.3, 0.5), (0.6, 1.1)]) == 1  # the rate counts too

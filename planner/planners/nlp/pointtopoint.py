@@ -133,7 +133,9 @@ def plan(problem, robot, options, *, name: str) -> dict:
     rate or acceleration limit, the margin is tightened by the excess and the plan
     re-solved from the landed one (at most :data:`MAX_REPAIRS` times; the record's
     ``limit_repairs`` lists them: the excess, the IPOPT iterations of the plan it
-    repaired and the new margins; ``solver`` is the last solve's).
+    repaired and the new margins). The record is the last solve's when that one is within
+    the limits, else the solve's that exceeds them least (:func:`least_excess`;
+    ``limit_repair_kept`` says which).
 
     Parameters
     ----------
@@ -152,7 +154,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
     driven = driven_joints(robot, settings, str(problem.path))
     ws, settings, ipopt = _warm_start(params, robot, options, settings)
     record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), ipopt, driven)
-    repairs = []
+    records, repairs = [record], []
     for _ in range(MAX_REPAIRS):
         ratios = limit_ratios(record, limits)
         tightened = tightened_margins(settings, *ratios)
@@ -170,8 +172,21 @@ def plan(problem, robot, options, *, name: str) -> dict:
         landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
         ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
         record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), dict(RETIMED_IPOPT), driven)
+        records.append(record)
+    kept = least_excess([limit_ratios(r, limits) for r in records])
+    record = records[kept]
     record["metrics"]["limit_repairs"] = repairs
+    record["metrics"]["limit_repair_kept"] = f"solve {kept + 1} of {len(records)}"
     return record
+
+
+def least_excess(ratios: list[tuple[float, float]]) -> int:
+    """Index of the solve to keep, from each solve's (rate ratio, acceleration ratio): the
+    last one when it is within both limits, else the one that exceeds them least (a
+    repair's re-solve can land further beyond a limit than the plan it repaired)."""
+    if max(ratios[-1]) <= 1.0:
+        return len(ratios) - 1
+    return min(range(len(ratios)), key=lambda k: max(ratios[k]))
 
 
 def _margins(settings: ArmSettings) -> dict:
