@@ -74,10 +74,7 @@ def tolerance(record: dict, path: str) -> tuple[float, float, str]:
     """
     if isinstance(_raw(record, path), int):
         return 0.0, 0.0, "a count: must match exactly"
-    atol, unit, why = _floor(path)
-    key = path.split(".")[-1].split("[")[0]
-    if _iterations(record) > 0 and key in _ITERATE_FLOORS:
-        atol, unit, why = _ITERATE_FLOORS[key]
+    atol, unit, why = _floor(path, _iterations(record) > 0)
     floor = f"floor {atol:g}{' ' + unit if unit else ''}: {why}"
     kind = record.get("solver", {}).get("return_status") or "run"
     if _iterations(record) > 0:
@@ -94,8 +91,10 @@ def tolerance(record: dict, path: str) -> tuple[float, float, str]:
     )
 
 
-def _floor(path: str) -> tuple[float, str, str]:
+def _floor(path: str, iterative: bool) -> tuple[float, str, str]:
     key = path.split(".")[-1].split("[")[0]
+    if iterative and key in _ITERATE_FLOORS:
+        return _ITERATE_FLOORS[key]
     for pattern, atol, unit, why in _FLOORS:
         if re.search(pattern, key):
             return atol, unit, why

@@ -154,16 +154,15 @@ def plan(problem, robot, options, *, name: str) -> dict:
     driven = driven_joints(robot, settings, str(problem.path))
     ws, settings, ipopt = _warm_start(params, robot, options, settings)
     record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), ipopt, driven)
-    records, repairs = [record], []
+    records, ratios, repairs = [record], [limit_ratios(record, limits)], []
     for _ in range(MAX_REPAIRS):
-        ratios = limit_ratios(record, limits)
-        tightened = tightened_margins(settings, *ratios)
+        tightened = tightened_margins(settings, *ratios[-1])
         if tightened is None:
             break
         repairs.append(
             {
-                "max_rate_ratio": ratios[0],
-                "max_accel_ratio": ratios[1],
+                "max_rate_ratio": ratios[-1][0],
+                "max_accel_ratio": ratios[-1][1],
                 "iterations": record["solver"]["iterations"],
                 **_margins(tightened),
             }
@@ -173,7 +172,8 @@ def plan(problem, robot, options, *, name: str) -> dict:
         ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
         record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), dict(RETIMED_IPOPT), driven)
         records.append(record)
-    kept = least_excess([limit_ratios(r, limits) for r in records])
+        ratios.append(limit_ratios(record, limits))
+    kept = least_excess(ratios)
     record = records[kept]
     record["metrics"]["limit_repairs"] = repairs
     record["metrics"]["limit_repair_kept"] = f"solve {kept + 1} of {len(records)}"
