@@ -97,7 +97,7 @@ def test_bad_ipopt_flag(capsys, tmp_path, monkeypatch, pair, needles):
 
 @pytest.mark.parametrize("line", ["tol = 0", "mu_init = 0", "print_level = 12\nlinear_solver = 'nosuch'"])
 def test_bad_ipopt_table(tmp_path, line):
-    path = _copy(tmp_path, "ptp-3phase", "[nlp]", f"[nlp.ipopt]\n{line}\n\n[nlp]")
+    path = _copy(tmp_path, "ptp-3phase", "[nlp.ipopt]\n", f"[nlp.ipopt]\n{line}\n")
     key = line.split("\n")[-1].split(" ")[0]
     with pytest.raises(PlannerError, match=rf"{tmp_path}.*\.nlp\.ipopt: {key} ") as info:
         load_problem(path)
@@ -402,9 +402,9 @@ def test_joint_groups_must_not_overlap(tmp_path, joints, needle):
 @pytest.mark.parametrize(
     "old, new, key",
     [
-        ("intervals = [8, 20, 8]", "intervals = [100000, 100000, 100000]", "nlp.intervals: expected 2 to 200"),
-        ("intervals = [8, 20, 8]", "intervals = [8, 1, 8]", "nlp.intervals: expected 2 to 200"),
-        ("peak_norm = 4", "peak_norm = 3", "nlp.peak_norm: expected 0 or an even power"),
+        ("intervals = [8, 30, 8]", "intervals = [100000, 100000, 100000]", "nlp.intervals: expected 2 to 200"),
+        ("intervals = [8, 30, 8]", "intervals = [8, 1, 8]", "nlp.intervals: expected 2 to 200"),
+        ("peak_norm = 0", "peak_norm = 3", "nlp.peak_norm: expected 0 or an even power"),
     ],
 )
 def test_nlp_mesh_checks_name_file_and_key(tmp_path, old, new, key):

@@ -13,7 +13,7 @@ from planner import cli
 from planner.errors import PlannerError
 from planner.options import Options
 from planner.planners.nlp.problem import NLPProblem, PointFunctions
-from planner.planners.nlp.transcription import hermite5_weights
+from planner.planners.nlp.transcription import attitude_defects, attitude_midpoints, hermite5_weights
 from planner.problems import load_problem
 from planner.solving import solve
 
@@ -123,7 +123,9 @@ def test_infeasible_limit_fails_with_ipopt_status(tmp_path, capsys):
 def test_settings_are_refused_before_any_solve(tmp_path):
     problem = load_problem("ptp-3phase")
     bad = tmp_path / "ptp.toml"
-    bad.write_text(problem.path.read_text().replace("intervals = [8, 20, 8]", "intervals = [10, 10]"))
+    src = problem.path.read_text()
+    assert "\nintervals = [8, 30, 8]" in src  # else the copy would solve the problem unchanged
+    bad.write_text(src.replace("\nintervals = [8, 30, 8]", "\nintervals = [10, 10]"))
     with pytest.raises(PlannerError, match="one per phase"):
         solve(load_problem(bad), "nlp-3phase")
     with pytest.raises(PlannerError, match="objective"):
@@ -136,3 +138,32 @@ def test_wall_time_limit_stops_with_its_ipopt_status():
     with pytest.raises(PlannerError, match="Maximum_WallTime_Exceeded") as info:
         solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("max_wall_time", 0.5),)))
     assert "most violated:" in str(info.value)
+
+
+def test_attitude_midpoints_and_defects_follow_an_exact_rotation():
+    """Body rates varying in time about a fixed axis: the quaternion is exp(theta(t) a / 2)
+    in closed form. The Hermite midpoint the attitude objective samples matches it to
+    O(h^4); the plain average of the ends (no slope term) or a flipped slope term does not."""
+    axis = np.array([1.0, -2.0, 2.0]) / 3.0
+
+    def theta(t):
+        return 0.3 * t + 0.05 * t**2  # [rad], rate 0.3 + 0.1 t
+
+    def quat(t):
+        return np.r_[np.sin(theta(t) / 2) * axis, np.cos(theta(t) / 2)][:, None]
+
+    def rate(t):
+        return ((0.3 + 0.1 * t) * axis)[:, None]
+
+    t0, h = 1.0, 0.4
+    args = (ca.DM([[h]]), quat(t0), quat(t0 + h), rate(t0), rate(t0 + h))
+    exact = quat(t0 + h / 2)
+    mid = np.array(attitude_midpoints(*args))
+    assert np.abs(mid - exact).max() < 1e-6
+    assert np.abs(0.5 * (quat(t0) + quat(t0 + h)) - exact).max() > 1e-4  # the slope term matters
+    flipped = np.array(attitude_midpoints(args[0], args[2], args[1], args[4], args[3]))  # ends swapped
+    assert np.abs(flipped - exact).max() > 1e-3
+    defect = np.array(attitude_defects(args[0], args[1], args[2], args[3], rate(t0 + h / 2), args[4]))
+    assert np.abs(defect).max() < 1e-6
+    wrong = np.array(attitude_defects(args[0], args[1], args[2], args[3], 2 * rate(t0 + h / 2), args[4]))
+    assert np.abs(wrong).max() > 1e-3

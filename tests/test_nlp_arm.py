@@ -345,7 +345,7 @@ def test_nlp_derivatives_match_finite_differences(variant):
 def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
     """Solve_Succeeded; ends at q_i and q_f at rest; relative residual <= 1e-9 at every
     sample of the reactionless phases by Pinocchio's CRBA, with the wrist moving in them;
-    below the RNS planner's peak deviation."""
+    below the RNS planner's peak deviation and within issue 11's targets."""
     problem, robot, rec, rns = plans[name]
     assert rec["solver"]["return_status"] == "Solve_Succeeded"
     q, qd, t = np.asarray(rec["q"]), np.asarray(rec["qdot"]), np.asarray(rec["t"])
@@ -364,6 +364,8 @@ def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
     assert wrist > 1e-2, "the reactionless phases should use the wrist joints"
     print(f"\n{rec['planner']} {peak(rec):.3f} deg, {rns['planner']} {peak(rns):.3f} deg")
     assert peak(rec) < peak(rns)
+    # issue 11's targets: ptp-3phase <= 0.10 deg, deploy-partial <= 0.3 x its RNS plan's
+    assert peak(rec) <= (0.10 if name == "ptp-3phase" else 0.3 * peak(rns))
 
 
 @pytest.mark.parametrize("name", CASES)

@@ -10,9 +10,8 @@ Objectives (``[nlp] objective``):
 
 ``attitude``
     ``w_peak * eps^2 + w_rate * int |omega_b|^2 dt / T + w_final * |dev(T)|^2``, eps the
-    time L_p mean (p = ``peak_norm``) of the roll/pitch/yaw deviation [deg], a smooth
-    surrogate of the peak; the base attitude is a unit-quaternion state of the
-    conventional phases (Hermite-Simpson defects) and constant on the reactionless ones.
+    time L_p mean (p = ``peak_norm``; 0: the peak) of the roll/pitch/yaw deviation [deg] at
+    the nodes and midpoints (``quarter_points``: and quarter points) of conventional phases.
 ``energy``
     ``w_energy * int T dt`` [kJ s], T the kinetic energy with the wheels holding the base
     (eq. 15), the T_sum of eq. (24).
@@ -32,7 +31,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.zero_momentum import base_rates
-from planner.planners.nlp import angle_limits, conventional, reactionless, torque, wheels
+from planner.planners.nlp import angle_limits, conventional, reactionless, torque, transcription, wheels
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.problem import NLPProblem
 from planner.planners.nlp.transcription import PhaseSpec, Transcription, attitude_defects, attitude_guess, sample_guess
@@ -269,7 +268,11 @@ class Builder:
         self.nlp.con(attitude_defects(half, Xm, Xi[:, 1:], w[0.5], w[0.75], w[0.0][:, 1:]), label=lab)
         sq = [ca.sum1(x**2) for x in (w[0.0][:, :-1], w[0.25], w[0.5], w[0.75], w[0.0][:, 1:])]
         rate2 = ca.sum2(tr.simpson(*sq)) / DEG**2
-        return Xi, Xm, qs, rate2, xig[:, -1], wv
+        if not self.s.quarter_points:
+            return (Xi, Xm), qs, rate2, xig[:, -1], wv
+        q1 = transcription.attitude_midpoints(half, Xi[:, :-1], Xm, w[0.0][:, :-1], w[0.5])
+        q3 = transcription.attitude_midpoints(half, Xm, Xi[:, 1:], w[0.5], w[0.0][:, 1:])
+        return (Xi, q1, Xm, q3), qs, rate2, xig[:, -1], wv
 
     def _attitude(self, phases):
         """The attitude cost and, per phase, the slice of its node quaternions (or None) and
@@ -285,15 +288,15 @@ class Builder:
                 quat_slices.append(None)
                 wheel_vars.append(None)
                 continue
-            Xi, Xm, qs, r2, xi_guess, wv = self._conv_attitude(ph, xi, xi_guess)
+            (Xi, *inner), qs, r2, xi_guess, wv = self._conv_attitude(ph, xi, xi_guess)
             quat_slices.append(qs)
             wheel_vars.append(wv)
             rate2 += r2
-            dev_n, dev_m = 2.0 * Xi[:3, :] / DEG, 2.0 * Xm[:3, :] / DEG  # small-angle ZYX [deg]
-            peaks.extend([dev_n, dev_m])
-            if p:  # trapezoidal on the half intervals, one piece per interval
-                f_n, f_m = ca.sum1(dev_n**p), ca.sum1(dev_m**p)
-                integrands.append(ph.vars.tr.h / 4 * (f_n[:, :-1] + 2 * f_m + f_n[:, 1:]))
+            dev_n, *dev_in = (2.0 * X[:3, :] / DEG for X in (Xi, *inner))  # small-angle ZYX [deg]
+            peaks.extend([dev_n, *dev_in])
+            if p:  # trapezoidal between the samples, one piece per interval
+                f_n, inside = ca.sum1(dev_n**p), sum(2 * ca.sum1(d**p) for d in dev_in)
+                integrands.append(ph.vars.tr.h / (2 * len(inner) + 2) * (f_n[:, :-1] + inside + f_n[:, 1:]))
             xi = Xi[:, -1]
         total = sum(ph.T for ph in phases)
         eps = ca.SX.sym("eps")

@@ -78,6 +78,12 @@ class ArmSettings:
     w_peak : weight of eps^2, eps the peak roll/pitch/yaw deviation [deg]
     peak_norm : 0: eps is the exact peak (minimax epigraph variable); p > 0 (even): eps
         is the time L_p mean of the deviation, a smooth surrogate of the peak
+    quarter_points : the deviation is sampled at the quarter points of each conventional
+        interval (the base quaternion's Hermite interpolant between its states), not only
+        at the nodes and midpoints, where it peaks up to 30 % below the executed plan's.
+        Off by default: it moves the local optimum, on deploy-partial with the wheels from
+        0.82 to 1.50 deg and on deploy-orbiter from 0.46 to 0.56 deg; on ptp-3phase's
+        minimax table IPOPT converges with it (0.071 deg) and not without (500 iterations)
     w_rate : weight of int |omega_b|^2 dt / T_total [(deg/s)^2]
     w_final : weight of |final deviation|^2 [deg^2]
     w_energy : weight of int T dt [kJ s]
@@ -127,6 +133,7 @@ class ArmSettings:
     w_jerk: float = field(default=0.1, metadata={"min": 0.0})
     w_null: float = field(default=0.01, metadata={"min": 0.0})
     peak_norm: int = field(default=4, metadata={"min": 0, "max": 16})
+    quarter_points: bool = False
     clearance_homotopy: tuple[float, ...] = ()
     refine: int = field(default=0, metadata={"min": 0, "max": 3})
     free_durations: bool = True

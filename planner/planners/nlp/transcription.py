@@ -235,9 +235,19 @@ def attitude_defects(h, xi0, xi1, omega0, omega_mid, omega1):
     """
     f0, f1 = quat_rate(xi0, omega0), quat_rate(xi1, omega1)
     h4 = ca.repmat(h, 4, 1)
-    xm = 0.5 * (xi0 + xi1) + h4 / 8 * (f0 - f1)
-    fm = quat_rate(xm, omega_mid)
+    fm = quat_rate(_hermite_middle(h4, xi0, xi1, f0, f1), omega_mid)
     return xi1 - xi0 - h4 / 6 * (f0 + 4 * fm + f1)
+
+
+def attitude_midpoints(h, xi0, xi1, omega0, omega1):
+    """The base quaternions (4, N) half-way through N steps: the cubic Hermite interpolant
+    of :func:`attitude_defects` at the middle of each step (arguments as there)."""
+    return _hermite_middle(ca.repmat(h, 4, 1), xi0, xi1, quat_rate(xi0, omega0), quat_rate(xi1, omega1))
+
+
+def _hermite_middle(h4, x0, x1, f0, f1):
+    """The cubic Hermite interpolant of end values x0, x1 and slopes f0, f1 at the middle."""
+    return 0.5 * (x0 + x1) + h4 / 8 * (f0 - f1)
 
 
 def sample_guess(traj, cols):
