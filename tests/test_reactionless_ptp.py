@@ -62,6 +62,7 @@ def test_baseline_runs_over_the_duration_and_reports_travel():
     [
         ('objective = "motion"', 'objective = "attitude"', "nlp.objective"),
         ("free_durations = false", "free_durations = false\nrefine = 1", "nlp.refine"),
+        ("free_durations = false", "free_durations = false\nquarter_points = true", "nlp.quarter_points"),
     ],
 )
 def test_settings_it_cannot_use_are_refused(tmp_path, old, new, key):

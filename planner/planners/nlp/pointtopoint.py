@@ -64,6 +64,12 @@ RETIMED_IPOPT = {
 LANDING_TOL_RAD = 1e-9  # [rad] the shooting defects the landing's Newton steps aim for
 END_TOL_RAD = 1e-4  # [rad] a plan ends within this of q_f (the study's 'reached', issue 16's acceptance)
 PHASE_NAME = "reactionless q_i -> q_f"
+# [nlp] keys of the 3-phase NLPs that have no meaning for one reactionless phase: refused
+_NOT_TAKEN = {
+    "clearance_homotopy": "its continuation is coupling_homotopy",
+    "refine": "its continuation is coupling_homotopy",
+    "quarter_points": "it samples the attitude deviation of conventional phases, and this plan has none",
+}
 # the named problem's settings when it has no [nlp] table: 120 s at 1 rad/s needs a fine
 # mesh (the path loops) and the coupling continuation
 DEFAULT_SETTINGS = ArmSettings(
@@ -117,11 +123,9 @@ def _settings(problem, options) -> ArmSettings:
             f"{problem.path}.nlp.objective: nlp-reactionless expected 'motion' (its plan leaves the base "
             f"at rest by construction), got '{settings.objective}'"
         )
-    if settings.clearance_homotopy or settings.refine:
-        key = "clearance_homotopy" if settings.clearance_homotopy else "refine"
-        raise PlannerError(
-            f"{problem.path}.nlp.{key}: nlp-reactionless does not take it (its continuation is coupling_homotopy)"
-        )
+    for key, why in _NOT_TAKEN.items():
+        if getattr(settings, key):
+            raise PlannerError(f"{problem.path}.nlp.{key}: nlp-reactionless does not take it ({why})")
     return settings
 
 
