@@ -210,6 +210,15 @@ def load_problem(name_or_path: str | Path) -> Problem:
     return _load(path, (path.resolve(),))
 
 
+def nlp_settings(raw: dict | None, where: str) -> ArmSettings | None:
+    """An ``[nlp]`` table (None when the file has none) validated, its keys named from ``where``."""
+    if raw is None:
+        return None
+    nlp = build(ArmSettings, raw, f"{where}.nlp")
+    check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
+    return nlp
+
+
 def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
     data = read_toml(path)
     where = str(path)
@@ -235,10 +244,7 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
     if header.default_planner not in header.planners:
         raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
-    nlp = None
-    if nlp_raw is not None:
-        nlp = build(ArmSettings, nlp_raw, f"{where}.nlp")
-        check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
+    nlp = nlp_settings(nlp_raw, where)
     _check_rw_planners(header, (nlp or ArmSettings()).objective, where)
     subproblems = _subproblems(params, where, stack)
     return Problem(

@@ -14,6 +14,11 @@ A suite file ``problems/suites/NAME.toml`` names a base problem (its robot, para
     min_clearance_m = 0.05           # coal clearance of q_i and q_f (the validity check's pairs)
     min_singular_value = 1.0         # sigma_min(M~_wm,P) at q_i and q_f [kg m^2]
     min_travel_deg = 30.0            # max_j |q_f,j - q_i,j| at least this
+    [nlp]                            # optional: the cases' NLP settings, replacing the base's
+
+A suite's ``[nlp]`` table replaces the base problem's as a whole (a key it leaves out
+takes its default, as in a problem file): a base tuned to its own q_i, q_f (ptp-3phase's
+minimax table) need not be the table that solves random cases best.
 
 Configurations are drawn uniformly from the ranges with ``numpy.random.default_rng(seed)``
 and kept when they are within the URDF limits, collision-free by the margin and away from
@@ -40,7 +45,7 @@ from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.options import Options
 from planner.planners.frames import frame_positions
-from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file
+from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file, nlp_settings
 from planner.record import check_output_file, write_record, write_text_atomic
 from planner.registry import restrict
 from planner.solving import solve
@@ -138,20 +143,25 @@ def draw_cases(robot, cmodel: CollisionModel, gen: Generate, where: str) -> list
     )
 
 
-def _case(base: Problem, robot, name: str, q_i: np.ndarray, q_f: np.ndarray) -> Problem:
-    """The base problem with q_i, q_f and the task target at q_f's task frame."""
+def _case(base: Problem, robot, name: str, q_i: np.ndarray, q_f: np.ndarray, nlp) -> Problem:
+    """The base problem with q_i, q_f, the task target at q_f's task frame and the ``[nlp]``
+    settings ``nlp`` (None: the base's)."""
     target = frame_positions(robot, base.params.task_frame, q_f[None, :])[0][0]
     params = dataclasses.replace(
         base.params, q_i=tuple(map(float, q_i)), q_f=tuple(map(float, q_f)), target=tuple(map(float, target))
     )
-    return dataclasses.replace(base, name=name, params=params, description=f"{base.name} with drawn q_i, q_f")
+    return dataclasses.replace(
+        base, name=name, params=params, description=f"{base.name} with drawn q_i, q_f", nlp=nlp or base.nlp
+    )
 
 
 def load_suite(name_or_path: str | Path) -> Suite:
     """Load a suite file and draw its cases; every error names the file and the key."""
     path = suite_path(name_or_path)
     where = str(path)
-    spec = build(SuiteFile, read_toml(path), where)
+    data = read_toml(path)
+    nlp = nlp_settings(data.pop("nlp", None), where)
+    spec = build(SuiteFile, data, where)
     if not NAME_PATTERN.match(spec.name):
         raise PlannerError(f"{where}.name: {spec.name!r} is not a valid suite name (it names output files)")
     base = load_problem(spec.base)
@@ -168,7 +178,9 @@ def load_suite(name_or_path: str | Path) -> Suite:
     cmodel = CollisionModel(robot, base.resolved_limits(robot).exclude_pairs)
     pairs = draw_cases(robot, cmodel, spec.generate, where)
     width = len(str(len(pairs)))
-    cases = tuple(_case(base, robot, f"{spec.name}-{i:0{width}d}", qi, qf) for i, (qi, qf) in enumerate(pairs, start=1))
+    cases = tuple(
+        _case(base, robot, f"{spec.name}-{i:0{width}d}", qi, qf, nlp) for i, (qi, qf) in enumerate(pairs, start=1)
+    )
     return Suite(spec.name, spec.description, spec.planners, cases, path)
 
 

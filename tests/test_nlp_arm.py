@@ -323,6 +323,7 @@ def test_interval_margin_holds_between_points(ets7):
 VARIANTS = {
     "attitude": {},
     "fixed-durations": {"free_durations": False},
+    "torque-rows-everywhere": {"torque_eighths": True, "torque_reactionless": True},
 }
 
 
@@ -379,6 +380,8 @@ def test_plan_is_valid(plans, name):
     assert block["min_clearance_m"] >= block["clearance_margin_m"]
     assert block["joint_limit_margin_rad"] >= 0.0
     assert max(block[k] for k in ("max_rate_ratio", "max_accel_ratio", "max_torque_ratio")) <= 1.0
+    # within every limit from the first solve: no limit repair (planner.planners.nlp.repair)
+    assert rec["metrics"]["limit_repairs"] == [] and rec["metrics"]["limit_repair_kept"] == "solve 1 of 1"
     assert rec["metrics"]["warm_start"] == ("rns-3phase" if name == "ptp-3phase" else "projected joint interpolation")
 
 
@@ -477,3 +480,52 @@ def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plans):
     assert np.abs(tau).max() > 1e-3, "the wheels should work in the conventional phase"
     print(f"\nnlp-3phase --wheels {peak(rec):.4f} deg, free-floating {peak(free):.4f}, JS-C RW {peak(js):.4f}")
     assert peak(rec) < peak(free) and peak(rec) < peak(js)
+
+
+def _torque_rows(built, phase: str, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The values (points, n) at x0 of a phase's torque rows [N m] (rows column-major, joint fastest)."""
+    g = np.array(ca.Function("g", [built.nlp["x"], built.nlp["p"]], [built.nlp["g"]])(x0, p)).ravel()
+    rows = [i for i, lab in enumerate(built.labels) if lab == f"{phase}: torque limit"]
+    return g[rows].reshape(-1, 7) * torque.TORQUE_SCALE
+
+
+def test_torque_rows_sit_between_the_points_and_on_the_reactionless_steps(ets7):
+    """[nlp] torque_eighths and torque_reactionless: the rows they add are, at the warm
+    start, Pinocchio's inverse dynamics of the motion the NLP executes there: phase II's
+    quintic at s = 1/8, 3/8, 5/8, 7/8 (its acceleration by differencing its rates), and
+    phase I's warm-start path at its RK4 step starts (its acceleration mid-step)."""
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    ws = rns_plan(problem, robot, Options(), "rns-3phase")
+    cm, steps = _collision_model(problem, robot), 8
+    counts = []
+    for on in (False, True):
+        settings = ArmSettings(intervals=(2, 3, 2), substeps=steps, torque_eighths=on, torque_reactionless=on)
+        built = make_builder(problem, robot, settings, ws, cm).build(settings.intervals)
+        x0, p = built.bounds["x0"], built.bounds["p"]
+        names = [ph.name for ph in built.phases]
+        counts.append([len(_torque_rows(built, n, x0, p)) for n in names])
+    assert counts == [[0, 4 + 3 * 3, 0], [2 * steps, 4 + 3 * 7, 2 * steps]]
+    # phase II: the last 4 x 3 rows are the eighths, interval by interval within each s
+    ph = built.phases[1]
+    tr, nominal = ph.vars.tr, ph.nominal
+    traj = tr.trajectory(x0[ph.vars.slice], lambda qa, va: (qa, va))
+    t_nodes = tr.node_times([nominal])
+    s = np.repeat(torque.EIGHTHS, 3)
+    t = t_nodes[:-1][np.tile(np.arange(3), 4)] + s * np.diff(t_nodes)[np.tile(np.arange(3), 4)]
+    dt = 1e-5
+    q, v = traj.sample(t)
+    a = (traj.sample(t + dt)[1] - traj.sample(t - dt)[1]) / (2 * dt)
+    ref = inverse_dynamics(robot, q, v, a)[:, : robot.n]
+    got = _torque_rows(built, ph.name, x0, p)[-12:]
+    assert np.allclose(got, ref, rtol=1e-4, atol=1e-6 * np.abs(ref).max())
+    # phase I from the warm start: q, qdot at the step starts, qddot mid-step
+    ph = built.phases[0]
+    h = ph.nominal / (2 * steps)
+    t = ph.t0 + h * np.arange(2 * steps)
+    q, v = ws.traj.sample(t)
+    a = (ws.traj.sample(t + h / 2 + dt)[1] - ws.traj.sample(t + h / 2 - dt)[1]) / (2 * dt)
+    ref = inverse_dynamics(robot, q, v, a)[:, : robot.n]
+    got = _torque_rows(built, ph.name, x0, p)
+    assert np.abs(ref).max() > 0.1, "the warm start should move in phase I"
+    assert np.allclose(got, ref, rtol=0.05, atol=0.05 * np.abs(ref).max())

@@ -63,6 +63,7 @@ def test_baseline_runs_over_the_duration_and_reports_travel():
         ('objective = "motion"', 'objective = "attitude"', "nlp.objective"),
         ("free_durations = false", "free_durations = false\nrefine = 1", "nlp.refine"),
         ("free_durations = false", "free_durations = false\nquarter_points = true", "nlp.quarter_points"),
+        ("free_durations = false", "free_durations = false\ntorque_eighths = true", "nlp.torque_eighths"),
     ],
 )
 def test_settings_it_cannot_use_are_refused(tmp_path, old, new, key):
@@ -188,36 +189,3 @@ def test_landing_reaches_a_reachable_end_and_stops_on_an_unreachable_one(ets7):
     far[-1] += 2.0  # 2 rad in every joint in 5.75 s of small motions: out of reach
     stuck = endpoint.land(ns, t_nodes, U, far, 0.01, 4, 1e-11)
     assert stuck.defect_rad > 1e-3
-
-
-def test_limit_ratios_are_the_samples_over_the_limits():
-    """A sine of amplitude A and frequency w: peak rate A, peak acceleration A w (analytic)."""
-    t = np.linspace(0.0, 10.0, 10001)
-    A, w = 0.5, 2.0
-    qdot = np.stack([A * np.sin(w * t), 0.1 * np.ones_like(t)], axis=1)
-    limits = type("L", (), {"velocity": np.array([1.0, 0.2]), "acceleration": np.array([2.0, 1.0])})()
-    rate, accel = pointtopoint.limit_ratios({"t": t, "qdot": qdot}, limits)
-    assert rate == pytest.approx(max(A / 1.0, 0.1 / 0.2), rel=1e-6)
-    assert accel == pytest.approx(A * w / 2.0, rel=1e-4)
-
-
-def test_margins_are_tightened_by_the_excess_only():
-    s = ArmSettings(objective="motion", rate_margin=0.03, accel_margin=0.1)
-    assert pointtopoint.tightened_margins(s, 0.94, 0.997) is None
-    t = pointtopoint.tightened_margins(s, 0.94, 1.17)
-    assert t.rate_margin == s.rate_margin
-    # the new bound is the old one over the excess, less the slack
-    assert 1.0 - t.accel_margin == pytest.approx(0.9 / 1.17 * (1.0 - pointtopoint.REPAIR_SLACK))
-    capped = pointtopoint.tightened_margins(s, 3.0, 1.0)
-    assert capped.rate_margin == pointtopoint.MAX_MARGIN
-    assert pointtopoint.tightened_margins(capped, 3.0, 1.0) is None
-
-
-def test_the_kept_solve_is_the_last_within_limits_else_the_least_excess():
-    # the measured case: a 120 s re-timing at 1.065, repaired to 1.026, then 1.133
-    assert pointtopoint.least_excess([(0.71, 1.065), (0.71, 1.026), (0.71, 1.133)]) == 1
-    assert pointtopoint.least_excess([(0.71, 1.065), (0.71, 0.99)]) == 1  # repaired: the last
-    assert pointtopoint.least_excess([(0.9, 0.98)]) == 0
-    # within limits, the last is kept even when an earlier solve had smaller ratios
-    assert pointtopoint.least_excess([(0.5, 1.2), (0.97, 0.999)]) == 1
-    assert pointtopoint.least_excess([(1.3, 0.5), (0.6, 1.1)]) == 1  # the rate counts too

@@ -15,6 +15,7 @@ from planner import suite as st
 from planner.errors import PlannerError
 from planner.options import Options
 from planner.planners.frames import frame_positions
+from planner.problems import load_problem
 from planner.suite import SUITES_DIR
 
 
@@ -92,6 +93,18 @@ def test_a_case_is_the_base_problem_with_its_target_at_q_f(suite):
     assert np.allclose(x[0], c.params.target)
 
 
+def test_the_suites_nlp_table_replaces_the_bases(tmp_path, suite):
+    """The cases take the suite's [nlp] table whole; without one they keep the base problem's."""
+    base = load_problem("ptp-3phase")
+    assert suite.cases[0].nlp.torque_eighths and not suite.cases[0].nlp.quarter_points
+    assert suite.cases[0].nlp != base.nlp
+    src = (SUITES_DIR / "ptp-random.toml").read_text()
+    assert "\n[nlp]\n" in src
+    path = tmp_path / "s.toml"
+    path.write_text(src[: src.index("\n[nlp]\n")].replace("cases = 24", "cases = 2"))
+    assert all(c.nlp == base.nlp for c in st.load_suite(path).cases)
+
+
 @pytest.mark.parametrize(
     ("old", "new", "needle"),
     [
@@ -103,6 +116,9 @@ def test_a_case_is_the_base_problem_with_its_target_at_q_f(suite):
         ("[-150, -20], ", "", "generate.range_deg: expected 7"),
         ("min_clearance_m = 0.05", "min_clearance_m = 5.0", "draws gave 0 of 24"),
         ("min_travel_deg", "min_trip_deg", "unknown key 'min_trip_deg'"),
+        ("torque_eighths = true", "torque_eighth = true", "s.toml.nlp: unknown key 'torque_eighth'"),
+        ("w_jerk = 0.1", "w_jerk = -0.1", "s.toml.nlp.w_jerk"),
+        ('mu_strategy = "monotone"', 'mu_strategy = "fast"', "s.toml.nlp.ipopt.mu_strategy"),
     ],
 )
 def test_bad_suite_files_name_file_and_key(tmp_path, old, new, needle):

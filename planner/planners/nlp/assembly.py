@@ -154,25 +154,20 @@ class Builder:
                 )
                 if t_slice is not None:
                     v.slices["T"] = t_slice.start
+                if "torque" in self.functions and self.s.torque_reactionless:
+                    torque.reactionless_rows(self.nlp, v, self.effort, self.s.torque_margin, p.name)
             else:
                 g = None
                 tr = Transcription([PhaseSpec(p.name, nominal, int(n), False, bounds)], self.m, ca.SX)
                 shifted = lambda t, t0=p.t0: guess(t0 + t)  # noqa: E731 (the phase's own time)
                 v = conventional.add_phase(self.nlp, tr, shifted, limits, (True, True))
-                self._torque_rows(p.name, v)
+                if "torque" in self.functions:
+                    torque.conventional_rows(
+                        self.nlp, v, self.effort, self.s.torque_margin, self.s.torque_eighths, p.name
+                    )
                 T = tr.T[0]
             out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T, g))
         return out
-
-    def _torque_rows(self, name: str, cv) -> None:
-        """Torque limits at a conventional phase's nodes and interior points (:mod:`planner.planners.nlp.torque`)."""
-        if "torque" not in self.functions:
-            return
-        tr = cv.tr
-        torque.add_rows(self.nlp, tr.Q, tr.V, tr.Acc, self.effort, self.s.torque_margin, name)
-        for s in conventional.INTERIOR:
-            Qs, Vs = cv.samples[s]
-            torque.add_rows(self.nlp, Qs, Vs, tr.at(s, 2), self.effort, self.s.torque_margin, name)
 
     @staticmethod
     def _ends(ph: Phase):

@@ -21,6 +21,7 @@ import numpy as np
 from planner.errors import PlannerError, SolverError
 from planner.model.collision import CollisionModel
 from planner.model.simulate import simulate
+from planner.planners.nlp import repair
 from planner.planners.nlp.assembly import Builder, mesh_intervals
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_function
@@ -159,6 +160,7 @@ class Solved:
 def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
     """The record's NLP metrics: warm start, switches, clearance rows, mesh history."""
     settings, ws, cmodel, built, history = setup.settings, setup.ws, setup.cmodel, solved.built, solved.history
+    meshes = [h for h in history if "limit_repair" not in h]
     return {
         "objective": settings.objective,
         "warm_start": ws.name,
@@ -172,7 +174,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
         "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in solved.builder.cl.certified],
         "nlp_node_t": sol.node_t.tolist(),
         "mesh_history": history,
-        "mesh_change": abs(history[-1]["cost"] - history[-2]["cost"]) / abs(history[-1]["cost"])
+        "mesh_change": abs(meshes[-1]["cost"] - meshes[-2]["cost"]) / abs(meshes[-1]["cost"])
         if settings.refine
         else None,
     }
@@ -201,20 +203,70 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     # the warm start is a free-floating plan (zero wheel momentum) in either mode
     ws = choose(problem, robot, dataclasses.replace(options, wheels=False), warm, driven, cmodel, limits.clearance_m)
     check_guard(problem, robot, settings, ws, driven)
-    intervals = mesh_intervals(settings, ws.phases)
-    builder = make_builder(problem, robot, settings, ws, cmodel, wheels)
+    setup = PlanSetup(name, settings, ws, cmodel, wheels)
+    solved = _solve_meshes(problem, robot, options, setup, mesh_intervals(settings, ws.phases))
+    return _repaired(problem, robot, options, setup, solved, limits)
+
+
+def _history_entry(mesh, res, **extra) -> dict:
+    """One ``mesh_history`` entry: the mesh, IPOPT's cost, iterations and time (and ``extra``)."""
+    return {
+        "intervals": list(mesh),
+        "cost": res.cost,
+        "iterations": res.iterations,
+        "ipopt_time_s": res.ipopt_time_s,
+        **extra,
+    }
+
+
+def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solved:
+    """The NLP solved on ``intervals``, then on each of ``refine`` doublings of it."""
+    settings = setup.settings
+    builder = make_builder(problem, robot, settings, setup.ws, setup.cmodel, setup.wheels)
     ipopt = ipopt_options(settings, options)
-    history, label = [], f"{name} on {problem.name}"
+    history, label = [], f"{setup.name} on {problem.name}"
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
         built = builder.build(mesh)
         res = solve(built, ipopt, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
-        history.append(
-            {"intervals": list(mesh), "cost": res.cost, "iterations": res.iterations, "ipopt_time_s": res.ipopt_time_s}
-        )
-    return record_of(
-        problem, robot, options, PlanSetup(name, settings, ws, cmodel, wheels), Solved(builder, built, res, history)
-    )
+        history.append(_history_entry(mesh, res))
+    return Solved(builder, built, res, history)
+
+
+def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits) -> dict:
+    """The record, after limit repairs (:mod:`planner.planners.nlp.repair`): while its samples
+    exceed a rate, acceleration or torque limit, the NLP is built again with those margins
+    tightened and solved from the last optimum (``limit_repairs`` in the record; a repair
+    IPOPT does not solve ends them). The last solve within the limits is kept, else the
+    one that exceeds them least (``limit_repair_kept``)."""
+    record = record_of(problem, robot, options, setup, solved)
+    records, ratios, repairs = [record], [repair.limit_ratios(record, limits, robot)], []
+    mesh = tuple(solved.history[-1]["intervals"])
+    for k in range(repair.MAX_REPAIRS):
+        tightened = repair.tightened_margins(setup.settings, *ratios[-1])
+        if tightened is None:
+            break
+        repairs.append(repair.entry(ratios[-1], record["solver"]["iterations"], tightened))
+        setup = dataclasses.replace(setup, settings=tightened)
+        builder = make_builder(problem, robot, tightened, setup.ws, setup.cmodel, setup.wheels)
+        built = builder.build(mesh)
+        lo, hi = built.bounds["lbx"], built.bounds["ubx"]
+        built = dataclasses.replace(built, bounds={**built.bounds, "x0": np.clip(solved.res.x, lo, hi)})
+        ipopt = {**ipopt_options(tightened, options), **repair.WARM_IPOPT, **dict(options.ipopt)}
+        try:
+            res = solve(built, ipopt, (), "relax", f"{setup.name} on {problem.name} (limit repair {k + 1})")
+        except SolverError as exc:
+            repairs[-1]["failed"] = exc.status
+            break
+        solved = Solved(builder, built, res, [*solved.history, _history_entry(mesh, res, limit_repair=k + 1)])
+        record = record_of(problem, robot, options, setup, solved)
+        records.append(record)
+        ratios.append(repair.limit_ratios(record, limits, robot))
+    kept = repair.least_excess(ratios)
+    record = records[kept]
+    record["metrics"]["limit_repairs"] = repairs
+    record["metrics"]["limit_repair_kept"] = f"solve {kept + 1} of {len(records)}"
+    return record
 
 
 def record_of(problem, robot, options, setup: PlanSetup, solved: Solved) -> dict:

@@ -35,11 +35,10 @@ import numpy as np
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.simulate import Trajectory
-from planner.model.validity import accelerations
 from planner.planners.controllers import joint_interpolation
 from planner.planners.kinds import final_joint_error, finite_q
 from planner.planners.maneuvers import validate_params
-from planner.planners.nlp import endpoint, retime
+from planner.planners.nlp import endpoint, repair, retime
 from planner.planners.nlp.assembly import mesh_intervals
 from planner.planners.nlp.fullarm import PlanSetup, Solved, check_guard, driven_joints, make_builder, record_of, solve
 from planner.planners.nlp.settings import ArmSettings, ipopt_options
@@ -48,9 +47,6 @@ from planner.record import Phase
 
 LINE = "joint interpolation"
 LANDED = "the landed plan, limits tightened"
-MAX_REPAIRS = 2  # re-solves with tightened rate / acceleration margins (plan)
-MAX_MARGIN = 0.5  # the settings' largest rate_margin / accel_margin
-REPAIR_SLACK = 0.02  # a repair aims this fraction below the limit the samples exceeded
 # IPOPT from a re-timed plan (--warm-start): the guess already meets the dynamics, so start
 # with a small barrier and keep the guess off its bounds by little (the defaults, mu 0.1
 # and a 1e-2 push, threw a 90 s re-timing of the 120 s plan to inf_pr 96 in two
@@ -69,6 +65,7 @@ _NOT_TAKEN = {
     "clearance_homotopy": "its continuation is coupling_homotopy",
     "refine": "its continuation is coupling_homotopy",
     "quarter_points": "it samples the attitude deviation of conventional phases, and this plan has none",
+    "torque_eighths": "it places torque rows in conventional phases, and this plan has none",
 }
 # the named problem's settings when it has no [nlp] table: 120 s at 1 rad/s needs a fine
 # mesh (the path loops) and the coupling continuation
@@ -138,7 +135,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
     re-solved from the landed one (at most :data:`MAX_REPAIRS` times; the record's
     ``limit_repairs`` lists them: the excess, the IPOPT iterations of the plan it
     repaired and the new margins). The record is the last solve's when that one is within
-    the limits, else the solve's that exceeds them least (:func:`least_excess`;
+    the limits, else the solve's that exceeds them least (:func:`planner.planners.nlp.repair.least_excess`;
     ``limit_repair_kept`` says which).
 
     Parameters
@@ -158,66 +155,23 @@ def plan(problem, robot, options, *, name: str) -> dict:
     driven = driven_joints(robot, settings, str(problem.path))
     ws, settings, ipopt = _warm_start(params, robot, options, settings)
     record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), ipopt, driven)
-    records, ratios, repairs = [record], [limit_ratios(record, limits)], []
-    for _ in range(MAX_REPAIRS):
-        tightened = tightened_margins(settings, *ratios[-1])
+    records, ratios, repairs = [record], [repair.limit_ratios(record, limits)], []
+    for _ in range(repair.MAX_REPAIRS):
+        tightened = repair.tightened_margins(settings, *ratios[-1])
         if tightened is None:
             break
-        repairs.append(
-            {
-                "max_rate_ratio": ratios[-1][0],
-                "max_accel_ratio": ratios[-1][1],
-                "iterations": record["solver"]["iterations"],
-                **_margins(tightened),
-            }
-        )
+        repairs.append(repair.entry(ratios[-1], record["solver"]["iterations"], tightened))
         settings = dataclasses.replace(tightened, coupling_homotopy=())
         landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
         ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
         record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), dict(RETIMED_IPOPT), driven)
         records.append(record)
-        ratios.append(limit_ratios(record, limits))
-    kept = least_excess(ratios)
+        ratios.append(repair.limit_ratios(record, limits))
+    kept = repair.least_excess(ratios)
     record = records[kept]
     record["metrics"]["limit_repairs"] = repairs
     record["metrics"]["limit_repair_kept"] = f"solve {kept + 1} of {len(records)}"
     return record
-
-
-def least_excess(ratios: list[tuple[float, float]]) -> int:
-    """Index of the solve to keep, from each solve's (rate ratio, acceleration ratio): the
-    last one when it is within both limits, else the one that exceeds them least (a
-    repair's re-solve can land further beyond a limit than the plan it repaired)."""
-    if max(ratios[-1]) <= 1.0:
-        return len(ratios) - 1
-    return min(range(len(ratios)), key=lambda k: max(ratios[k]))
-
-
-def _margins(settings: ArmSettings) -> dict:
-    return {"rate_margin": settings.rate_margin, "accel_margin": settings.accel_margin}
-
-
-def limit_ratios(record: dict, limits) -> tuple[float, float]:
-    """Largest |qdot| / rate limit and |qddot| / acceleration limit over the record's samples
-    (accelerations as the validity check differences them)."""
-    t, qdot = np.asarray(record["t"], dtype=float), np.asarray(record["qdot"], dtype=float)
-    rate = np.abs(qdot) / np.asarray(limits.velocity, dtype=float)
-    accel = np.abs(accelerations(t, qdot)) / np.asarray(limits.acceleration, dtype=float)
-    return float(rate.max()), float(accel.max())
-
-
-def tightened_margins(settings: ArmSettings, rate_ratio: float, accel_ratio: float) -> ArmSettings | None:
-    """Settings whose rate and acceleration bounds are those of ``settings`` divided by the
-    samples' excess over the limit (ratio > 1) times 1 / (1 - :data:`REPAIR_SLACK`); None
-    when neither limit is exceeded or a margin is already at its largest."""
-    changes = {}
-    for key, ratio in (("rate_margin", rate_ratio), ("accel_margin", accel_ratio)):
-        if ratio > 1.0:
-            kept = (1.0 - getattr(settings, key)) / ratio * (1.0 - REPAIR_SLACK)
-            changes[key] = min(1.0 - kept, MAX_MARGIN)
-    if not changes or all(getattr(settings, k) >= MAX_MARGIN for k in changes):
-        return None
-    return dataclasses.replace(settings, **changes)
 
 
 def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> dict:

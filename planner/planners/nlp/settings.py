@@ -21,6 +21,9 @@ class IpoptSettings:
     tol: float = field(default=1e-5, metadata={"min": 0.0})
     constr_viol_tol: float = field(default=1e-8, metadata={"min": 0.0})
     acceptable_tol: float = field(default=1e-4, metadata={"min": 0.0})
+    # IPOPT's default: stop at acceptable_tol after this many acceptable iterations in a
+    # row (0: never stop there, only at tol; ptp-random's cases 11 and 24 then converge)
+    acceptable_iter: int = field(default=15, metadata={"min": 0})
     mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
     mu_init: float = field(default=1e-3, metadata={"min": 0.0})
     linear_solver: str = "mumps"
@@ -114,8 +117,12 @@ class ArmSettings:
         clearance rows' travel margins: it adds Lipschitz x eps x step / 2 per joint even at
         rest, which on long RK4 steps (nlp-reactionless: 0.375 s) can exceed a start's own
         clearance margin
-    torque_margin : fraction by which the torque limits are tightened at the conventional
-        phases' evaluation points (:mod:`planner.planners.nlp.torque`)
+    torque_margin : fraction by which the torque limits are tightened at the torque rows'
+        points (:mod:`planner.planners.nlp.torque`)
+    torque_eighths : torque rows also half-way between a conventional interval's points
+        (s = 1/8, 3/8, 5/8, 7/8), where a quintic's torque peaks above its rows' values
+    torque_reactionless : torque rows at every RK4 step start of the reactionless phases
+        (with the step's mean acceleration); both off by default, see the torque module
     ipopt : IPOPT options (``options.ipopt`` pairs override them)
     """
 
@@ -143,6 +150,8 @@ class ArmSettings:
     accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
     rate_smoothing: float = field(default=0.01, metadata={"min": 1e-6})
     torque_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 0.5})
+    torque_eighths: bool = False
+    torque_reactionless: bool = False
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self):
