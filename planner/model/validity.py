@@ -168,6 +168,21 @@ def not_applicable() -> dict:
     return {"valid": None, "violations": [], "note": "analysis record: no trajectory of its own"}
 
 
+def record_dynamics(record: dict, robot):
+    """The accelerations and torques of a record's samples, as :func:`check` judges them:
+    qddot (N, n) and, in RW mode (``mode == "rw"``), phiddot (N, nr) by
+    :func:`accelerations` (else None), and tau (N, n + nr) [N m] by :func:`inverse_dynamics`
+    (the wheels' rates enter the arm's torques)."""
+    t = np.asarray(record["t"], dtype=float)
+    q = np.asarray(record["q"], dtype=float)
+    qdot = np.asarray(record["qdot"], dtype=float)
+    wheels = record.get("mode") == "rw" and robot.nr > 0
+    phidot = np.asarray(record["wheel_rate"], dtype=float) if wheels else None
+    qddot = accelerations(t, qdot)
+    phiddot = accelerations(t, phidot) if wheels else None
+    return qddot, phiddot, inverse_dynamics(robot, q, qdot, qddot, phidot, phiddot)
+
+
 def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> dict:
     """The ``validity`` block of a trajectory record (SPEC "Physical validity").
 
@@ -186,9 +201,7 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
     qdot = np.asarray(record["qdot"], dtype=float)
     wheels = record.get("mode") == "rw" and robot.nr > 0
     phidot = np.asarray(record["wheel_rate"], dtype=float) if wheels else None
-    qddot = accelerations(t, qdot)
-    phiddot = accelerations(t, phidot) if wheels else None
-    tau = inverse_dynamics(robot, q, qdot, qddot, phidot, phiddot)
+    qddot, _, tau = record_dynamics(record, robot)
     names = robot.arm_joints
     margin = np.minimum(q - limits.lower, limits.upper - q)
     violations = []

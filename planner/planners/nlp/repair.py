@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from planner.model.validity import accelerations, inverse_dynamics
+from planner.model.validity import accelerations, record_dynamics
 
 MAX_REPAIRS = 2  # re-solves with tightened margins per plan
 MAX_MARGIN = 0.5  # the settings' largest rate_margin / accel_margin / torque_margin
@@ -30,20 +30,16 @@ WARM_IPOPT = {"mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
 def limit_ratios(record: dict, limits, robot=None) -> tuple[float, ...]:
     """Largest |qdot| / rate limit and |qddot| / acceleration limit over the record's samples
     (accelerations as the validity check differences them) and, with ``robot``, the largest
-    |tau| / torque limit of the arm joints (the validity check's inverse dynamics; needs the
-    record's ``q``, and in RW mode its ``wheel_rate``)."""
+    |tau| / torque limit of the arm joints (:func:`planner.model.validity.record_dynamics`,
+    as the validity check computes them)."""
     t, qdot = np.asarray(record["t"], dtype=float), np.asarray(record["qdot"], dtype=float)
     qddot = accelerations(t, qdot)
     out = [
         float((np.abs(qdot) / np.asarray(limits.velocity, dtype=float)).max()),
         float((np.abs(qddot) / np.asarray(limits.acceleration, dtype=float)).max()),
     ]
-    if robot is not None:  # in RW mode the wheels' rates enter the arm's torques, as in validity.check
-        wheels = record.get("mode") == "rw" and robot.nr > 0
-        phidot = np.asarray(record["wheel_rate"], dtype=float) if wheels else None
-        phiddot = accelerations(t, phidot) if wheels else None
-        q = np.asarray(record["q"], dtype=float)
-        tau = inverse_dynamics(robot, q, qdot, qddot, phidot, phiddot)[:, : robot.n]
+    if robot is not None:
+        tau = record_dynamics(record, robot)[2][:, : robot.n]
         out.append(float((np.abs(tau) / np.asarray(limits.effort, dtype=float)).max()))
     return tuple(out)
 
