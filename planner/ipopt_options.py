@@ -94,6 +94,7 @@ ALLOWED: dict[str, Spec] = {
     "warm_start_mult_bound_push": _pos(),
     # step computation
     "linear_solver": _one_of(*_LINEAR_SOLVERS),
+    "mumps_mem_percent": _count(),
     "hessian_approximation": _one_of("exact", "limited-memory"),
     "limited_memory_max_history": _count(),
     "max_soc": _count(),

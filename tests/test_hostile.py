@@ -82,6 +82,8 @@ def _no_solve(monkeypatch):
         ("max_iter=1.5", ("max_iter", "integer")),
         ("max_iter=-1", ("max_iter", ">= 0")),
         ("print_level=13", ("print_level", "[0, 12]")),
+        ("mumps_mem_percent=-5", ("mumps_mem_percent", ">= 0")),
+        ("mumps_mem_percent=1.5", ("mumps_mem_percent", "integer")),
         ("linear_solver=nosuch", ("linear_solver", "mumps")),
         ("hessian_approximation=bfgs", ("hessian_approximation", "limited-memory")),
         ("tol", ("KEY=VALUE",)),

@@ -12,6 +12,7 @@ import pytest
 from planner import cli
 from planner.errors import PlannerError
 from planner.options import Options
+from planner.planners.nlp.pointmaps import Memo
 from planner.planners.nlp.problem import NLPProblem, PointFunctions
 from planner.planners.nlp.transcription import attitude_defects, attitude_midpoints, hermite5_weights
 from planner.problems import load_problem
@@ -167,3 +168,20 @@ def test_attitude_midpoints_and_defects_follow_an_exact_rotation():
     assert np.abs(defect).max() < 1e-6
     wrong = np.array(attitude_defects(args[0], args[1], args[2], args[3], 2 * rate(t0 + h / 2), args[4]))
     assert np.abs(wrong).max() > 1e-3
+
+
+def test_a_memo_evaluates_once_per_input():
+    """pointmaps: a Memo evaluates its function again only for a new input, and then
+    gives that input's values, also inside an MX graph."""
+    u = ca.SX.sym("u", 2)
+    f = ca.Function("f", [u], [ca.vertcat(ca.sin(u[0]) * u[1], u[0] ** 3)])
+    rng = np.random.default_rng(1)
+    z1, z2 = rng.normal(size=(2, 9)), rng.normal(size=(2, 9))
+    memo = Memo("f_memo", f.map(9))
+    first = np.array(memo(z1))
+    kept = memo.last
+    assert np.array_equal(np.array(memo(z1.copy())), first) and memo.last is kept
+    assert np.allclose(np.array(memo(z2)), np.array(f.map(9)(z2)), rtol=0, atol=0) and memo.last is not kept
+    x = ca.MX.sym("x", 2, 9)
+    g = ca.Function("g", [x], [memo(x) * 2])  # inside an MX graph, as the NLP's derivative functions call it
+    assert np.array_equal(np.array(g(z1)), 2 * first)

@@ -3,6 +3,7 @@
 Modules, from the bottom up:
 
 - ``settings``: the ``[nlp]`` table (ArmSettings) and its IPOPT options
+- ``pointmaps``: how the NLP evaluates its point functions (once per iterate)
 - ``problem``: the SX NLP builder around compiled point functions, and the IPOPT solve
 - ``transcription``: quintic Hermite collocation of joint trajectories
 - ``reactionless``: the null-space dynamics qdot = P(q) u over the driven joints, in the NLP

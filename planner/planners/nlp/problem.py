@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from planner.model.codegen import compiled_functions
+from planner.planners.nlp.pointmaps import derivative_functions
 
 
 @dataclass(frozen=True)
@@ -173,7 +174,9 @@ class NLPProblem:
 
         Returns ``(nlp, bounds, functions)``: the ``nlpsol`` problem dict (MX x, p, f,
         g), the solver arguments (x0, lbx, ubx, lbg, ubg, p) and the ``grad_f``, ``jac_g``
-        and ``hess_lag`` Functions to pass as ``nlpsol`` options.
+        and ``hess_lag`` Functions to pass as ``nlpsol`` options. The three share each
+        point function's last values and Jacobians (:mod:`planner.planners.nlp.pointmaps`),
+        which they hold.
 
         With placeholders E for the point function's values at the inputs z = Z(x), the
         NLP is f(x, E(Z(x))), g(x, E(Z(x))). Its exact derivatives at x come from the
@@ -222,26 +225,9 @@ class NLPProblem:
         mu_s = ca.Function("mu_s", [x, p, *fsyms, lam_f, lam_g], mus)
         hess_s = ca.Function("hess_s", [x, p, *dsyms, *wsyms, lam_f, lam_g], [hess])
 
-        xm, pm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0])
-        lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
-        zms = points(xm, pm)
-        zms = zms if isinstance(zms, (list, tuple)) else [zms]
-        fms = [gr.pf.value.map(gr.npts)(z) for gr, z in zip(groups, zms)]
-        jms = [gr.pf.jacobian.map(gr.npts)(z) for gr, z in zip(groups, zms)]
-        dm = [v for z, fv, jv in zip(zms, fms, jms) for v in (z, fv, jv)]
-        dm_f = [v for z, fv, jv, used in zip(zms, fms, jms, in_f) if used for v in (z, fv, jv)]
-        g_val = rest(xm, pm, *fms)
-        f_val = cost_s(xm, pm, *[fv for fv, used in zip(fms, in_f) if used])
-        mu_m = mu_s(xm, pm, *fms, lfm, lgm)
-        mu_m = mu_m if isinstance(mu_m, (list, tuple)) else [mu_m]
-        z_curved = [z for gr, z in zip(groups, zms) if gr.pf.hessian is not None]
-        wms = [gr.pf.hessian.map(gr.npts)(z, mu) for gr, z, mu in zip(curved, z_curved, mu_m)]
-        opts = {
-            "grad_f": ca.Function("grad_f", [xm, pm], [f_val, grad_s(xm, pm, *dm_f)]),
-            "jac_g": ca.Function("jac_g", [xm, pm], [g_val, jac_s(xm, pm, *dm)]),
-            "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [hess_s(xm, pm, *dm, *wms, lfm, lgm)]),
-        }
-        return {"x": xm, "p": pm, "f": f_val, "g": g_val}, bounds, opts
+        sx = {"points": points, "rest": rest, "cost": cost_s, "grad": grad_s, "jac": jac_s, "mu": mu_s, "hess": hess_s}
+        nlp, functions = derivative_functions(groups, sx, in_f, (x.shape[0], p.shape[0], g.shape[0]))
+        return nlp, bounds, functions
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,10 @@ class IpoptSettings:
     mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
     mu_init: float = field(default=1e-3, metadata={"min": 0.0})
     linear_solver: str = "mumps"
+    # MUMPS's extra workspace [% of its estimate] (IPOPT's default 1000): its allocation
+    # each factorization cost 3 s of system time in a 57 s solve (ptp-random-05, 115
+    # iterations; the same iterates at 100); IPOPT raises it when MUMPS runs short
+    mumps_mem_percent: int = field(default=100, metadata={"min": 0})
     print_level: int = field(default=0, metadata={"min": 0, "max": 12})
 
     def options(self) -> dict:
