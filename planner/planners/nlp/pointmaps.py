@@ -61,7 +61,7 @@ def keep(functions: dict, memos: list) -> dict:
     return functions
 
 
-def derivative_functions(groups, sx: dict, in_f: list, sizes: tuple[int, int, int]) -> tuple[dict, dict]:
+def derivative_functions(groups, sx: dict, in_f: list) -> tuple[dict, dict]:
     """The NLP's MX problem and its derivative functions around the compiled point functions.
 
     Parameters
@@ -73,7 +73,6 @@ def derivative_functions(groups, sx: dict, in_f: list, sizes: tuple[int, int, in
         -> grad f; 'jac' (x, p, (z, F, J)...) -> dg/dx; 'mu' (x, p, F..., lam_f, lam_g)
         -> the curved groups' weights; 'hess' (x, p, (z, F, J)..., W..., lam_f, lam_g)
     in_f : per group, whether the cost uses it
-    sizes : (nx, np, ng)
 
     Returns
     -------
@@ -81,9 +80,8 @@ def derivative_functions(groups, sx: dict, in_f: list, sizes: tuple[int, int, in
     options). The problem's f and g call the point maps directly (CasADi may
     differentiate them); the derivative functions call them through memos and hold them.
     """
-    nx, n_p, ng = sizes
-    xm, pm = ca.MX.sym("x", nx), ca.MX.sym("p", n_p)
-    lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    xm, pm = ca.MX.sym("x", sx["points"].size1_in(0)), ca.MX.sym("p", sx["points"].size1_in(1))
+    lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", sx["rest"].size1_out(0))
     zms = sx["points"](xm, pm)
     zms = zms if isinstance(zms, (list, tuple)) else [zms]
     fms = [gr.pf.value.map(gr.npts)(z) for gr, z in zip(groups, zms)]

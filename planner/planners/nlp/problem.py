@@ -226,7 +226,7 @@ class NLPProblem:
         hess_s = ca.Function("hess_s", [x, p, *dsyms, *wsyms, lam_f, lam_g], [hess])
 
         sx = {"points": points, "rest": rest, "cost": cost_s, "grad": grad_s, "jac": jac_s, "mu": mu_s, "hess": hess_s}
-        nlp, functions = derivative_functions(groups, sx, in_f, (x.shape[0], p.shape[0], g.shape[0]))
+        nlp, functions = derivative_functions(groups, sx, in_f)
         return nlp, bounds, functions
 
 
