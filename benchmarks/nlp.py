@@ -9,7 +9,10 @@ the continuation stages. The first run of a structure compiles the robot's point
 function (cached afterwards, see planner.model.codegen); ``--cold`` uses an empty cache so
 that the first run shows that cost. Then one table shows the trade-off between the
 objectives against the RNS planner, and one the change of the optimal cost when every
-phase's mesh is doubled (``[nlp] refine = 1``). Target (SPEC): solve <= 2 s on 2 cores.
+phase's mesh is doubled in the same control space (``[nlp] refine = 1``: the
+transcription's error; issue 11's target <= 1 %) and, with ``--controls``, when the
+control grid is doubled too (``intervals`` x 2: a larger control space, whose optimum is
+lower). Target (SPEC): solve <= 3 s warm on 2 cores.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-mesh", action="store_true", help="skip the mesh-doubling solves")
+    ap.add_argument("--controls", action="store_true", help="also solve with the control grid doubled")
     ap.add_argument("--json", help="write the numbers to this file")
     ap.add_argument("--only", choices=[c[0] for c in CASES], help="one problem only")
     ap.add_argument("--objective", choices=["attitude", "energy"], help="one objective only")
@@ -89,6 +93,17 @@ def main(argv=None) -> int:
                 row["mesh2_change"] = rec2["metrics"]["mesh_change"]
                 row["mesh2_time_s"] = time.perf_counter() - t0
                 row["mesh2_status"] = rec2["solver"]["return_status"]
+                row["mesh2_peak_dev_deg"] = peak(rec2)
+            if args.controls:
+                finer = tuple(2 * n for n in rec["metrics"]["mesh_history"][0]["intervals"])
+                rec3 = solve(
+                    dataclasses.replace(problem, nlp=dataclasses.replace(problem.nlp, intervals=finer)), planner, opts
+                )
+                row["controls2_intervals"] = list(finer)
+                row["controls2_cost"] = rec3["solver"]["cost"]
+                row["controls2_change"] = abs(rec3["solver"]["cost"] - row["cost"]) / abs(rec3["solver"]["cost"])
+                row["controls2_peak_dev_deg"] = peak(rec3)
+                row["controls2_status"] = rec3["solver"]["return_status"]
             results.append(row)
             print(json.dumps(row), flush=True)
 
@@ -118,6 +133,14 @@ def main(argv=None) -> int:
             print(
                 f"{r['problem']:16s} {r['objective']:9s} mesh x2 {r['mesh2_intervals']}: cost {r['cost']:.6g} -> "
                 f"{r['mesh2_cost']:.6g} ({100 * r['mesh2_change']:.3f} %), {r['mesh2_status']}, {r['mesh2_time_s']:.1f} s"
+            )
+    if args.controls:
+        print("\ncontrol grid doubled (a larger control space)")
+        for r in results:
+            print(
+                f"{r['problem']:16s} {r['objective']:9s} intervals {r['controls2_intervals']}: cost {r['cost']:.6g} -> "
+                f"{r['controls2_cost']:.6g} ({100 * r['controls2_change']:.3f} %), peak {r['peak_dev_deg']:.4f} -> "
+                f"{r['controls2_peak_dev_deg']:.4f} deg, {r['controls2_status']}"
             )
     if args.json:
         with open(args.json, "w") as fh:

@@ -14,7 +14,14 @@ from planner.errors import PlannerError
 from planner.options import Options
 from planner.planners.nlp.pointmaps import Memo
 from planner.planners.nlp.problem import NLPProblem, PointFunctions
-from planner.planners.nlp.transcription import attitude_defects, attitude_midpoints, hermite5_weights
+from planner.planners.nlp.reactionless import tie_controls
+from planner.planners.nlp.transcription import (
+    PhaseSpec,
+    Transcription,
+    attitude_defects,
+    attitude_midpoints,
+    hermite5_weights,
+)
 from planner.problems import load_problem
 from planner.solving import solve
 
@@ -24,8 +31,45 @@ def test_quintic_interpolant_reproduces_quintics():
     p = np.polynomial.Polynomial(rng.normal(size=6))
     data = [p(0), p.deriv()(0), p.deriv(2)(0), p(1), p.deriv()(1), p.deriv(2)(1)]
     s = rng.uniform(0, 1, 50)
-    for d in range(4):
-        assert np.allclose(hermite5_weights(s, d) @ data, p.deriv(d)(s), atol=1e-10)
+    for d in range(6):
+        assert np.allclose(hermite5_weights(s, d) @ data, p.deriv(d)(s), atol=1e-9)
+
+
+def _tie_rows(pieces, T: float, intervals: int, ratio: int) -> np.ndarray:
+    """tie_pieces(ratio) of a phase of ``intervals`` whose node data come from numpy
+    polynomials: ``pieces`` [(t_start, [p_joint0, p_joint1])], each used from its start on."""
+    tr = Transcription([PhaseSpec("II", T, intervals, False, (T / 2, 2 * T))], 2, ca.SX)
+    t = np.linspace(0.0, T, intervals + 1)
+    data = np.zeros((3, intervals + 1, 2))
+    for k, tk in enumerate(t):
+        polys = [ps for t0, ps in pieces if tk >= t0 - 1e-12][-1]
+        data[:, k] = [[p.deriv(d)(tk) for p in polys] for d in range(3)]
+    x = np.concatenate([data[0].ravel(), data[1].ravel(), data[2].ravel(), [T]])
+    return np.array(ca.Function("rows", [tr.x], [tr.tie_pieces(ratio)])(x))
+
+
+def test_control_grid_rows_hold_exactly_on_the_coarse_control_space():
+    """The refined mesh's rows (``[nlp] refine``) vanish on quintics of the coarse mesh and only there."""
+    rng = np.random.default_rng(3)
+    T, P = 2.0, np.polynomial.Polynomial
+    quintic = [P(rng.normal(size=6)) for _ in range(2)]
+    assert np.abs(_tie_rows([(0.0, quintic)], T, 4, 4)).max() < 1e-9
+    sextic = [q + P([0] * 6 + [1.0]) for q in quintic]
+    assert np.abs(_tie_rows([(0.0, sextic)], T, 4, 2)).max() > 1e-2
+    # two quintics joined C2 at t = 1 (a coarse node for ratio 2, inside a piece for ratio 4)
+    bump = P.fromroots([1.0, 1.0, 1.0])  # zero with its first two derivatives at t = 1
+    second = [q + 0.5 * bump * P([0, 0, 1]) for q in quintic]
+    pieces = [(0.0, quintic), (1.0, second)]
+    assert np.abs(_tie_rows(pieces, T, 4, 2)).max() < 1e-9
+    assert np.abs(_tie_rows(pieces, T, 4, 4)).max() > 1e-2
+    U = ca.SX.sym("u", 3, 7)
+    f = ca.Function("rows", [U], [tie_controls(U, 3)])
+    coarse = rng.normal(size=(3, 3))
+    linear = np.column_stack([np.interp(np.arange(7) / 3, [0, 1, 2], c) for c in coarse]).T
+    assert np.abs(np.array(f(linear))).max() < 1e-12
+    kinked = linear.copy()
+    kinked[1, 4] += 0.1
+    assert np.abs(np.array(f(kinked))).max() > 0.05
 
 
 def _fd_jacobian(f, u, h=1e-6):

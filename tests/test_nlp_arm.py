@@ -23,8 +23,9 @@ from planner.options import Options
 from planner.planners.nlp import angle_limits, capsules, clearance, conventional, reactionless, torque
 from planner.planners.nlp.fullarm import driven_joints, make_builder
 from planner.planners.nlp.problem import NLPProblem, worst_violation
+from planner.planners.nlp.readback import duration_index, read_solution
 from planner.planners.nlp.settings import ArmSettings
-from planner.planners.nlp.warm_start import rns_plan
+from planner.planners.nlp.warm_start import WarmStart, rns_plan
 from planner.problems import load_problem
 from planner.solving import solve
 
@@ -339,6 +340,51 @@ def test_nlp_derivatives_match_finite_differences(variant):
     uncurved = np.array(["torque limit" in lab for lab in built.labels])
     assert uncurved.any()
     _check_derivatives(built.functions, built.bounds, built.nlp["g"].numel(), uncurved)
+
+
+def test_a_finer_mesh_starts_in_the_coarser_control_space():
+    """``refine``: the doubled mesh starts from the coarser plan at that plan's durations; with
+    its controls tied to the coarser grid, that start holds the tie rows (where no limit
+    clipped it) and the RK4 rows to the integration error. Sampled at the warm start's
+    durations instead, the same start misses both."""
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    settings = ArmSettings(intervals=(2, 3, 2), substeps=2, duration_range=(0.8, 1.3))
+    ws = rns_plan(problem, robot, Options(), "rns-3phase")
+    b = make_builder(problem, robot, settings, ws, _collision_model(problem, robot))
+    coarse = b.build(settings.intervals)
+    x = np.asarray(coarse.bounds["x0"], dtype=float).ravel().copy()
+    durations = (5.5, 19.0, 5.5)  # not the warm start's 5/20/5 s
+    for ph, T in zip(coarse.phases, durations):
+        x[duration_index(ph)] = T
+    sol = read_solution(coarse, b.ns, x, 0.01)
+    at_durations = WarmStart("coarse", tuple(sol.phases), sol.traj)
+    at_nominal = WarmStart("coarse", ws.phases, sol.traj)
+    (T0, tied, rk4), (_, tied_nominal, _) = (_start_rows(b, settings, w) for w in (at_durations, at_nominal))
+    assert T0 == pytest.approx(durations, abs=1e-12)
+    assert np.abs(tied).max() < 1e-6  # the differences for qddot: O(1e-8)
+    assert np.abs(rk4).max() < 1e-3  # 0.69 s RK4 steps on the exact integration: 2.6e-4
+    assert np.abs(tied_nominal).max() > 1.0  # 185: the quintic's breaks fall inside the pieces
+
+
+def _start_rows(b, settings, start):
+    """The durations, the tie rows of the conventional phase (joints no bound clips at the
+    start) and the RK4 rows of the doubled mesh at its start from ``start``."""
+    fine = b.build(tuple(2 * n for n in settings.intervals), settings.intervals, start)
+    x0 = np.asarray(fine.bounds["x0"], dtype=float).ravel()
+    g = np.array(ca.Function("g", [fine.nlp["x"], fine.nlp["p"]], [fine.nlp["g"]])(x0, fine.bounds["p"])).ravel()
+    labels = np.array(fine.labels).astype(str)
+    conv = fine.phases[1].vars
+    m, K = conv.tr.m, conv.tr.K
+    lo, hi = (np.asarray(fine.bounds[k], dtype=float).ravel()[conv.slice][: 3 * m * K] for k in ("lbx", "ubx"))
+    clipped = ((x0[conv.slice][: 3 * m * K] - lo <= 1e-12) | (hi - x0[conv.slice][: 3 * m * K] <= 1e-12)) & (lo < hi)
+    free = ~clipped.reshape(3 * K, m).any(axis=0)
+    assert free.sum() >= 4, "the start should leave most joints unclipped"
+    tied = g[labels == f"{fine.phases[1].name}: control grid"].reshape(-1, m)
+    assert tied.shape == (3 * 3, m)  # three inner nodes, jerk to its second derivative
+    assert (labels == f"{fine.phases[0].name}: control grid").sum() == 2 * m  # two inner control nodes
+    T0 = [x0[duration_index(ph)] for ph in fine.phases]
+    return T0, tied[:, free], g[np.char.endswith(labels, "RK4 step")]
 
 
 # ---------------------------------------------------------------- the plans

@@ -37,7 +37,6 @@ from planner.planners.nlp.problem import NLPProblem
 from planner.planners.nlp.transcription import PhaseSpec, Transcription, attitude_defects, attitude_guess, sample_guess
 
 DEG = np.pi / 180.0
-DEFAULT_RL_INTERVALS = 8
 
 
 @dataclass(frozen=True)
@@ -77,18 +76,6 @@ class Built:
     clearance_rows: int
     labels: tuple[str, ...]
     wheel_vars: tuple = ()  # per phase: wheels.WheelVariables (--wheels, conventional) or None
-
-
-def mesh_intervals(settings, phases) -> tuple[int, ...]:
-    """Intervals per phase: ``intervals`` or the default (see ArmSettings)."""
-    default = tuple(DEFAULT_RL_INTERVALS if p.reactionless else max(8, round(p.t1 - p.t0)) for p in phases)
-    intervals = settings.intervals or default
-    if len(intervals) != len(phases):
-        names = ", ".join(p.name for p in phases)
-        raise PlannerError(
-            f"[nlp].intervals: {len(intervals)} value(s) for {len(phases)} phases ({names}); give one per phase"
-        )
-    return tuple(int(n) for n in intervals)
 
 
 class Builder:
@@ -134,21 +121,21 @@ class Builder:
         points = self.s.substeps if p.reactionless else len(conventional.INTERIOR) + 1
         return longest / (n * points)
 
-    def _add_phases(self, intervals) -> list[Phase]:
+    def _add_phases(self, intervals, controls, start) -> list[Phase]:
         lo, hi = self.s.duration_range
         out = []
-        guess = sample_guess(self.ws.traj, self.driven)
         coupling = self.nlp.param("coupling", 0.0) if self.s.coupling_homotopy else None
-        for p, n in zip(self.ws.phases, intervals):
+        for p, gp, n, c in zip(self.ws.phases, start.phases, intervals, controls):
             nominal = p.t1 - p.t0
             bounds = (nominal * lo, nominal * hi) if self.s.free_durations else None
+            T0 = gp.t1 - gp.t0 if bounds else nominal  # the start's duration
             limits = self.phase_limits(self._longest_spacing(p, n))
             if p.reactionless:
                 T, t_slice = nominal, None
                 if bounds:
                     T = ca.SX.sym(f"T_{p.name}")
-                    t_slice = self.nlp.var(T, nominal, *bounds)
-                g = reactionless.guess_phase(self.ns, self.ws.traj, p.t0, nominal, n, self.s.substeps)
+                    t_slice = self.nlp.var(T, T0, *bounds)
+                g = reactionless.guess_phase(self.ns, start.traj, gp.t0, T0, n, self.s.substeps, c)
                 v = reactionless.add_phase(
                     self.nlp, p.name, g, T, n, self.s.substeps, limits, self.s.min_singular_value, coupling
                 )
@@ -158,14 +145,19 @@ class Builder:
                     torque.reactionless_rows(self.nlp, v, self.effort, self.s.torque_margin, p.name)
             else:
                 g = None
-                tr = Transcription([PhaseSpec(p.name, nominal, int(n), False, bounds)], self.m, ca.SX)
-                shifted = lambda t, t0=p.t0: guess(t0 + t)  # noqa: E731 (the phase's own time)
+                tr = Transcription([PhaseSpec(p.name, T0, int(n), False, bounds)], self.m, ca.SX)
+                # the warm start's guess as its references were made; another start's per phase
+                guess = sample_guess(start.traj, self.driven, None if start is self.ws else (gp.t0, gp.t1))
+                shifted = lambda t, t0=gp.t0, guess=guess: guess(t0 + t)  # noqa: E731 (the phase's own time)
                 v = conventional.add_phase(self.nlp, tr, shifted, limits, (True, True))
                 if "torque" in self.functions:
                     torque.conventional_rows(
                         self.nlp, v, self.effort, self.s.torque_margin, self.s.torque_eighths, p.name
                     )
                 T = tr.T[0]
+            if c != n:  # the control space of the coarser mesh ``controls``
+                rows = reactionless.tie_controls(v.U, n // c) if p.reactionless else tr.tie_pieces(n // c)
+                self.nlp.con(rows, linear=p.reactionless or not tr.free_T, label=f"{p.name}: control grid")
             out.append(Phase(p.name, "rl" if p.reactionless else "conv", p.t0, p.t1, v, T, g))
         return out
 
@@ -231,7 +223,7 @@ class Builder:
         """Quaternion states and base-rate variables of a conventional phase."""
         cv, tr = ph.vars, ph.vars.tr
         K = tr.K
-        t = tr.node_times([ph.nominal])
+        t = tr.node_times([tr.phases[0].duration])  # at the start's duration
         w, wg = {}, {}
         pts = {0.0: (tr.Q, tr.V, *cv.guesses[0.0])}
         pts.update({s: (*cv.samples[s], *cv.guesses[s]) for s in conventional.INTERIOR})
@@ -358,10 +350,21 @@ class Builder:
             Qs.append(Q), Vs.append(V), Hs.append(H), qg.append(q0), vg.append(v0)
         return ca.horzcat(*Qs), ca.horzcat(*Vs), ca.horzcat(*Hs), np.hstack(qg), np.hstack(vg)
 
-    def build(self, intervals) -> Built:
-        """The NLP on the mesh ``intervals`` (one count per phase); each call builds a new one."""
+    def build(self, intervals, controls=None, start=None) -> Built:
+        """The NLP on the mesh ``intervals`` (one count per phase); each call builds a new one.
+
+        ``controls`` (one count per phase, each dividing the phase's ``intervals``; default
+        ``intervals``): the control space is that of this coarser mesh, the reactionless
+        controls linear and the quintic one polynomial over each of its intervals, while the
+        RK4 steps, evaluation points and attitude steps are those of ``intervals``.
+        ``start``: a plan with ``phases`` and ``traj`` to start from (default the warm start),
+        e.g. a coarser mesh's optimum; the duration bounds stay the warm start's.
+        """
+        controls = intervals if controls is None else controls
+        if any(n % c for n, c in zip(intervals, controls)):
+            raise PlannerError(f"[nlp]: control intervals {list(controls)} do not divide the mesh {list(intervals)}")
         self.nlp = NLPProblem(self.functions)
-        phases = self._add_phases(intervals)
+        phases = self._add_phases(intervals, controls, self.ws if start is None else start)
         self._links(phases)
         cost = self._smoothness(phases)
         quat_slices = wheel_vars = (None,) * len(phases)

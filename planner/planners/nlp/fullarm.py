@@ -22,13 +22,13 @@ from planner.errors import PlannerError, SolverError
 from planner.model.collision import CollisionModel
 from planner.model.simulate import simulate
 from planner.planners.nlp import repair
-from planner.planners.nlp.assembly import Builder, mesh_intervals
+from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_function
 from planner.planners.nlp.problem import solve_nlp, worst_violation
 from planner.planners.nlp.reactionless import NullSpace, momentum_function
 from planner.planners.nlp.readback import read_solution
-from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_options
+from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_options, mesh_intervals
 from planner.planners.nlp.torque import needed as torque_needed
 from planner.planners.nlp.torque import torque_function
 from planner.planners.nlp.warm_start import WarmStart, choose
@@ -208,10 +208,12 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     return _repaired(problem, robot, options, setup, solved, limits)
 
 
-def _history_entry(mesh, res, **extra) -> dict:
-    """One ``mesh_history`` entry: the mesh, IPOPT's cost, iterations and time (and ``extra``)."""
+def _history_entry(mesh, controls, res, **extra) -> dict:
+    """One ``mesh_history`` entry: the mesh, its control intervals, IPOPT's cost, iterations
+    and time (and ``extra``)."""
     return {
         "intervals": list(mesh),
+        "control_intervals": list(controls),
         "cost": res.cost,
         "iterations": res.iterations,
         "ipopt_time_s": res.ipopt_time_s,
@@ -220,16 +222,24 @@ def _history_entry(mesh, res, **extra) -> dict:
 
 
 def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solved:
-    """The NLP solved on ``intervals``, then on each of ``refine`` doublings of it."""
+    """The NLP solved on ``intervals``, then on each of ``refine`` doublings of it in the
+    same control space (:meth:`planner.planners.nlp.assembly.Builder.build`): what the
+    doublings change is the transcription's error and its margins between points, so the
+    cost's change measures them."""
     settings = setup.settings
     builder = make_builder(problem, robot, settings, setup.ws, setup.cmodel, setup.wheels)
     ipopt = ipopt_options(settings, options)
-    history, label = [], f"{setup.name} on {problem.name}"
+    history, label, start = [], f"{setup.name} on {problem.name}", setup.ws
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
-        built = builder.build(mesh)
-        res = solve(built, ipopt, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
-        history.append(_history_entry(mesh, res))
+        built = builder.build(mesh, intervals, start)
+        # from a coarser optimum IPOPT's default push into the bounds' interior moves the start away
+        opts = {**ipopt, **repair.WARM_IPOPT, **dict(options.ipopt)} if level else ipopt
+        res = solve(built, opts, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
+        history.append(_history_entry(mesh, intervals, res))
+        # the next mesh's control space holds this optimum: it starts there
+        sol = read_solution(built, builder.ns, res.x, options.dt) if level < settings.refine else None
+        start = WarmStart("coarser mesh", tuple(sol.phases), sol.traj) if sol else None
     return Solved(builder, built, res, history)
 
 
@@ -241,7 +251,7 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
     one that exceeds them least (``limit_repair_kept``)."""
     record = record_of(problem, robot, options, setup, solved)
     records, ratios, repairs = [record], [repair.limit_ratios(record, limits, robot)], []
-    mesh = tuple(solved.history[-1]["intervals"])
+    mesh, controls = (tuple(solved.history[-1][k]) for k in ("intervals", "control_intervals"))
     for k in range(repair.MAX_REPAIRS):
         tightened = repair.tightened_margins(setup.settings, *ratios[-1])
         if tightened is None:
@@ -249,7 +259,7 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         repairs.append(repair.entry(ratios[-1], record["solver"]["iterations"], tightened))
         setup = dataclasses.replace(setup, settings=tightened)
         builder = make_builder(problem, robot, tightened, setup.ws, setup.cmodel, setup.wheels)
-        built = builder.build(mesh)
+        built = builder.build(mesh, controls)
         lo, hi = built.bounds["lbx"], built.bounds["ubx"]
         built = dataclasses.replace(built, bounds={**built.bounds, "x0": np.clip(solved.res.x, lo, hi)})
         ipopt = {**ipopt_options(tightened, options), **repair.WARM_IPOPT, **dict(options.ipopt)}
@@ -258,7 +268,7 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         except SolverError as exc:
             repairs[-1]["failed"] = exc.status
             break
-        solved = Solved(builder, built, res, [*solved.history, _history_entry(mesh, res, limit_repair=k + 1)])
+        solved = Solved(builder, built, res, [*solved.history, _history_entry(mesh, controls, res, limit_repair=k + 1)])
         record = record_of(problem, robot, options, setup, solved)
         records.append(record)
         ratios.append(repair.limit_ratios(record, limits, robot))

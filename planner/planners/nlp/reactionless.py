@@ -225,6 +225,21 @@ def _control_weights(intervals: int, substeps: int, c: float) -> np.ndarray:
     return W
 
 
+def tie_controls(U, ratio: int):
+    """Rows (m, J) that are zero where the piecewise-linear control with node values ``U``
+    (m, N + 1) is linear over every ``ratio`` consecutive intervals: each of the J nodes
+    inside such a piece lies on the line between the piece's end nodes."""
+    N = U.shape[1] - 1
+    if N % ratio:
+        raise ValueError(f"{N} intervals are not a multiple of {ratio}")
+    rows = []
+    for j in range(1, N):
+        if j % ratio:
+            a, f = j - j % ratio, (j % ratio) / ratio
+            rows.append(U[:, j] - (1.0 - f) * U[:, a] - f * U[:, a + ratio])
+    return ca.horzcat(*rows)
+
+
 def add_phase(
     nlp: NLPProblem,
     name: str,
@@ -306,22 +321,35 @@ def add_phase(
     return RLVariables(Q, K, U, T, h, intervals, substeps, slices, C)
 
 
-def guess_phase(ns: NullSpace, ws_traj, t0: float, T: float, intervals: int, substeps: int) -> dict:
-    """Warm-start values of a reactionless phase on [t0, t0 + T] from a trajectory."""
+def guess_phase(
+    ns: NullSpace, ws_traj, t0: float, T: float, intervals: int, substeps: int, controls: int | None = None
+) -> dict:
+    """Warm-start values of a reactionless phase on [t0, t0 + T] from a trajectory.
+
+    The control nodes are the trajectory's rates at the nodes; with ``controls`` (a divisor
+    of ``intervals``: a coarser optimum's grid) at that grid's nodes, linear between them,
+    and the multipliers those of that control at the stages (a rate is in the null space:
+    its multipliers are zero).
+    """
     driven = ns.driven
     S = intervals * substeps
     ts = t0 + T * np.arange(S + 1) / S
     q, _ = ws_traj.sample(ts)
-    _, u = ws_traj.sample(t0 + T * np.arange(intervals + 1) / intervals)
+    coarse = intervals if controls is None else controls
+    _, u = ws_traj.sample(t0 + T * np.arange(coarse + 1) / coarse)
+    if coarse != intervals:
+        grid, fine = np.linspace(0.0, 1.0, coarse + 1), np.linspace(0.0, 1.0, intervals + 1)
+        u = np.column_stack([np.interp(fine, grid, col) for col in u.T])
     ks, lams, xs, us, cs = [], [], [], [], []
     for c in RK4_STAGES:
         qc, v = ws_traj.sample(ts[:-1] + c * T / S)
         ks.append(v[:, driven].T)
         xs.append(qc[:, driven].T)
-        lams.append(ns.multipliers(qc[:, driven], v[:, driven]).T)
         # the coupling continuation's start: K = u at the stages, lambda = 0 and c the
         # momentum that keeps (M~_wm / 100 times u), so every projection row holds at a = 1
         us.append(u[:, driven].T @ _control_weights(intervals, substeps, c))
+        control = v[:, driven] if coarse == intervals else us[-1].T
+        lams.append(ns.multipliers(qc[:, driven], control).T)
         cs.append(np.einsum("nij,jn->in", ns.mwm(qc[:, driven]) / MOMENTUM_SCALE, us[-1]))
     out = {"q": q[:, driven].T, "u": u[:, driven].T, "k": ks, "x": xs, "lam": lams, "T": T}
     return {**out, "coupled": {"k": us, "lam": [np.zeros_like(x) for x in lams], "c": cs}}

@@ -78,7 +78,7 @@ def _rl_tables(built: Built, ns, xopt, durations, dt):
 
 def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
     """The optimum ``xopt`` as the executed plan (see the module docstring)."""
-    durations = [ph.nominal if (k := _T_index(ph)) is None else float(xopt[k]) for ph in built.phases]
+    durations = [ph.nominal if (k := duration_index(ph)) is None else float(xopt[k]) for ph in built.phases]
     rl = _rl_tables(built, ns, xopt, durations, dt)
     parts, phases, node_t, quats, switches, wheel_pieces = [], [], [], [], [], []
     t0, xi, mismatch = 0.0, np.array([0.0, 0.0, 0.0, 1.0]), 0.0
@@ -134,7 +134,7 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
     )
 
 
-def _T_index(ph) -> int | None:
+def duration_index(ph) -> int | None:
     """Index in x of a free phase duration, or None."""
     if ph.kind == "rl":
         return ph.vars.slices.get("T")

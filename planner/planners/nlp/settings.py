@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
-from planner.errors import FieldError
+from planner.errors import FieldError, PlannerError
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,11 @@ class ArmSettings:
         from the previous optimum, as fractions of each row's violation at the initial
         guess (1: the guess is feasible); then the rows as they are; () (the default)
         for one solve: the step from a relaxed optimum to the exact rows tends to stall
-    refine : mesh doublings after the first solve (``mesh_history``, ``mesh_change``)
+    refine : mesh doublings after the first solve, each in the first mesh's control space
+        (reactionless controls linear and the quintic one polynomial over each of its
+        intervals; twice the RK4 steps, evaluation points and attitude steps): the cost's
+        change (``mesh_change``; ``mesh_history``) is the transcription's error. A finer
+        control space is a larger ``intervals``
     free_durations : phase durations become decision variables, total duration fixed
     duration_range : bounds of a free duration as fractions of the nominal one
     min_singular_value : singularity guard of the reactionless phases [kg m^2]: the
@@ -164,3 +168,18 @@ class ArmSettings:
             raise FieldError("coupling_homotopy", f"expected values in (0, 1], got {list(self.coupling_homotopy)}")
         if len(set(self.joints)) != len(self.joints):
             raise FieldError("joints", f"a joint is listed twice in {list(self.joints)}")
+
+
+DEFAULT_RL_INTERVALS = 8
+
+
+def mesh_intervals(settings, phases) -> tuple[int, ...]:
+    """Intervals per phase: ``intervals`` or the default (see ArmSettings)."""
+    default = tuple(DEFAULT_RL_INTERVALS if p.reactionless else max(8, round(p.t1 - p.t0)) for p in phases)
+    intervals = settings.intervals or default
+    if len(intervals) != len(phases):
+        names = ", ".join(p.name for p in phases)
+        raise PlannerError(
+            f"[nlp].intervals: {len(intervals)} value(s) for {len(phases)} phases ({names}); give one per phase"
+        )
+    return tuple(int(n) for n in intervals)

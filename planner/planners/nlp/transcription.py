@@ -70,7 +70,7 @@ def hermite5_weights(s, deriv: int = 0) -> np.ndarray:
     Parameters
     ----------
     s : array (K,) in [0, 1]
-    deriv : 0, 1, 2 or 3
+    deriv : 0 to 5
     """
     s = np.atleast_1d(np.asarray(s, dtype=float))
     powers = np.zeros((len(s), 6))
@@ -164,12 +164,39 @@ class Transcription:
     # ---------------------------------------------------------- interpolant
     def at(self, s: float, deriv: int = 0):
         """(m, K - 1): the ``deriv``-th time derivative at local ``s`` of every interval."""
+        out = self.local(s, deriv)
+        return out / ca.repmat(self.h, self.m, 1) ** deriv if deriv else out
+
+    def local(self, s: float, deriv: int = 0):
+        """(m, K - 1): the ``deriv``-th derivative with respect to the local ``s`` (0..5) of every interval."""
         w = hermite5_weights([s], deriv)[0]
         hm = ca.repmat(self.h, self.m, 1)
         data = [self.Q[:, :-1], hm * self.V[:, :-1], hm**2 * self.Acc[:, :-1], self.Q[:, 1:]]
         data += [hm * self.V[:, 1:], hm**2 * self.Acc[:, 1:]]
-        out = sum(float(wi) * d for wi, d in zip(w, data) if wi != 0.0)
-        return out / hm**deriv if deriv else out
+        return sum(float(wi) * d for wi, d in zip(w, data) if wi != 0.0)
+
+    def tie_pieces(self, ratio: int):
+        """Rows (m, 3 J) that are zero where every ``ratio`` consecutive intervals of each phase
+        are one quintic: at each of the J nodes inside such a piece, (q, H qdot, H^2 qddot)
+        equal the piece's quintic Hermite interpolant between its end nodes (H the piece's
+        length): the pieces' quintics then are that one quintic's restrictions. The values,
+        not matched higher derivatives, keep the rows' coefficients O(1)."""
+        rows, start = [], 0
+        for p in self.phases:
+            if p.intervals % ratio:
+                raise ValueError(f"phase {p.name!r}: {p.intervals} intervals are not a multiple of {ratio}")
+            H = ratio * ca.repmat(self.h[:, start], self.m, 1)  # a phase's intervals are equal
+            for a in range(start, start + p.intervals, ratio):
+                b = a + ratio
+                ends = [self.Q[:, a], H * self.V[:, a], H**2 * self.Acc[:, a]]
+                ends += [self.Q[:, b], H * self.V[:, b], H**2 * self.Acc[:, b]]
+                for j in range(a + 1, b):
+                    node = (self.Q[:, j], H * self.V[:, j], H**2 * self.Acc[:, j])
+                    for deriv, value in enumerate(node):
+                        w = hermite5_weights([(j - a) / ratio], deriv)[0]
+                        rows.append(value - sum(float(wi) * e for wi, e in zip(w, ends) if wi != 0.0))
+            start += p.intervals
+        return ca.horzcat(*rows)
 
     def simpson(self, f0, f25, f50, f75, f1):
         """Composite Simpson on the half intervals: integrals (rows, K - 1) per interval.
@@ -250,14 +277,30 @@ def _hermite_middle(h4, x0, x1, f0, f1):
     return 0.5 * (x0 + x1) + h4 / 8 * (f0 - f1)
 
 
-def sample_guess(traj, cols):
-    """Warm start q, qdot, qddot (len(cols), len(t)) at times t (central differences for qddot)."""
+GUESS_STEP = 1e-4  # [s] of the warm start's differences for qddot
+
+
+def sample_guess(traj, cols, window: tuple[float, float] | None = None):
+    """Warm start q, qdot, qddot (len(cols), len(t)) at times t.
+
+    qddot by central differences, clipped at the trajectory's ends; with ``window``
+    (t0, t1), by second-order one-sided differences, the mean of both sides inside the
+    window and the inner side at its ends: exact to O(step^2) also where the jerk jumps
+    (a quintic spline's nodes) or the acceleration does (a phase switch).
+    """
+    e = GUESS_STEP
 
     def guess(t):
         q, v = traj.sample(t)
-        eps = 1e-4
-        ta, tb = np.minimum(t + eps, traj.t1), np.maximum(t - eps, traj.t0)
-        a = (traj.sample(ta)[1] - traj.sample(tb)[1]) / (ta - tb)[:, None]
+        if window is None:
+            ta, tb = np.minimum(t + e, traj.t1), np.maximum(t - e, traj.t0)
+            a = (traj.sample(ta)[1] - traj.sample(tb)[1]) / (ta - tb)[:, None]
+        else:
+            fwd, bwd = (
+                (-3.0 * v + 4.0 * traj.sample(t + 1 * d)[1] - traj.sample(t + 2 * d)[1]) / (2 * d) for d in (e, -e)
+            )
+            start, end = (t - 2 * e < window[0])[:, None], (t + 2 * e > window[1])[:, None]
+            a = np.where(start, fwd, np.where(end, bwd, (fwd + bwd) / 2))
         return q[:, cols].T, v[:, cols].T, a[:, cols].T
 
     return guess
