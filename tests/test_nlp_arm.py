@@ -349,7 +349,7 @@ def test_a_finer_mesh_starts_in_the_coarser_control_space():
     durations instead, the same start misses both."""
     problem = load_problem("ptp-3phase")
     robot = problem.load_robot()
-    settings = ArmSettings(intervals=(2, 3, 2), substeps=2, duration_range=(0.8, 1.3), peak_norm=0)
+    settings = ArmSettings(intervals=(2, 3, 2), substeps=2, duration_range=(0.8, 1.3))
     ws = rns_plan(problem, robot, Options(), "rns-3phase")
     b = make_builder(problem, robot, settings, ws, _collision_model(problem, robot))
     coarse = b.build(settings.intervals)
@@ -360,18 +360,16 @@ def test_a_finer_mesh_starts_in_the_coarser_control_space():
     sol = read_solution(coarse, b.ns, x, 0.01)
     at_durations = WarmStart("coarse", tuple(sol.phases), sol.traj)
     at_nominal = WarmStart("coarse", ws.phases, sol.traj)
-    (T0, tied, rk4, gap), (_, tied_nominal, _, _) = (_start_rows(b, settings, w) for w in (at_durations, at_nominal))
+    (T0, tied, rk4), (_, tied_nominal, _) = (_start_rows(b, settings, w) for w in (at_durations, at_nominal))
     assert T0 == pytest.approx(durations, abs=1e-12)
     assert np.abs(tied).max() < 1e-6  # the differences for qddot: O(1e-8)
     assert np.abs(rk4).max() < 1e-3  # 0.69 s RK4 steps on the exact integration: 2.6e-4
     assert np.abs(tied_nominal).max() > 1.0  # 185: the quintic's breaks fall inside the pieces
-    assert abs(gap) < 1e-12  # the minimax bound starts at the start's own peak deviation
 
 
 def _start_rows(b, settings, start):
     """The durations, the tie rows of the conventional phase (joints no bound clips at the
-    start), the RK4 rows and the minimax rows' least slack of the doubled mesh at its start
-    from ``start``."""
+    start) and the RK4 rows of the doubled mesh at its start from ``start``."""
     fine = b.build(tuple(2 * n for n in settings.intervals), settings.intervals, start)
     x0 = np.asarray(fine.bounds["x0"], dtype=float).ravel()
     g = np.array(ca.Function("g", [fine.nlp["x"], fine.nlp["p"]], [fine.nlp["g"]])(x0, fine.bounds["p"])).ravel()
@@ -386,9 +384,7 @@ def _start_rows(b, settings, start):
     assert tied.shape == (3 * 3, m)  # three inner nodes, jerk to its second derivative
     assert (labels == f"{fine.phases[0].name}: control grid").sum() == 2 * m  # two inner control nodes
     T0 = [x0[duration_index(ph)] for ph in fine.phases]
-    minimax = labels == "attitude objective"
-    slack = np.minimum(g - fine.bounds["lbg"], fine.bounds["ubg"] - g)[minimax]
-    return T0, tied[:, free], g[np.char.endswith(labels, "RK4 step")], slack.min()
+    return T0, tied[:, free], g[np.char.endswith(labels, "RK4 step")]
 
 
 # ---------------------------------------------------------------- the plans

@@ -290,10 +290,9 @@ class Builder:
         if p:
             eps, scale = self._lp_mean(phases, integrands, eps, total)
         else:  # minimax: eps bounds every deviation sample
-            scale, allp = 1.0, ca.horzcat(*peaks)
-            # at a coarser optimum's peak; at 1 deg from the warm start (as the references were made)
-            eps0 = 1.0 if self.start is self.ws else max(float(np.abs(self._value_at_guess(allp)).max()), 1e-3)
-            self.nlp.var(eps, eps0, 0.0, np.inf)
+            scale = 1.0
+            self.nlp.var(eps, 1.0, 0.0, np.inf)
+            allp = ca.horzcat(*peaks)
             self.nlp.con(allp - eps, -np.inf, 0.0, label="attitude objective")
             self.nlp.con(allp + eps, 0.0, np.inf, label="attitude objective")
         cost = s.w_peak * (scale * eps) ** 2 + s.w_rate * rate2 / total + s.w_final * ca.sumsqr(2.0 * xi[:3] / DEG)
@@ -365,8 +364,7 @@ class Builder:
         if any(n % c for n, c in zip(intervals, controls)):
             raise PlannerError(f"[nlp]: control intervals {list(controls)} do not divide the mesh {list(intervals)}")
         self.nlp = NLPProblem(self.functions)
-        self.start = self.ws if start is None else start
-        phases = self._add_phases(intervals, controls, self.start)
+        phases = self._add_phases(intervals, controls, self.ws if start is None else start)
         self._links(phases)
         cost = self._smoothness(phases)
         quat_slices = wheel_vars = (None,) * len(phases)
