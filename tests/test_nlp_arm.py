@@ -376,8 +376,9 @@ def _start_rows(b, settings, start):
     labels = np.array(fine.labels).astype(str)
     conv = fine.phases[1].vars
     m, K = conv.tr.m, conv.tr.K
-    lo, hi = (np.asarray(fine.bounds[k], dtype=float).ravel()[conv.slice][: 3 * m * K] for k in ("lbx", "ubx"))
-    clipped = ((x0[conv.slice][: 3 * m * K] - lo <= 1e-12) | (hi - x0[conv.slice][: 3 * m * K] <= 1e-12)) & (lo < hi)
+    nodes = np.arange(x0.size)[conv.slice][: 3 * m * K]  # Q, V, Acc of the phase
+    lo, hi, xn = (np.asarray(fine.bounds[k], dtype=float).ravel()[nodes] for k in ("lbx", "ubx", "x0"))
+    clipped = ((xn - lo <= 1e-12) | (hi - xn <= 1e-12)) & (lo < hi)
     free = ~clipped.reshape(3 * K, m).any(axis=0)
     assert free.sum() >= 4, "the start should leave most joints unclipped"
     tied = g[labels == f"{fine.phases[1].name}: control grid"].reshape(-1, m)

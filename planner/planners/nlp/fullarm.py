@@ -208,7 +208,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     return _repaired(problem, robot, options, setup, solved, limits)
 
 
-def _history_entry(mesh, controls, res, **extra) -> dict:
+def history_entry(mesh, controls, res, **extra) -> dict:
     """One ``mesh_history`` entry: the mesh, its control intervals, IPOPT's cost, iterations
     and time (and ``extra``)."""
     return {
@@ -234,9 +234,9 @@ def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solve
         mesh = tuple(n * 2**level for n in intervals)
         built = builder.build(mesh, intervals, start)
         # from a coarser optimum IPOPT's default push into the bounds' interior moves the start away
-        opts = {**ipopt, **repair.WARM_IPOPT, **dict(options.ipopt)} if level else ipopt
+        opts = repair.warm_ipopt(ipopt, options) if level else ipopt
         res = solve(built, opts, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
-        history.append(_history_entry(mesh, intervals, res))
+        history.append(history_entry(mesh, intervals, res))
         # the next mesh's control space holds this optimum: it starts there
         sol = read_solution(built, builder.ns, res.x, options.dt) if level < settings.refine else None
         start = WarmStart("coarser mesh", tuple(sol.phases), sol.traj) if sol else None
@@ -262,13 +262,13 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         built = builder.build(mesh, controls)
         lo, hi = built.bounds["lbx"], built.bounds["ubx"]
         built = dataclasses.replace(built, bounds={**built.bounds, "x0": np.clip(solved.res.x, lo, hi)})
-        ipopt = {**ipopt_options(tightened, options), **repair.WARM_IPOPT, **dict(options.ipopt)}
+        ipopt = repair.warm_ipopt(ipopt_options(tightened, options), options)
         try:
             res = solve(built, ipopt, (), "relax", f"{setup.name} on {problem.name} (limit repair {k + 1})")
         except SolverError as exc:
             repairs[-1]["failed"] = exc.status
             break
-        solved = Solved(builder, built, res, [*solved.history, _history_entry(mesh, controls, res, limit_repair=k + 1)])
+        solved = Solved(builder, built, res, [*solved.history, history_entry(mesh, controls, res, limit_repair=k + 1)])
         record = record_of(problem, robot, options, setup, solved)
         records.append(record)
         ratios.append(repair.limit_ratios(record, limits, robot))

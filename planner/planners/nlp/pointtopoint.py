@@ -39,7 +39,16 @@ from planner.planners.controllers import joint_interpolation
 from planner.planners.kinds import final_joint_error, finite_q
 from planner.planners.maneuvers import validate_params
 from planner.planners.nlp import endpoint, repair, retime
-from planner.planners.nlp.fullarm import PlanSetup, Solved, check_guard, driven_joints, make_builder, record_of, solve
+from planner.planners.nlp.fullarm import (
+    PlanSetup,
+    Solved,
+    check_guard,
+    driven_joints,
+    history_entry,
+    make_builder,
+    record_of,
+    solve,
+)
 from planner.planners.nlp.settings import ArmSettings, ipopt_options, mesh_intervals
 from planner.planners.nlp.warm_start import WarmStart, min_clearance
 from planner.record import Phase
@@ -187,15 +196,7 @@ def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> d
         homotopy, parameter = (), "w_jerk"
     ipopt = {**ipopt_options(settings, options), **ipopt, **dict(options.ipopt)}
     res = solve(built, ipopt, homotopy, parameter, f"{name} on {problem.name}")
-    history = [
-        {
-            "intervals": list(intervals),
-            "control_intervals": list(intervals),
-            "cost": res.cost,
-            "iterations": res.iterations,
-            "ipopt_time_s": res.ipopt_time_s,
-        }
-    ]
+    history = [history_entry(intervals, intervals, res)]
     res, landing = _landed(builder, built, res, options.dt, settings.substeps)
     record = record_of(problem, robot, options, dataclasses.replace(setup, ws=ws), Solved(builder, built, res, history))
     record["metrics"].update(

@@ -338,8 +338,7 @@ def guess_phase(
     coarse = intervals if controls is None else controls
     _, u = ws_traj.sample(t0 + T * np.arange(coarse + 1) / coarse)
     if coarse != intervals:
-        grid, fine = np.linspace(0.0, 1.0, coarse + 1), np.linspace(0.0, 1.0, intervals + 1)
-        u = np.column_stack([np.interp(fine, grid, col) for col in u.T])
+        u = control_at(u, np.linspace(0.0, 1.0, coarse + 1), np.linspace(0.0, 1.0, intervals + 1))
     ks, lams, xs, us, cs = [], [], [], [], []
     for c in RK4_STAGES:
         qc, v = ws_traj.sample(ts[:-1] + c * T / S)
