@@ -9,7 +9,8 @@ from planner.errors import PlannerError
 from planner.options import Options
 from planner.problems import load_problem
 from planner.record import check_output_file
-from planner.solving import solve
+from planner.registry import ANALYSES
+from planner.solving import check_planner, solve
 from planner.view.scene import write_view
 
 
@@ -51,6 +52,14 @@ def animate(problem, planners, out, *, wheels: bool = False, progress: bool = Fa
     if twice:
         raise PlannerError(f"--planner {twice[0]} given more than once")
     options = Options(wheels=wheels, progress=progress and sys.stderr.isatty())
+    for name in names:  # before any solve: each name, and an analysis (no motion to show)
+        check_planner(prob, name, options)
+        if name in ANALYSES:
+            motion = [p for p in prob.planners if p not in ANALYSES]
+            raise PlannerError(
+                f"{prob.path}: planner '{name}' is an analysis, with no trajectory to show; "
+                f"expected a motion planner of {prob.name} ({', '.join(motion) or 'it has none'})"
+            )
     records = [solve(prob, name, options) for name in names]
     robot = prob.load_robot()
     title = f"{prob.name}: {', '.join(names)}" + (" (RW mode)" if wheels else "")

@@ -31,6 +31,7 @@ from planner.report.build import run_report
 from planner.report.plots import plot_compare, plot_record
 from planner.report.reference_update import update_reference
 from planner.report.tables import print_table
+from planner.terminate import TERMINATED_STATUS, Terminated, sigterm_raises
 
 
 def _options(args):
@@ -126,6 +127,10 @@ def cmd_solve(args) -> int:
     options = _options(args)
     if args.out:
         check_output_file(args.out)
+        if Path(args.out).resolve() in prob.input_files():
+            raise PlannerError(f"--out {args.out}: is an input of {prob.name}; expected another path for the record")
+        if args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
+            raise PlannerError(f"--out {args.out}: is also the --plot directory; expected a file path for the record")
     _check_plot_dir(args.plot)
     record = solving.solve(prob, args.planner, options)
     paths = []
@@ -176,6 +181,7 @@ def cmd_compare(args) -> int:
     options = _options(args)
     _check_plot_dir(args.plot)
     _refuse_unused(options, prob.planners, prob.name)
+    solving.check_wheels(prob, prob.load_robot(), options)
     records, failed = [], {}
     for name in prob.planners:
         try:
@@ -201,8 +207,8 @@ def _failed_row(planner: str, error: str) -> dict:
 
 
 def cmd_suite(args) -> int:
-    out = Path(args.out or f"results/suites/{args.suite}")
     suite = st.load_suite(args.suite)
+    out = Path(args.out or f"results/suites/{suite.name}")
     planners = st.select_planners(suite, args.planner)
     # --scheduler distributes the cases here; it is no run option of the planners
     options = dataclasses.replace(_options(args), scheduler=None)
@@ -211,7 +217,7 @@ def cmd_suite(args) -> int:
         st.check_scheduler(args.scheduler)
     if args.cases is not None and not 1 <= args.cases <= len(suite.cases):
         raise PlannerError(f"--cases: expected 1 to {len(suite.cases)} (the suite's cases), got {args.cases}")
-    st.check_output_dir(out)
+    st.check_output_dir(out, [(case.name, p) for case in suite.cases[: args.cases] for p in planners])
 
     def show(*result):
         if not args.quiet:
@@ -322,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("reference", help="regression reference data")
     rs = s.add_subparsers(dest="action", required=True)
     u = rs.add_parser("update", help="re-solve and rewrite results/reference/")
-    u.add_argument("--only", nargs="*", help="problem/planner entries to update")
+    u.add_argument("--only", nargs="+", metavar="ENTRY", help="problem[/planner[[variant]]] entries to update")
     u.add_argument("--quiet", action="store_true")
     u.set_defaults(func=cmd_reference)
     return p
@@ -359,14 +365,18 @@ def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
     try:
-        _refuse_empty(args)
-        return args.func(args)
+        with sigterm_raises():
+            _refuse_empty(args)
+            return args.func(args)
     except PlannerError as exc:
         print(f"planner: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("planner: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("planner: terminated", file=sys.stderr)
+        return TERMINATED_STATUS
     except BrokenPipeError:  # output piped into head & co.: stop quietly
         sys.stderr.close()
         return 0

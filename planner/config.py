@@ -17,6 +17,8 @@ from pathlib import Path
 
 from planner.errors import FieldError, PlannerError
 
+INT64_MAX = 2**63 - 1  # numpy, CasADi and IPOPT take 64-bit integers at most
+
 
 def _type_name(tp) -> str:
     return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
@@ -62,6 +64,10 @@ def _convert(value, tp, where: str):
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise PlannerError(f"{where}: expected an integer, got {value!r}")
+        if abs(value) > INT64_MAX:
+            raise PlannerError(
+                f"{where}: expected an integer within +-{INT64_MAX}, got one of {len(str(value))} digits"
+            )
         return value
     if tp is bool:
         if not isinstance(value, bool):
@@ -82,6 +88,15 @@ def _deg_to_rad(value):
     return value
 
 
+def _range(lo, hi) -> str:
+    """Inclusive bounds for a message: '[lo, hi]', or '>= lo' / '<= hi' when one is open."""
+    if hi is None:
+        return f"(expected >= {lo})"
+    if lo is None:
+        return f"(expected <= {hi})"
+    return f"[{lo}, {hi}]"
+
+
 def build(cls, data: dict, where: str):
     """Build dataclass ``cls`` from a TOML table; ``where`` prefixes error messages.
 
@@ -98,15 +113,19 @@ def build(cls, data: dict, where: str):
             raise PlannerError(f"{where}: unknown key '{key}' (allowed: {allowed})")
         if name in values:
             raise PlannerError(f"{where}: '{key}' given twice (with and without _deg)")
-        val = _deg_to_rad(raw) if key != name else raw
-        conv = _convert(val, hints[name], f"{where}.{key}" if where else key)
+        at = f"{where}.{key}" if where else key
+        try:
+            val = _deg_to_rad(raw) if key != name else raw
+            conv = _convert(val, hints[name], at)
+        except OverflowError:  # an integer beyond a double's range (TOML integers are unbounded)
+            raise PlannerError(f"{at}: a number beyond +-1.8e308; expected {_type_name(hints[name])}") from None
         lo, hi = fields[name].metadata.get("min"), fields[name].metadata.get("max")
         for v in conv if isinstance(conv, tuple) else (conv,):
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 if (lo is not None and v < lo) or (hi is not None and v > hi):
                     if key != name:  # a _deg key: its bounds in degrees too
                         lo, hi = (None if b is None else float(f"{math.degrees(b):.6g}") for b in (lo, hi))
-                    raise PlannerError(f"{where}.{key}: {raw!r} out of range [{lo}, {hi}]")
+                    raise PlannerError(f"{where}.{key}: {raw!r} out of range {_range(lo, hi)}")
         values[name] = conv
     missing = [
         n
@@ -135,7 +154,11 @@ def read_toml(path: str | Path) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise PlannerError(f"{path}: malformed TOML: {exc}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise PlannerError(f"{path}: arrays or tables nested too deep") from None
     except UnicodeDecodeError as exc:
         raise PlannerError(f"{path}: not UTF-8 text (TOML files are UTF-8): byte {exc.start}") from None
+    except ValueError as exc:  # Python's int() limit: an integer of more than 4300 digits
+        raise PlannerError(f"{path}: malformed TOML: {str(exc).splitlines()[0]}") from None
     except OSError as exc:
         raise PlannerError(f"{path}: cannot read: {exc.strerror or exc}") from None

@@ -2,20 +2,29 @@
 
 IPOPT itself reports a misspelt option, a wrong type or a value out of range only when
 the solver is built, as a multi-line CasADi traceback. :data:`ALLOWED` is the curated
-table of options a problem's ``[nlp.ipopt]`` table or ``--ipopt KEY=VALUE`` may set
-(names, types and ranges as in IPOPT's manual); anything else is refused up front with
-one line naming the option.
+table of options ``--ipopt KEY=VALUE`` may set (names, types and ranges as in IPOPT's
+manual); anything else is refused up front with one line naming the option. A problem's
+``[nlp.ipopt]`` table takes the fewer keys of
+:class:`planner.planners.nlp.settings.IpoptSettings` (the ones a problem tunes, with
+their defaults), each checked here as well. A linear solver must also be one this IPOPT can use
+(:func:`linear_solvers`).
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import math
 from dataclasses import dataclass
+
+import casadi as ca
 
 from planner.errors import PlannerError
 
 _YES_NO = ("yes", "no")
-_LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl", "spral", "wsmp")
+_BUILT_IN_SOLVERS = ("mumps", "spral")
+_HSL_SOLVERS = ("ma27", "ma57", "ma77", "ma86", "ma97")
+_LINEAR_SOLVERS = (*_BUILT_IN_SOLVERS, *_HSL_SOLVERS)
 _INT_MAX = 2**31 - 1  # IPOPT's integer options are C ints
 
 
@@ -102,6 +111,29 @@ ALLOWED: dict[str, Spec] = {
 }
 
 
+def linear_solvers() -> tuple[str, ...]:
+    """The linear solvers this IPOPT can use: MUMPS and SPRAL, compiled into CasADi's IPOPT,
+    and the HSL solvers when ``libhsl`` loads.
+
+    Nothing is probed by solving: IPOPT's HSL interface crashes the process (ma97) or
+    reports the missing library only after the NLP is built. Pardiso (a library IPOPT
+    would load at run time) and WSMP are not offered: neither could be tried here.
+    """
+    return _BUILT_IN_SOLVERS + (_HSL_SOLVERS if _hsl_loads() else ())
+
+
+def _hsl_loads() -> bool:
+    """Whether ``libhsl`` (the name IPOPT 3.14 loads the HSL solvers from) loads."""
+    path = ctypes.util.find_library("hsl")
+    if not path:
+        return False
+    try:
+        ctypes.CDLL(path)
+    except OSError:
+        return False
+    return True
+
+
 def _number(key: str, spec: Spec, value, where: str):
     if isinstance(value, str):
         try:
@@ -112,6 +144,11 @@ def _number(key: str, spec: Spec, value, where: str):
         raise PlannerError(f"{where}: {key} = {value!r}: expected {spec.expected()}")
     if spec.kind == "int" and not isinstance(value, int):
         raise PlannerError(f"{where}: {key} = {value!r}: expected {spec.expected()}")
+    if isinstance(value, int) and abs(value) > _INT_MAX:  # before math.isfinite, which overflows
+        digits = len(str(abs(value)))
+        raise PlannerError(
+            f"{where}: {key} = an integer of {digits} digits is out of range: expected {spec.expected()}"
+        )
     if not math.isfinite(value):
         raise PlannerError(f"{where}: {key} = {value!r}: expected a finite value, {spec.expected()}")
     below = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
@@ -145,6 +182,13 @@ def check_option(key: str, value, where: str):
         )
     if spec.kind != "str":
         return _number(key, spec, value, where)
+    if key == "linear_solver":
+        usable = linear_solvers()
+        if value not in usable:
+            raise PlannerError(
+                f"{where}: {key} = {value!r}: expected one of {', '.join(usable)} (the linear solvers "
+                f"this IPOPT can use, CasADi {ca.__version__}; the HSL ones need libhsl)"
+            )
     if value not in spec.choices:
         raise PlannerError(f"{where}: {key} = {value!r}: expected {spec.expected()}")
     return value

@@ -31,7 +31,7 @@ from planner.config import build, read_toml
 from planner.errors import JointGroupError, PlannerError
 from planner.ipopt_options import check_options
 from planner.limits import Limits, LimitsTable, resolve
-from planner.model.robot import REPO_ROOT, load_robot
+from planner.model.robot import REPO_ROOT, load_robot, resolve_urdf
 from planner.planners.nlp.settings import ArmSettings
 from planner.registry import planner_names, problem_kinds, takers
 
@@ -144,6 +144,13 @@ class Problem:
         cand = (self.path.parent / self.robot) if self.robot.endswith(".urdf") else None
         return cand if cand is not None else self.robot
 
+    def input_files(self) -> set[Path]:
+        """Every file the problem reads (resolved): its own, its robot's URDF, its subproblems'."""
+        files = {self.path.resolve(), resolve_urdf(self.robot_path()).resolve()}
+        for sub in self.subproblems.values():
+            files |= sub.input_files()
+        return files
+
 
 def _check_rw_planners(header: Header, objective: str, where: str) -> None:
     """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``; an
@@ -172,9 +179,13 @@ def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
         if not p.is_file():
             raise PlannerError(f"{p}: {what} file not found")
         return p
+    if not NAME_PATTERN.match(str(name_or_path)):
+        raise PlannerError(
+            f"{what} '{name_or_path}': expected a {what} name (letters, digits, '.', '_', '-') or a .toml path"
+        )
     cand = directory / f"{name_or_path}.toml"
     if not cand.is_file():
-        known = ", ".join(sorted(q.stem for q in directory.glob("*.toml"))) or "none"
+        known = ", ".join(sorted(q.stem for q in directory.glob("*.toml") if q.is_file())) or "none"
         raise PlannerError(f"unknown {what} '{name_or_path}'; known {what}s: {known}")
     return cand
 
@@ -186,7 +197,7 @@ def problem_path(name_or_path: str | Path) -> Path:
 
 def list_problems() -> list[str]:
     """Names of the problems under ``problems/``."""
-    return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml"))
+    return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml") if p.is_file())
 
 
 def _subproblems(params, where: str, stack: tuple[Path, ...]) -> dict:

@@ -179,8 +179,10 @@ def _check_place(place: Path, path: Path, what: str) -> None:
         fd, probe = tempfile.mkstemp(dir=place, prefix=PROBE_PREFIX, suffix=TMP_SUFFIX)
     except OSError as exc:
         raise PlannerError(f"{what} {path}: {place} is not writable: {exc.strerror or exc}") from None
-    os.close(fd)
-    Path(probe).unlink(missing_ok=True)
+    try:
+        os.close(fd)
+    finally:
+        Path(probe).unlink(missing_ok=True)
 
 
 def temp_glob(name: str) -> str:

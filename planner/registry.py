@@ -48,6 +48,8 @@ APPLICABLE: dict[str, frozenset] = {
 
 # the planners whose RW mode is eq. (26), the wheels holding the base (energy-compare's premise)
 HOLDS_BASE = maneuvers.HOLDS_BASE
+# the analyses: their records are maps and tables, with no trajectory to simulate or show
+ANALYSES = frozenset(analyses.PLANNERS) | frozenset(energy_compare.PLANNERS)
 
 
 def takers(option: str) -> list[str]:

@@ -30,6 +30,24 @@ def check_steps(problem, options: Options) -> None:
         raise PlannerError(f"{problem.path}.params.{key}: {exc}") from None
 
 
+def check_wheels(problem, robot, options: Options) -> None:
+    """Refuse RW mode (``--wheels``) on a robot without reaction wheels, before any planner runs."""
+    if options.wheels and robot.nr == 0:
+        raise PlannerError(f"--wheels: RW mode needs reaction wheels; {problem.name}'s robot {robot.name} has none")
+
+
+def check_planner(problem, name: str, options: Options):
+    """The planner ``name`` (a function) if it applies to ``problem`` and takes every given
+    option; PlannerError naming the valid ones otherwise."""
+    fn = get_planner(name)
+    if name not in problem.planners:
+        raise PlannerError(
+            f"planner '{name}' does not apply to problem '{problem.name}'; applicable: {', '.join(problem.planners)}"
+        )
+    check_applicable(name, options)
+    return fn
+
+
 def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:
     """Run one planner on a problem and return its record.
 
@@ -40,15 +58,11 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     options = options or Options()
     prob = problem if not isinstance(problem, str) else load_problem(problem)
     name = planner or prob.default_planner
-    fn = get_planner(name)
-    if name not in prob.planners:
-        raise PlannerError(
-            f"planner '{name}' does not apply to problem '{prob.name}'; applicable: {', '.join(prob.planners)}"
-        )
-    check_applicable(name, options)
+    fn = check_planner(prob, name, options)
     options = dataclasses.replace(options, ipopt=check_pairs(options.ipopt))
     check_steps(prob, options)
     robot = prob.load_robot()
+    check_wheels(prob, robot, options)
     start = time.perf_counter()
     record = run_planner(fn, prob, robot, options, str(prob.path), name)
     record["solver"]["solve_time_s"] = time.perf_counter() - start

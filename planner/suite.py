@@ -58,7 +58,7 @@ BASELINE = "joint-interp"  # every planner's peak deviation is compared with thi
 class Generate:
     """The ``[generate]`` table: how a suite's cases are drawn (see the module docstring)."""
 
-    seed: int
+    seed: int = field(metadata={"min": 0})  # numpy seeds are non-negative
     cases: int = field(metadata={"min": 1, "max": 1000})
     range: tuple[tuple[float, float], ...] = ()
     min_clearance_m: float = field(default=0.05, metadata={"min": 0.0})
@@ -164,9 +164,12 @@ def load_suite(name_or_path: str | Path) -> Suite:
     spec = build(SuiteFile, data, where)
     if not NAME_PATTERN.match(spec.name):
         raise PlannerError(f"{where}.name: {spec.name!r} is not a valid suite name (it names output files)")
-    base = load_problem(spec.base)
+    try:
+        base = load_problem(spec.base)
+    except PlannerError as exc:
+        raise PlannerError(f"{where}.base: {exc}") from None
     if base.kind != "ptp":
-        raise PlannerError(f"{where}.base: '{spec.base}' is a {base.kind} problem; a suite needs a ptp problem")
+        raise PlannerError(f"{where}.base: '{spec.base}' is of kind '{base.kind}'; a suite needs a ptp problem")
     if not spec.planners:
         raise PlannerError(f"{where}.planners: expected at least one planner")
     for p in spec.planners:
@@ -329,12 +332,17 @@ def case_table(suite: Suite, results) -> list[str]:
     return out
 
 
-def check_output_dir(out: Path) -> None:
+def check_output_dir(out: Path, runs=()) -> None:
     """Refuse, before any work, an output directory that is a symlink or not a directory,
-    or a place where its summary cannot be written."""
+    or a place where its summary or the records of ``runs`` ((case, planner) pairs) cannot
+    be written."""
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise PlannerError(f"--out {out}: exists and is not a directory")
     check_output_file(out / "summary.md")
+    if (out / "records").is_symlink():
+        raise PlannerError(f"--out {out}: {out / 'records'} is a symlink; expected a directory (never written through)")
+    for case, planner in runs:
+        check_output_file(record_path(out, case, planner))
 
 
 def record_path(out: Path, case: str, planner: str) -> Path:

@@ -9,6 +9,7 @@ import pinocchio as pin  # noqa: E402
 import pytest  # noqa: E402
 
 import planner  # noqa: E402
+from planner import registry  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 
@@ -46,6 +47,30 @@ def random_q(robot, rng, size=None):
     lo = np.maximum(robot.lower, -np.pi)
     hi = np.minimum(robot.upper, np.pi)
     return rng.uniform(lo, hi, size=(size, robot.n) if size else robot.n)
+
+
+# ------------------------------------------------- hostile input (tests/test_hostile*.py)
+
+
+def one_line(code, err, *needles) -> str:
+    """Exit status 2 and one ``planner: error:`` line on stderr holding every needle; the line."""
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("planner: error: ")
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+def no_solve(monkeypatch) -> None:
+    """Make any planner call fail the test: the input must be refused before."""
+
+    def boom(*args, **kwargs):
+        raise AssertionError("a planner ran although the input is bad")
+
+    names = registry.planner_names()
+    monkeypatch.setattr(registry, "planners", lambda: dict.fromkeys(names, boom))
 
 
 @pytest.fixture(scope="session")

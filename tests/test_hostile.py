@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import no_solve, one_line
 
 from planner import ipopt_options, registry, solving
 from planner.analysis import energy_compare
@@ -36,16 +37,6 @@ def _cli(capsys, *argv):
     return code, out, err
 
 
-def _one_line(code, err, *needles):
-    assert code == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("planner: error: ")
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
-
-
 def _without_rw(text: str) -> str:
     """A problem file's text without its ``rw_planners`` line (for copies with fewer planners)."""
     return re.sub(r"^rw_planners = .*\n", "", text, flags=re.M)
@@ -57,16 +48,6 @@ def _copy(tmp_path, name, old, new, dst=None):
     path = tmp_path / (dst or f"{name}.toml")
     path.write_text(src.replace(old, new, 1))
     return path
-
-
-def _no_solve(monkeypatch):
-    """Make any planner call fail the test: the input must be refused before."""
-
-    def boom(*args, **kwargs):
-        raise AssertionError("a planner ran although the input is bad")
-
-    names = registry.planner_names()
-    monkeypatch.setattr(registry, "planners", lambda: dict.fromkeys(names, boom))
 
 
 # ------------------------------------------------------------------ 1. IPOPT options
@@ -90,10 +71,10 @@ def _no_solve(monkeypatch):
     ],
 )
 def test_bad_ipopt_flag(capsys, tmp_path, monkeypatch, pair, needles):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", "ptp-3phase", "--planner", "nlp-3phase", "--ipopt", pair, "--out", str(out))
-    _one_line(code, err, "--ipopt", *needles)
+    one_line(code, err, "--ipopt", *needles)
     assert not out.exists()
 
 
@@ -111,7 +92,7 @@ def test_ipopt_values_are_converted_and_checked_through_the_api(monkeypatch):
     assert ipopt_options.parse_pair("tol=1") == ("tol", 1.0)
     assert ipopt_options.parse_pair("hessian_approximation=limited-memory")[1] == "limited-memory"
     assert ipopt_options.check_pairs((("tol", 1),)) == (("tol", 1.0),)
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     with pytest.raises(PlannerError, match="tol"):
         solving.solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("tol", 0.0),)))
 
@@ -123,13 +104,13 @@ def test_ipopt_values_are_converted_and_checked_through_the_api(monkeypatch):
 def test_grid_outside_the_schema(capsys, monkeypatch, grid):
     monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     code, _, err = _cli(capsys, "solve", "energy-planar-2dof", "--grid", grid, "--quiet")
-    _one_line(code, err, "--grid", grid, "params.grid")
+    one_line(code, err, "--grid", grid, "params.grid")
 
 
 def test_grid_over_the_sweep_size_limit(capsys, monkeypatch):
     monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     code, _, err = _cli(capsys, "solve", "energy-spatial-4dof", "--grid", "300", "--quiet")
-    _one_line(code, err, "--grid", "MAX_SWEEP_POINTS")
+    one_line(code, err, "--grid", "MAX_SWEEP_POINTS")
 
 
 def test_problem_grid_over_the_sweep_size_limit(tmp_path, monkeypatch):
@@ -140,7 +121,7 @@ def test_problem_grid_over_the_sweep_size_limit(tmp_path, monkeypatch):
 
 
 def test_huge_duration_is_refused_before_simulating(tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     path = _copy(tmp_path, "ptp-3phase", "durations = [5.0, 20.0, 5.0]", "durations = [5.0, 1e9, 5.0]")
     with pytest.raises(PlannerError, match=rf"{path}\.params\.durations: .*MAX_SIM_STEPS"):
         solving.solve(load_problem(path), "joint-interp")
@@ -236,18 +217,18 @@ def test_report_removes_its_own_stale_temporary_files(tmp_path):
 
 
 def test_out_onto_a_directory(capsys, tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     (tmp_path / "d").mkdir()
     code, _, err = _cli(capsys, "solve", "deploy-full", "--out", str(tmp_path / "d"), "--quiet")
-    _one_line(code, err, str(tmp_path / "d"), "directory")
+    one_line(code, err, str(tmp_path / "d"), "directory")
     assert (tmp_path / "d").is_dir() and not list((tmp_path / "d").iterdir())
 
 
 def test_out_below_a_file(capsys, tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     (tmp_path / "f").write_text("mine")
     code, _, err = _cli(capsys, "solve", "deploy-full", "--out", str(tmp_path / "f" / "rec.json"), "--quiet")
-    _one_line(code, err, "not a directory")
+    one_line(code, err, "not a directory")
     assert (tmp_path / "f").read_text() == "mine"
 
 
@@ -259,7 +240,7 @@ def test_out_in_an_unwritable_place(tmp_path):
 
 @pytest.mark.parametrize("kind", ["symlink", "fifo", "device"])
 def test_out_never_replaces_a_special_file(capsys, tmp_path, monkeypatch, kind):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     target = tmp_path / "target"
     target.write_text("mine")
     out = tmp_path / "out.json"
@@ -271,7 +252,7 @@ def test_out_never_replaces_a_special_file(capsys, tmp_path, monkeypatch, kind):
         out = tmp_path / "null-link"
         out.symlink_to("/dev/null")
     code, _, err = _cli(capsys, "solve", "deploy-full", "--out", str(out), "--quiet")
-    _one_line(code, err, str(out))
+    one_line(code, err, str(out))
     assert target.read_text() == "mine"
     assert out.is_symlink() or stat.S_ISFIFO(os.lstat(out).st_mode)
     with pytest.raises(PlannerError):
@@ -281,16 +262,16 @@ def test_out_never_replaces_a_special_file(capsys, tmp_path, monkeypatch, kind):
 def test_report_out_onto_a_file(capsys, tmp_path):
     (tmp_path / "f").write_text("mine")
     code, _, err = _cli(capsys, "report", "--out", str(tmp_path / "f"), "--quiet")
-    _one_line(code, err, str(tmp_path / "f"), "not a directory")
+    one_line(code, err, str(tmp_path / "f"), "not a directory")
     assert (tmp_path / "f").read_text() == "mine"
 
 
 def test_plot_onto_a_file_leaves_no_record(capsys, tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     (tmp_path / "f").write_text("mine")
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", "deploy-full", "--out", str(out), "--plot", str(tmp_path / "f"), "--quiet")
-    _one_line(code, err, "--plot")
+    one_line(code, err, "--plot")
     assert not out.exists()
 
 
@@ -302,7 +283,7 @@ def test_failed_plot_removes_the_record(capsys, tmp_path, monkeypatch):
     path = _copy(tmp_path, "deploy-full", "duration = 60.0", "duration = 40.0")
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", str(path), "--out", str(out), "--plot", str(tmp_path / "figs"), "--quiet")
-    _one_line(code, err, "--plot", "No space left")
+    one_line(code, err, "--plot", "No space left")
     assert not out.exists() and not list(tmp_path.glob(".rec.json*"))
 
 
@@ -323,13 +304,13 @@ def test_non_utf8_problem_file(capsys, tmp_path):
     path = tmp_path / "bad.toml"
     path.write_bytes((PROBLEMS_DIR / "deploy-full.toml").read_bytes().replace(b"fully", b"fully \xff\xfe"))
     code, _, err = _cli(capsys, "solve", str(path), "--quiet")
-    _one_line(code, err, str(path), "UTF-8")
+    one_line(code, err, str(path), "UTF-8")
 
 
 def test_scheduler_that_is_not_an_address(capsys, monkeypatch):
     monkeypatch.setattr("planner.analysis.analyses.sweep_cerr", lambda *a, **k: pytest.fail("the sweep ran"))
     code, _, err = _cli(capsys, "solve", "energy-planar-2dof", "--scheduler", "not a url", "--quiet")
-    _one_line(code, err, "--scheduler", "not a url")
+    one_line(code, err, "--scheduler", "not a url")
 
 
 # ------------------------------------------------------------------ 7. energy-compare and schemas
@@ -579,7 +560,7 @@ def test_compare_shows_the_other_rows_when_one_planner_fails(capsys, tmp_path, m
 
     monkeypatch.setattr(solving, "solve", solve)
     code, out, err = _cli(capsys, "compare", str(path), "--quiet")
-    line = _one_line(code, err, "rns-deploy-partial", "failed")
+    line = one_line(code, err, "rns-deploy-partial", "failed")
     assert "joint-interp" not in line
     rows = {r.split()[0]: r for r in out.splitlines()[2:]}
     assert "error: rns-deploy-partial: the path stops at a singularity" in rows["rns-deploy-partial"]
@@ -604,9 +585,9 @@ def test_compare_shows_the_other_rows_when_one_planner_fails(capsys, tmp_path, m
     ],
 )
 def test_option_that_does_not_apply_is_refused(capsys, monkeypatch, problem, planner, flags, flag):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     code, _, err = _cli(capsys, "solve", problem, "--planner", planner, *flags, "--quiet")
-    line = _one_line(code, err, f"planner '{planner}' does not take {flag}", "it applies to:")
+    line = one_line(code, err, f"planner '{planner}' does not take {flag}", "it applies to:")
     takers = line.split("it applies to: ")[1].rstrip(")").split(", ")
     assert takers == registry.takers(flag.lstrip("-")) and planner not in takers
 
@@ -636,9 +617,9 @@ def test_wheel_limits_on_a_robot_without_wheels(tmp_path):
 
 def test_out_where_root_cannot_write_is_refused_before_solving(capsys, monkeypatch):
     """/sys: os.access says writable to root, a real file says not; refused before any solve."""
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     code, _, err = _cli(capsys, "solve", "ptp-3phase", "--planner", "joint-interp", "--out", "/sys/planner-test.json")
-    _one_line(code, err, "--out /sys/planner-test.json: /sys is not writable")
+    one_line(code, err, "--out /sys/planner-test.json: /sys is not writable")
 
 
 def test_wheels_with_the_energy_objective_is_one_line(capsys, tmp_path):
@@ -646,12 +627,12 @@ def test_wheels_with_the_energy_objective_is_one_line(capsys, tmp_path):
     code, _, err = _cli(
         capsys, "solve", "ptp-3phase", "--planner", "nlp-3phase", "--wheels", "--objective", "energy", "--out", str(out)
     )
-    _one_line(code, err, "--wheels: expected the attitude objective")
+    one_line(code, err, "--wheels: expected the attitude objective")
     assert not out.exists()
 
 
 def test_api_refuses_an_option_that_does_not_apply(monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     with pytest.raises(PlannerError, match=r"planner 'rns-3phase' does not take --objective \(it applies to: nlp-"):
         solving.solve("ptp-3phase", "rns-3phase", Options(objective="energy"))
 
@@ -677,9 +658,9 @@ def test_compare_passes_each_planner_only_its_options(capsys, monkeypatch):
 
 
 def test_compare_refuses_an_option_no_planner_takes(capsys, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     code, _, err = _cli(capsys, "compare", "inspection", "--objective", "energy", "--quiet")
-    _one_line(code, err, "--objective", "none of inspection's planners")
+    one_line(code, err, "--objective", "none of inspection's planners")
 
 
 def test_report_passes_each_planner_only_its_options():

@@ -13,8 +13,9 @@ import stat
 import time
 
 import pytest
+from conftest import no_solve, one_line
 from matplotlib.figure import Figure
-from test_hostile import _cli, _copy, _fake_figures, _no_solve, _one_line
+from test_hostile import _cli, _copy, _fake_figures
 
 from planner.errors import PlannerError
 from planner.info import generic_rank
@@ -100,16 +101,16 @@ def test_failed_plot_keeps_the_earlier_record(capsys, tmp_path):
     out = _victim(tmp_path, "rec.json")
     plot = "/proc/planner-test/figs"  # passes the up-front checks as root; mkdir fails
     code, _, err = _cli(capsys, "solve", PROBLEM, "--planner", PLANNER, "--out", str(out), "--plot", plot, "--quiet")
-    _one_line(code, err, plot)
+    one_line(code, err, plot)
     assert out.read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rec.json"]  # no temporary either
 
 
 def test_plot_below_a_file_is_refused_before_solving(capsys, tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     _victim(tmp_path, "f")
     code, _, err = _cli(capsys, "solve", PROBLEM, "--plot", str(tmp_path / "f" / "figs"), "--quiet")
-    _one_line(code, err, "--plot", "not a directory")
+    one_line(code, err, "--plot", "not a directory")
 
 
 def test_failed_record_write_removes_its_figures(capsys, tmp_path, monkeypatch):
@@ -120,7 +121,7 @@ def test_failed_record_write_removes_its_figures(capsys, tmp_path, monkeypatch):
     figs = tmp_path / "figs"
     out = tmp_path / "rec.json"
     code, _, err = _cli(capsys, "solve", PROBLEM, "--planner", PLANNER, "--out", str(out), "--plot", str(figs))
-    _one_line(code, err, "No space left")
+    one_line(code, err, "No space left")
     assert not out.exists() and not (figs.exists() and list(figs.iterdir()))
 
 
@@ -129,7 +130,7 @@ def test_failed_record_write_removes_its_figures(capsys, tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("name", ["index.html", "summary.md"])
 def test_report_refuses_a_symlinked_page_before_any_work(tmp_path, monkeypatch, name):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     out = tmp_path / "out"
     out.mkdir()
     target = _victim(tmp_path, "target")
@@ -141,7 +142,7 @@ def test_report_refuses_a_symlinked_page_before_any_work(tmp_path, monkeypatch, 
 
 
 def test_report_refuses_a_symlinked_directory(tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     out = tmp_path / "out"
     (out / "figures").mkdir(parents=True)
     elsewhere = tmp_path / "elsewhere"
@@ -185,7 +186,7 @@ def test_solve_plot_never_writes_through_a_symlinked_figure(capsys, tmp_path):
     link = figs / f"{PROBLEM}_{PLANNER}_joints.png"
     link.symlink_to(target)
     code, _, err = _cli(capsys, "solve", PROBLEM, "--planner", PLANNER, "--plot", str(figs), "--quiet")
-    _one_line(code, err, str(link), "symlink")
+    one_line(code, err, str(link), "symlink")
     assert target.read_text() == "mine" and link.is_symlink()
 
 
@@ -215,7 +216,7 @@ def _umask():
 
 @pytest.mark.parametrize("kind", ["symlink", "fifo"])
 def test_animate_never_replaces_a_special_file(capsys, tmp_path, monkeypatch, kind):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     target = _victim(tmp_path, "target")
     out = tmp_path / "view.html"
     if kind == "symlink":
@@ -223,16 +224,16 @@ def test_animate_never_replaces_a_special_file(capsys, tmp_path, monkeypatch, ki
     else:
         os.mkfifo(out)
     code, _, err = _cli(capsys, "animate", PROBLEM, "--out", str(out), "--quiet")
-    _one_line(code, err, f"--out {out}: is ")
+    one_line(code, err, f"--out {out}: is ")
     assert target.read_text() == "mine"
     assert out.is_symlink() or stat.S_ISFIFO(os.lstat(out).st_mode)
 
 
 def test_animate_below_a_file_is_refused_before_solving(capsys, tmp_path, monkeypatch):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
     _victim(tmp_path, "f")
     code, _, err = _cli(capsys, "animate", PROBLEM, "--out", str(tmp_path / "f" / "x.html"), "--quiet")
-    _one_line(code, err, "--out", "is not a directory")
+    one_line(code, err, "--out", "is not a directory")
 
 
 def test_write_view_refuses_a_symlink(tmp_path, ets7):
@@ -296,7 +297,7 @@ def test_report_removes_stale_temporaries_in_every_directory_it_writes(tmp_path,
     ],
 )
 def test_empty_argument_is_refused(capsys, tmp_path, monkeypatch, argv, needle):
-    _no_solve(monkeypatch)
+    no_solve(monkeypatch)
 
     def boom(*args, **kwargs):
         raise AssertionError("the command ran although an argument is empty")
@@ -305,7 +306,7 @@ def test_empty_argument_is_refused(capsys, tmp_path, monkeypatch, argv, needle):
     monkeypatch.setattr("planner.suite.run_suite", boom)
     monkeypatch.chdir(tmp_path)
     code, _, err = _cli(capsys, *argv, "--quiet") if argv[0] != "info" else _cli(capsys, *argv)
-    _one_line(code, err, needle)
+    one_line(code, err, needle)
     assert not list(tmp_path.iterdir())
 
 

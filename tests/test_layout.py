@@ -20,6 +20,7 @@ LAYERS = {
     "limits": SHARED,
     "ipopt_options": SHARED,
     "options": SHARED,
+    "terminate": SHARED,  # SIGTERM as an exception (the CLI)
     "model": 1,
     "record": 2,  # the result record: built from the model, read by everything above
     "info": 2,

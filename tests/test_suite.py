@@ -110,7 +110,7 @@ def test_the_suites_nlp_table_replaces_the_bases(tmp_path, suite):
     [
         ("cases = 24", "cases = 0", "generate.cases"),
         ("seed = 20261217", "seed = 1.5", "generate.seed"),
-        ('base = "ptp-3phase"', 'base = "deploy-partial"', "s.toml.base: 'deploy-partial' is a deploy"),
+        ('base = "ptp-3phase"', 'base = "deploy-partial"', "s.toml.base: 'deploy-partial' is of kind 'deploy-partial'"),
         ('"nlp-3phase"]', '"rns-deploy"]', "planners: 'rns-deploy' does not apply"),
         ("[-150, -20]", "[-150, 200]", "generate.range_deg[3]"),
         ("[-150, -20], ", "", "generate.range_deg: expected 7"),

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from planner.errors import JointGroupError, PlannerError
 from planner.model.codegen import BatchFunction
-from planner.model.momentum import build_symbolic, energy_inertia, reduced_blocks
+from planner.model.momentum import build_symbolic, energy_inertia, motion_axis, reduced_blocks
 from planner.model.urdf_check import check_urdf_physics
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -129,6 +129,8 @@ class Robot:
             tree = ET.parse(self.urdf)
         except ET.ParseError as exc:
             raise PlannerError(f"{self.urdf}: malformed URDF XML: {exc}") from None
+        if tree.getroot().tag != "robot":  # urdfdom would print its own error lines on stderr
+            raise PlannerError(f"{self.urdf}: expected a <robot> root element, got <{tree.getroot().tag}>")
         check_urdf_physics(self.urdf, tree.getroot())
         self._urdf_acceleration = _acceleration_attributes(tree.getroot())
         try:
@@ -152,6 +154,13 @@ class Robot:
         if not arm_joints:
             raise PlannerError(f"{self.urdf}: no arm joints")
         _check_groups(self.urdf, arm_joints, wheel_joints, positioning_joints, wrist_joints)
+        for j in arm_joints:  # problems give arm angles in degrees, limits and rates per radian
+            try:
+                kind, _ = motion_axis(self.model, self.model.getJointId(j))
+            except PlannerError as exc:
+                raise PlannerError(f"{self.urdf}: {exc}") from None
+            if kind != "revolute":
+                raise PlannerError(f"{self.urdf}: arm joint {j} is {kind}; expected revolute or continuous arm joints")
         for j in wheel_joints:  # a wheel must spin on the base: one on the arm cannot hold it
             parent = self.model.names[self.model.parents[self.model.getJointId(j)]]
             if parent != self.model.names[1]:

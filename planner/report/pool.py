@@ -56,19 +56,36 @@ def worker_count(jobs: int) -> int:
     return max(1, min(jobs, MAX_WORKERS, os.cpu_count() or 1))
 
 
-def solve_all(jobs: list[tuple[str, str, object]], costs: list[float], on_done: Callable[[int, Outcome], None]) -> None:
+def solve_all(
+    jobs: list[tuple[str, str, object]],
+    costs: list[float],
+    on_done: Callable[[int, Outcome], None],
+    worker: Callable[..., Outcome] = solve_one,
+) -> None:
     """Solve ``jobs`` (problem file, planner, options), calling ``on_done(index, outcome)`` as each ends.
 
     ``costs`` (expected seconds per job) order the work longest first, so that the long
-    NLP solves do not end up one after another at the end.
+    NLP solves do not end up one after another at the end. ``worker`` (a module-level
+    function, sent to the worker processes by name) runs one job. An exception here
+    (SIGTERM, Ctrl-C) cancels the queued jobs and ends the workers at once.
     """
     workers = worker_count(len(jobs))
     order = sorted(range(len(jobs)), key=lambda k: -costs[k])
     if workers == 1:
         for i in order:
-            on_done(i, solve_one(*jobs[i]))
+            on_done(i, worker(*jobs[i]))
         return
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(solve_one, *jobs[i]): i for i in order}
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        futures = {pool.submit(worker, *jobs[i]): i for i in order}
         for future in as_completed(futures):
             on_done(futures[future], future.result())
+    except BaseException:  # SIGTERM, Ctrl-C, a failed callback: stop now, not after the queue
+        # the running solves would go on for minutes and the executor has no public way to
+        # stop them: its processes (which shutdown() forgets) are ended here
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        raise
+    pool.shutdown(wait=True)

@@ -111,9 +111,13 @@ def update_reference(only: list[str] | None = None, progress: bool = True, direc
         The files written.
     """
     directory = Path(directory or REFERENCE_DIR)
-    runs = [r for r in planned_runs() if _selected(r, only)]
-    if only and not runs:
-        raise PlannerError(f"reference update --only {' '.join(only)}: matches no (problem, planner) run")
+    planned = planned_runs()
+    if only is not None and not only:
+        raise PlannerError("reference update --only: expected at least one problem/planner entry")
+    for entry in only or ():  # a misspelt entry would silently leave its run out
+        if not any(_selected(r, [entry]) for r in planned):
+            raise PlannerError(f"reference update --only {entry}: matches no (problem, planner) run")
+    runs = [r for r in planned if _selected(r, only)]
     written = []
     start = time.perf_counter()
     for i, (problem, planner, variant, options) in enumerate(runs, 1):

@@ -204,7 +204,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     ws = choose(problem, robot, dataclasses.replace(options, wheels=False), warm, driven, cmodel, limits.clearance_m)
     check_guard(problem, robot, settings, ws, driven)
     setup = PlanSetup(name, settings, ws, cmodel, wheels)
-    solved = _solve_meshes(problem, robot, options, setup, mesh_intervals(settings, ws.phases))
+    solved = _solve_meshes(problem, robot, options, setup, mesh_intervals(settings, ws.phases, str(problem.path)))
     return _repaired(problem, robot, options, setup, solved, limits)
 
 

@@ -188,7 +188,7 @@ def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> d
     params, name, settings, cmodel = problem.params, setup.name, setup.settings, setup.cmodel
     ws = dataclasses.replace(setup.ws, min_clearance_m=min_clearance(setup.ws, cmodel))
     check_guard(problem, robot, settings, ws, driven)
-    intervals = mesh_intervals(settings, ws.phases)
+    intervals = mesh_intervals(settings, ws.phases, str(problem.path))
     builder = make_builder(problem, robot, settings, ws, cmodel)
     built = builder.build(intervals)
     homotopy, parameter = settings.coupling_homotopy, "coupling"

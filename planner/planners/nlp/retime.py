@@ -29,8 +29,8 @@ def _array(rec: dict, key: str, where: str, ndim: int) -> np.ndarray:
         a = np.asarray(rec[key], dtype=float)
     except KeyError:
         raise PlannerError(f"{where}: no '{key}'; expected a result record (planner solve --out)") from None
-    except (TypeError, ValueError):
-        raise PlannerError(f"{where}.{key}: expected an array of numbers") from None
+    except (TypeError, ValueError, OverflowError):
+        raise PlannerError(f"{where}.{key}: expected an array of numbers (each within +-1.8e308)") from None
     if a.ndim != ndim:
         raise PlannerError(f"{where}.{key}: expected a {ndim}-D array of numbers, got shape {a.shape}")
     bad = np.argwhere(~np.isfinite(a))
@@ -42,12 +42,18 @@ def _array(rec: dict, key: str, where: str, ndim: int) -> np.ndarray:
 
 
 def _read(path: str) -> dict:
+    if Path(path).exists() and not Path(path).is_file():  # a FIFO would block the read for ever
+        raise PlannerError(f"--warm-start {path}: not a regular file; expected a JSON result record")
     try:
         rec = read_record(path)
     except OSError as exc:
         raise PlannerError(f"--warm-start {path}: cannot read the record: {exc.strerror or exc}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PlannerError(f"--warm-start {path}: not a JSON result record ({exc})") from None
+    except RecursionError:
+        raise PlannerError(f"--warm-start {path}: not a result record (JSON nested too deep)") from None
+    except ValueError as exc:  # an integer of more than 4300 digits (Python's int() limit)
+        raise PlannerError(f"--warm-start {path}: not a result record ({str(exc).splitlines()[0]})") from None
     if not isinstance(rec, dict):
         raise PlannerError(f"--warm-start {path}: expected a JSON object (a result record), got {type(rec).__name__}")
     return rec

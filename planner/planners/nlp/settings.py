@@ -173,13 +173,14 @@ class ArmSettings:
 DEFAULT_RL_INTERVALS = 8
 
 
-def mesh_intervals(settings, phases) -> tuple[int, ...]:
-    """Intervals per phase: ``intervals`` or the default (see ArmSettings)."""
+def mesh_intervals(settings, phases, where: str = "") -> tuple[int, ...]:
+    """Intervals per phase: ``intervals`` or the default (see ArmSettings); ``where`` (the
+    problem file) starts the message of a count that does not match the phases."""
     default = tuple(DEFAULT_RL_INTERVALS if p.reactionless else max(8, round(p.t1 - p.t0)) for p in phases)
     intervals = settings.intervals or default
     if len(intervals) != len(phases):
         names = ", ".join(p.name for p in phases)
         raise PlannerError(
-            f"[nlp].intervals: {len(intervals)} value(s) for {len(phases)} phases ({names}); give one per phase"
+            f"{where}{'.' if where else ''}nlp.intervals: {len(intervals)} value(s) for {len(phases)} phases ({names}); give one per phase"
         )
     return tuple(int(n) for n in intervals)
