@@ -8,7 +8,7 @@ from pathlib import Path
 from planner.errors import PlannerError
 from planner.options import Options
 from planner.problems import load_problem
-from planner.record import check_output_file
+from planner.record import check_output_file, refuse_protected
 from planner.registry import ANALYSES
 from planner.solving import check_planner, solve
 from planner.view.scene import write_view
@@ -46,6 +46,7 @@ def animate(problem, planners, out, *, wheels: bool = False, progress: bool = Fa
     if out.suffix.lower() not in (".html", ".htm"):
         raise PlannerError(f"--out {out}: expected an .html file name")
     check_output_file(out)  # as solve --out: before solving, never onto a symlink, FIFO or device
+    refuse_protected(out, "--out")
     prob = problem if hasattr(problem, "planners") else load_problem(problem)
     names = list(planners or [prob.default_planner])
     twice = sorted({n for n in names if names.count(n) > 1})

@@ -25,7 +25,7 @@ from planner.model.validity import check_joint_limits
 from planner.options import FLAGS, Options, given_options
 from planner.planners.nlp.settings import ARM_OBJECTIVES
 from planner.problems import list_problems, load_problem
-from planner.record import check_output_dir, check_output_file, write_record
+from planner.record import check_output_dir, check_output_file, refuse_protected, write_record
 from planner.registry import APPLICABLE, restrict, takers
 from planner.report.build import run_report
 from planner.report.plots import plot_compare, plot_record
@@ -51,6 +51,7 @@ def _check_plot_dir(path) -> None:
     symlink, below a file or in an unwritable place."""
     if path:
         check_output_dir(path, "--plot")
+        refuse_protected(path, "--plot")
 
 
 def _plot(fn, path, *args) -> list:
@@ -127,6 +128,7 @@ def cmd_solve(args) -> int:
     options = _options(args)
     if args.out:
         check_output_file(args.out)
+        refuse_protected(args.out, "--out")
         if Path(args.out).resolve() in prob.input_files():
             raise PlannerError(f"--out {args.out}: is an input of {prob.name}; expected another path for the record")
         if args.plot and Path(args.out).resolve() == Path(args.plot).resolve():

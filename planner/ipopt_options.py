@@ -104,6 +104,7 @@ ALLOWED: dict[str, Spec] = {
     # step computation
     "linear_solver": _one_of(*_LINEAR_SOLVERS),
     "mumps_mem_percent": _count(),
+    "mumps_pivot_order": _count(0, 7),  # 0 AMD, 2 AMF, 4 PORD, 5 METIS, 6 QAMD, 7 automatic (benchmarks/README)
     "hessian_approximation": _one_of("exact", "limited-memory"),
     "limited_memory_max_history": _count(),
     "max_soc": _count(),

@@ -142,7 +142,18 @@ def _umask() -> int:
 
 # an atomic write's temporary file: ``.NAME.XXXXXXXX.tmp`` beside NAME (tempfile.mkstemp)
 TMP_SUFFIX = ".tmp"
+PROTECTED_DIRS = ("problems", "results/reference")  # below the repository: never an output place
 PROBE_PREFIX = ".planner-probe."  # the file that proves a place writable, removed at once
+
+
+def refuse_protected(path: str | Path, what: str) -> None:
+    """Refuse an output path inside ``problems/`` or ``results/reference/`` (problem files,
+    URDFs and the regression data: inputs; ``planner reference update`` writes the latter)."""
+    resolved = Path(path).resolve()
+    for rel in PROTECTED_DIRS:
+        root = (REPO_ROOT / rel).resolve()
+        if resolved == root or root in resolved.parents:
+            raise PlannerError(f"{what} {path}: inside {rel}/, which holds inputs; expected a path outside it")
 
 
 def check_output_file(path: str | Path, what: str = "--out") -> Path:

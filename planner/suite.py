@@ -46,7 +46,7 @@ from planner.model.collision import CollisionModel
 from planner.options import Options
 from planner.planners.frames import frame_positions
 from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file, nlp_settings
-from planner.record import check_output_file, write_record, write_text_atomic
+from planner.record import check_output_file, refuse_protected, write_record, write_text_atomic
 from planner.registry import restrict
 from planner.solving import solve
 
@@ -172,6 +172,9 @@ def load_suite(name_or_path: str | Path) -> Suite:
         raise PlannerError(f"{where}.base: '{spec.base}' is of kind '{base.kind}'; a suite needs a ptp problem")
     if not spec.planners:
         raise PlannerError(f"{where}.planners: expected at least one planner")
+    twice = sorted({p for p in spec.planners if spec.planners.count(p) > 1})
+    if twice:  # its records would overwrite each other and its rows count twice
+        raise PlannerError(f"{where}.planners: '{twice[0]}' is listed twice")
     for p in spec.planners:
         if p not in base.planners:
             raise PlannerError(
@@ -191,12 +194,15 @@ def select_planners(suite: Suite, planners) -> tuple[str, ...]:
     """The suite's planners, or the given subset of them (``--planner``)."""
     if not planners:
         return suite.planners
+    twice = sorted({p for p in planners if list(planners).count(p) > 1})
+    if twice:
+        raise PlannerError(f"--planner {twice[0]} given more than once")
     unknown = [p for p in planners if p not in suite.planners]
     if unknown:
         raise PlannerError(
             f"--planner {unknown[0]}: not a planner of suite {suite.name}; its planners: {', '.join(suite.planners)}"
         )
-    return tuple(dict.fromkeys(planners))
+    return tuple(planners)
 
 
 def _solve_one(case: Problem, planner: str, options: Options):
@@ -338,6 +344,7 @@ def check_output_dir(out: Path, runs=()) -> None:
     be written."""
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise PlannerError(f"--out {out}: exists and is not a directory")
+    refuse_protected(out, "--out")
     check_output_file(out / "summary.md")
     if (out / "records").is_symlink():
         raise PlannerError(f"--out {out}: {out / 'records'} is a symlink; expected a directory (never written through)")

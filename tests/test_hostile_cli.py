@@ -11,10 +11,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import casadi as ca
+import distributed
 import pytest
 from conftest import no_solve, one_line
 
 from planner import ipopt_options
+from planner.analysis.sweep import dask_client
 from planner.cli import main
 from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR, load_robot
@@ -332,3 +335,79 @@ def test_animate_checks_every_planner_before_the_first_solve(capsys, tmp_path, m
         code = main(["animate", "ptp-3phase", "--planner", "joint-interp", "--planner", bad, "--out", str(out)])
         _one_line(capsys, code, bad)
     assert not out.exists()
+
+
+def _valid_value(key: str, spec):
+    """A value inside ``spec``'s range (the first choice of a string option)."""
+    if spec.kind == "str":
+        return "mumps" if key == "linear_solver" else spec.choices[0]
+    lo = spec.lo if spec.lo is not None else 0
+    value = lo + 1 if spec.lo_open or spec.kind == "int" else lo
+    return min(value, spec.hi) if spec.hi is not None else value
+
+
+def test_every_allowed_option_is_one_ipopt_takes():
+    """Each option of the allow-list, at a value its range allows, builds and runs IPOPT on a
+    one-variable NLP: an option IPOPT does not know (or a value it refuses) would otherwise
+    pass the up-front check and fail after the NLP's build, as a traceback."""
+    x = ca.SX.sym("x")
+    for key, spec in ipopt_options.ALLOWED.items():
+        value = ipopt_options.check_option(key, _valid_value(key, spec), "test")
+        opts = {"print_level": 0, "sb": "yes", "max_iter": 50, key: value}
+        solver = ca.nlpsol("probe", "ipopt", {"x": x, "f": (x - 1) ** 2}, {"print_time": False, "ipopt": opts})
+        solver(x0=0.0)
+        assert solver.stats()["return_status"] != "Invalid_Option", key
+
+
+def test_a_server_that_is_not_dask_is_one_line(monkeypatch):
+    """An address that answers, but not as a dask scheduler (an HTTP server, measured by a
+    hostile test): distributed read its reply as a frame length of exabytes and raised
+    MemoryError, a traceback. Any failure of the handshake is one line naming the address."""
+
+    class NotDask:
+        def __init__(self, *args, **kwargs):
+            raise MemoryError("Unable to allocate 3.07 EiB")
+
+    monkeypatch.setattr(distributed, "Client", NotDask)
+    with pytest.raises(PlannerError, match=r"^--scheduler 10\.0\.0\.1:8786: no dask scheduler answered there"):
+        with dask_client("10.0.0.1:8786"):
+            pass
+
+
+@pytest.mark.parametrize("place", ["problems/zz.json", "results/reference/x.json", "results/reference"])
+def test_outputs_never_go_into_the_inputs(capsys, monkeypatch, place):
+    no_solve(monkeypatch)
+    target = REPO / place
+    if place.endswith(".json"):
+        code = main(["solve", "ptp-3phase", "--planner", "joint-interp", "--out", str(target)])
+        _one_line(capsys, code, "holds inputs")
+        code = main(["animate", "ptp-3phase", "--out", str(target.with_suffix(".html"))])
+        _one_line(capsys, code, "holds inputs")
+    else:
+        before = sorted(p.name for p in target.iterdir())
+        for argv in (["report", "--out", str(target)], ["suite", "ptp-random", "--out", str(target)]):
+            _one_line(capsys, main(argv), "holds inputs")
+        _one_line(
+            capsys, main(["solve", "ptp-3phase", "--planner", "joint-interp", "--plot", str(target)]), "holds inputs"
+        )
+        assert sorted(p.name for p in target.iterdir()) == before
+    assert not (REPO / "problems" / "zz.json").exists()
+
+
+def test_a_suite_planner_listed_twice_is_refused(capsys, tmp_path, monkeypatch):
+    path = _small_suite(
+        tmp_path,
+        ('planners = ["joint-interp", "rns-3phase", "nlp-3phase"]', 'planners = ["joint-interp", "joint-interp"]'),
+    )
+    with pytest.raises(PlannerError, match=rf"^{path}\.planners: 'joint-interp' is listed twice"):
+        load_suite(path)
+    no_solve(monkeypatch)
+    code = main(["suite", str(_small_suite(tmp_path)), "--planner", "joint-interp", "--planner", "joint-interp"])
+    _one_line(capsys, code, "--planner joint-interp given more than once")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory"])
+def test_a_urdf_path_that_is_no_regular_file(capsys, tmp_path, kind):
+    path = tmp_path / "robot.urdf"
+    os.mkfifo(path) if kind == "fifo" else path.mkdir()
+    _one_line(capsys, main(["info", str(path)]), str(path), "not a regular file")

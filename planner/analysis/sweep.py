@@ -198,6 +198,10 @@ def dask_client(scheduler):
         client = Client(scheduler, timeout="5s")
     except (OSError, ValueError, TypeError) as exc:
         raise PlannerError(f"cannot connect to dask scheduler '{scheduler}': {exc}") from None
+    except Exception as exc:  # a server that is not dask: its reply read as a frame length (MemoryError)
+        raise PlannerError(
+            f"--scheduler {scheduler}: no dask scheduler answered there ({type(exc).__name__})"
+        ) from None
     try:
         yield client
     finally:

@@ -44,6 +44,8 @@ def resolve_urdf(name_or_path: str | Path) -> Path:
     """URDF path of a robot name under ``problems/robots/`` or of a file path."""
     path = Path(name_or_path)
     if path.suffix == ".urdf" or path.exists():
+        if path.exists() and not path.is_file():
+            raise PlannerError(f"{path}: not a regular file; expected a URDF file")
         if not path.is_file():
             raise PlannerError(f"{path}: URDF file not found")
         return path.resolve()

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from planner.errors import PlannerError
 from planner.problems import list_problems, load_problem
-from planner.record import write_text_atomic
+from planner.record import refuse_protected, write_text_atomic
 from planner.report.cache import record_path, source_hash
 from planner.report.figures import section_figures
 from planner.report.files import RECORDS_MANIFEST, check_places, read_manifest, remove_stale_tmp
@@ -115,6 +115,7 @@ def _output_dir(out: Path) -> Path:
     """The report directory, created; one PlannerError line when it cannot be."""
     if (out.is_symlink() or out.exists()) and not out.is_dir():
         raise PlannerError(f"report --out {out}: exists and is not a directory")
+    refuse_protected(out, "report --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
