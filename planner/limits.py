@@ -113,11 +113,15 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
     for key in ("wheel_effort", "wheel_velocity"):
         if getattr(t, key) is not None and not wheels:
             raise PlannerError(f"{where}.{key}: {robot.name} has no reaction wheels; expected no wheel limit")
-    links = set(robot.model.names) | {f.name for f in robot.model.frames}
-    for pair in t.exclude_pairs:
+    links = robot.frames  # the URDF's links (joint names would match no collision pair)
+    for i, pair in enumerate(t.exclude_pairs):
         unknown = [n for n in pair if n not in links]
         if unknown:
-            raise PlannerError(f"{where}.exclude_pairs: unknown link '{unknown[0]}'")
+            raise PlannerError(
+                f"{where}.exclude_pairs[{i}]: unknown link '{unknown[0]}'; expected two of {', '.join(links)}"
+            )
+        if pair[0] == pair[1]:
+            raise PlannerError(f"{where}.exclude_pairs[{i}]: '{pair[0]}' paired with itself; expected two links")
     if not t.clearance_m >= 0:  # NaN too
         raise PlannerError(f"{where}.clearance_m: expected a margin >= 0 m, got {t.clearance_m:g}")
     return Limits(

@@ -411,3 +411,33 @@ def test_a_urdf_path_that_is_no_regular_file(capsys, tmp_path, kind):
     path = tmp_path / "robot.urdf"
     os.mkfifo(path) if kind == "fifo" else path.mkdir()
     _one_line(capsys, main(["info", str(path)]), str(path), "not a regular file")
+
+
+@pytest.mark.parametrize(
+    "pair, needle",
+    [
+        ('["joint5", "joint7"]', "unknown link 'joint5'; expected two of base_link, link1"),
+        ('["link1", "link1"]', "paired with itself"),
+    ],
+)
+def test_exclude_pairs_name_two_links(tmp_path, pair, needle):
+    path = _copy(
+        PROBLEMS_DIR / "ptp-3phase.toml",
+        tmp_path / "p.toml",
+        "[params]",
+        f"[limits]\nexclude_pairs = [{pair}]\n\n[params]",
+    )
+    problem = load_problem(path)
+    with pytest.raises(PlannerError, match=rf"^{path}\.limits\.exclude_pairs\[0\]: ") as info:
+        problem.resolved_limits(problem.load_robot())
+    assert needle in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "table, key",
+    [("arm = []", "arm"), ('positioning = ["joint1", "rw_x"]', "positioning"), ('arm = ["joint1", "rw_x"]', "arm")],
+)
+def test_joint_group_errors_name_the_problem_file_and_key(tmp_path, table, key):
+    path = _copy(PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", "[params]", f"[joints]\n{table}\n\n[params]")
+    with pytest.raises(PlannerError, match=rf"^{path}\.joints\.{key}: "):
+        load_problem(path).load_robot()

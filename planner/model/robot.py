@@ -112,11 +112,12 @@ def _check_groups(urdf: Path, arm, wheels, positioning, wrist) -> None:
         names = list(names or ())
         twice = sorted({j for j in names if names.count(j) > 1})
         if twice:
-            raise PlannerError(f"{urdf}: {group} joint(s) {', '.join(twice)} listed more than once")
+            key = "wheels" if group == "wheel" else group  # the [joints] key that claims it
+            raise JointGroupError(f"{urdf}: {group} joint(s) {', '.join(twice)} listed more than once", key)
     for a, b in (("arm", "wheel"), ("positioning", "wrist")):
         both = [j for j in groups[a] or () if j in (groups[b] or ())]
         if both:
-            raise PlannerError(f"{urdf}: joint(s) {', '.join(both)} are both {a} and {b} joints")
+            raise JointGroupError(f"{urdf}: joint(s) {', '.join(both)} are both {a} and {b} joints", a)
 
 
 class Robot:
@@ -154,7 +155,7 @@ class Robot:
                     group,
                 )
         if not arm_joints:
-            raise PlannerError(f"{self.urdf}: no arm joints")
+            raise JointGroupError(f"{self.urdf}: no arm joints", "arm")
         _check_groups(self.urdf, arm_joints, wheel_joints, positioning_joints, wrist_joints)
         for j in arm_joints:  # problems give arm angles in degrees, limits and rates per radian
             try:
@@ -181,7 +182,7 @@ class Robot:
         for group, names in (("positioning", self.positioning_joints), ("wrist", self.wrist_joints)):
             bad = [j for j in names if j not in self.arm_joints]
             if bad:
-                raise PlannerError(f"{self.urdf}: {group} joint(s) {', '.join(bad)} are not arm joints")
+                raise JointGroupError(f"{self.urdf}: {group} joint(s) {', '.join(bad)} are not arm joints", group)
         self.n = len(self.arm_joints)
         self.nr = len(self.wheel_joints)
         self.arm_ids = [self.model.getJointId(j) for j in self.arm_joints]
