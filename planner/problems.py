@@ -127,14 +127,23 @@ class Problem:
     subproblems: dict = field(default_factory=dict)
 
     def load_robot(self):
-        """The problem's robot, with its joint mapping applied."""
+        """The problem's robot, with its joint mapping applied; its task and wrist frames
+        must be moved by the arm (a frame fixed to the base gives a zero Jacobian)."""
         j = self.joints
         try:
-            return load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
+            robot = load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
         except JointGroupError as exc:
             if getattr(j, exc.group) is None:  # the URDF's own default groups: not this file's
                 raise
             raise PlannerError(f"{self.path}.joints.{exc.group}: {exc}") from None
+        for field_name in (f for fields in _FRAME_FIELDS.values() for f in fields):
+            frame = getattr(self.params, field_name, "")
+            if frame and frame in robot.frames and not robot.moved_by_arm(frame):
+                raise PlannerError(
+                    f"{self.path}: {field_name} '{frame}' is moved by no arm joint (fixed to the base or "
+                    "a wheel); expected a link of the arm ([frames] task / wrist)"
+                )
+        return robot
 
     def resolved_limits(self, robot) -> Limits:
         """The robot's URDF limits tightened by this problem's ``[limits]`` table."""

@@ -441,3 +441,15 @@ def test_joint_group_errors_name_the_problem_file_and_key(tmp_path, table, key):
     path = _copy(PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", "[params]", f"[joints]\n{table}\n\n[params]")
     with pytest.raises(PlannerError, match=rf"^{path}\.joints\.{key}: "):
         load_problem(path).load_robot()
+
+
+@pytest.mark.parametrize("problem, frame", [("inspection", "base_link"), ("ptp-3phase", "rw_x_link")])
+def test_a_task_frame_the_arm_does_not_move_is_refused(tmp_path, capsys, monkeypatch, problem, frame):
+    """A task frame fixed to the base (or on a wheel) has a zero Jacobian: inverse-Jacobian
+    control reported success there without moving (hostile test, 2026-12-22)."""
+    path = _copy(
+        PROBLEMS_DIR / f"{problem}.toml", tmp_path / "p.toml", "[params]", f'[frames]\ntask = "{frame}"\n\n[params]'
+    )
+    no_solve(monkeypatch)
+    code = main(["solve", str(path), "--planner", "inverse-jacobian" if problem == "ptp-3phase" else "rns-inspection"])
+    _one_line(capsys, code, str(path), f"'{frame}' is moved by no arm joint")

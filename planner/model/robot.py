@@ -300,6 +300,16 @@ class Robot:
         lam_m, lam_r = energy_inertia(self.sym.A, self.n, self.nr)
         return ca.Function("energy_inertia", [self.sym.q], [lam_m, lam_r], ["q"], ["Lm", "Lr"])
 
+    def moved_by_arm(self, frame: str) -> bool:
+        """Whether an arm joint moves ``frame`` (a link or frame of the URDF): False for one fixed
+        to the base or carried by a wheel, whose Jacobian is zero at every configuration."""
+        joint = self.model.frames[self.model.getFrameId(frame)].parentJoint
+        while joint > 0:
+            if joint in self.arm_ids:
+                return True
+            joint = self.model.parents[joint]
+        return False
+
     def f_frame(self, frame: str) -> ca.Function:
         """q -> (position (3,), rotation (3,3), Jv (3,n), Jw (3,n)) of a frame, base frame."""
         if frame not in self.sym.frame_pos:
