@@ -199,7 +199,8 @@ def cmd_compare(args) -> int:
             print(f"wrote {path}")
     status = _validity_status(records, args.strict)
     if failed:
-        raise PlannerError(f"compare {prob.name}: {len(failed)} planner(s) failed: {', '.join(failed)}")
+        causes = "; ".join(c if c.startswith(f"{n}:") else f"{n}: {c}" for n, c in failed.items())
+        raise PlannerError(f"compare {prob.name}: {len(failed)} planner(s) failed: {causes}")
     return status
 
 

@@ -33,7 +33,7 @@ from planner.ipopt_options import check_options
 from planner.limits import Limits, LimitsTable, resolve
 from planner.model.robot import REPO_ROOT, load_robot, resolve_urdf
 from planner.planners.nlp.settings import ArmSettings
-from planner.registry import planner_names, problem_kinds, takers
+from planner.registry import check_kind, planner_names, problem_kinds, takers
 
 PROBLEMS_DIR = REPO_ROOT / "problems"
 
@@ -263,6 +263,8 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
             raise PlannerError(f"{where}.planners: unknown planner '{pname}'; valid planners: {', '.join(valid)}")
     if header.default_planner not in header.planners:
         raise PlannerError(f"{where}.default_planner: '{header.default_planner}' is not listed in planners")
+    for i, pname in enumerate(header.planners):
+        check_kind(pname, header.kind, f"{where}.planners[{i}]")
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = nlp_settings(nlp_raw, where)
     _check_rw_planners(header, (nlp or ArmSettings()).objective, where)

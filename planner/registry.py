@@ -3,7 +3,8 @@ params dataclass, and which run options each planner takes.
 
 A planner is ``fn(problem, robot, options) -> record`` (see :mod:`planner.record`).
 Each module that contributes planners exports ``PLANNERS`` (name -> function) and
-``KINDS`` (problem kind -> params dataclass); they are merged here, once.
+``KINDS`` (problem kind -> params dataclass) and ``PLANNER_KINDS`` (planner name -> the
+kinds it applies to); they are merged here, once.
 ``APPLICABLE`` says which run options (``--wheels``, ``--objective``, ``--grid``,
 ``--scheduler``, ``--ipopt``, ``--warm-start``) each planner takes; :func:`planner.solving.solve`
 refuses any other.
@@ -86,6 +87,9 @@ def _merge(attr: str) -> dict:
 
 PLANNERS: dict[str, Callable] = _merge("PLANNERS")
 KINDS: dict[str, type] = _merge("KINDS")
+PLANNER_KINDS: dict[str, frozenset] = _merge("PLANNER_KINDS")
+if set(PLANNER_KINDS) != set(PLANNERS) or not set().union(*PLANNER_KINDS.values()) <= set(KINDS):
+    raise RuntimeError("registry.PLANNER_KINDS must name every planner, each with known kinds")
 if set(PLANNERS) != set(APPLICABLE):
     raise RuntimeError(f"registry.APPLICABLE and the planners differ: {sorted(set(PLANNERS) ^ set(APPLICABLE))}")
 if HOLDS_BASE != frozenset(name for name, taken in APPLICABLE.items() if taken == _RW):
@@ -104,6 +108,17 @@ def planner_names() -> list[str]:
 def problem_kinds() -> dict[str, type]:
     """Problem kind -> params dataclass."""
     return dict(KINDS)
+
+
+def check_kind(planner: str, kind: str, where: str) -> None:
+    """Refuse planner ``planner`` for a problem of kind ``kind`` (its params lack what the
+    planner reads); the message starts with ``where`` and lists the kind's planners."""
+    if kind not in PLANNER_KINDS[planner]:
+        fits = sorted(name for name, kinds in PLANNER_KINDS.items() if kind in kinds)
+        raise PlannerError(
+            f"{where}: planner '{planner}' does not apply to kind '{kind}' (it applies to "
+            f"{', '.join(sorted(PLANNER_KINDS[planner]))}); planners of kind '{kind}': {', '.join(fits)}"
+        )
 
 
 def get_planner(name: str) -> Callable:

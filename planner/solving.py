@@ -15,7 +15,7 @@ from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 from planner.options import Options
 from planner.planners.running import run_planner
 from planner.problems import load_problem
-from planner.registry import check_applicable, get_planner
+from planner.registry import check_applicable, check_kind, get_planner
 
 
 def check_steps(problem, options: Options) -> None:
@@ -44,6 +44,7 @@ def check_planner(problem, name: str, options: Options):
         raise PlannerError(
             f"planner '{name}' does not apply to problem '{problem.name}'; applicable: {', '.join(problem.planners)}"
         )
+    check_kind(name, problem.kind, str(problem.path))
     check_applicable(name, options)
     return fn
 

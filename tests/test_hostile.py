@@ -11,6 +11,7 @@ import os
 import re
 import stat
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -446,6 +447,16 @@ def test_info_refuses_a_configuration_outside_the_limits(capsys):
     assert err == ["planner: error: --q-deg: joint joint1 = 1e+308 deg is outside its limits [-360.001, 360.001] deg"]
 
 
+def test_info_names_a_configuration_beyond_degrees_in_radians(capsys):
+    """1e308 rad has no finite value in degrees: the line gives radians, and numpy's overflow
+    warning (a second stderr line before) is not raised."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["info", "--q", "1e308", "0", "0", "0", "0", "0", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["planner: error: --q: joint joint1 = 1e+308 rad is outside its limits [-360.001, 360.001] deg"]
+
+
 def test_usage_error_is_one_line(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["solve", "ptp-3phase", "--grid", "abc"])
@@ -560,7 +571,8 @@ def test_compare_shows_the_other_rows_when_one_planner_fails(capsys, tmp_path, m
 
     monkeypatch.setattr(solving, "solve", solve)
     code, out, err = _cli(capsys, "compare", str(path), "--quiet")
-    line = one_line(code, err, "rns-deploy-partial", "failed")
+    # the stderr line carries the cause, not only the table row
+    line = one_line(code, err, "1 planner(s) failed: rns-deploy-partial: the path stops at a singularity")
     assert "joint-interp" not in line
     rows = {r.split()[0]: r for r in out.splitlines()[2:]}
     assert "error: rns-deploy-partial: the path stops at a singularity" in rows["rns-deploy-partial"]

@@ -5,6 +5,7 @@ The CLI runs in-process (``planner.cli.main``) except for the signal test; see
 tests/test_hostile.py for the earlier cases.
 """
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -23,6 +24,7 @@ from planner.errors import PlannerError
 from planner.model.robot import ROBOTS_DIR, load_robot
 from planner.problems import PROBLEMS_DIR, load_problem, named_file
 from planner.report import reference_update
+from planner.solving import solve
 from planner.suite import SUITES_DIR, load_suite
 from planner.terminate import TERMINATED_STATUS
 
@@ -228,6 +230,21 @@ def test_a_urdf_without_a_robot_root_is_one_line(tmp_path, capsys):
     path.write_text("<foo/>\n")
     code = main(["info", str(path)])
     _one_line(capsys, code, str(path), "expected a <robot> root element")
+
+
+@pytest.mark.parametrize(
+    "old, new, reason",
+    [
+        ('<parent link="link3"/>', '<parent link="nolink"/>', "parent link [nolink] of joint [joint4] not found"),
+        ('type="revolute"', 'type="bogus"', "Joint [joint1] has no known type [bogus]"),
+    ],
+)
+def test_urdfdom_reasons_are_the_one_line(tmp_path, capfd, old, new, reason):
+    """urdfdom writes its reasons (several lines each) to file descriptor 2 itself; they
+    become the error line, and nothing else reaches stderr (capfd: the descriptor)."""
+    path = _copy(ROBOTS_DIR / "ets7-7dof.urdf", tmp_path / "bad.urdf", old, new)
+    code = main(["info", str(path)])
+    one_line(code, capfd.readouterr().err, f"{path}: cannot parse URDF: ", reason)
 
 
 # ------------------------------------------------------------------ signals
@@ -453,3 +470,34 @@ def test_a_task_frame_the_arm_does_not_move_is_refused(tmp_path, capsys, monkeyp
     no_solve(monkeypatch)
     code = main(["solve", str(path), "--planner", "inverse-jacobian" if problem == "ptp-3phase" else "rns-inspection"])
     _one_line(capsys, code, str(path), f"'{frame}' is moved by no arm joint")
+
+
+@pytest.mark.parametrize(
+    "problem, planner",
+    [
+        ("ptp-3phase", "rns-deploy"),
+        ("deploy-partial", "rns-3phase"),
+        ("inspection", "joint-interp"),
+        ("ptp-reactionless", "transpose-jacobian"),
+        ("deploy-full", "energy-compare"),
+        ("ptp-3phase", "nlp-deploy"),
+    ],
+)
+def test_a_planner_of_another_kind_is_refused_at_load(tmp_path, capsys, monkeypatch, problem, planner):
+    """A problem listing a planner of another kind: each of these was a traceback when run
+    (AttributeError, ValueError or KeyError on the params; hostile test, 2026-12-22)."""
+    path = _copy(
+        PROBLEMS_DIR / f"{problem}.toml", tmp_path / "p.toml", "\nplanners = [", f'\nplanners = ["{planner}", '
+    )
+    no_solve(monkeypatch)
+    code = main(["solve", str(path), "--planner", planner])
+    _one_line(capsys, code, f"{path}.planners[0]: planner '{planner}' does not apply to kind")
+
+
+def test_solve_refuses_a_planner_of_another_kind_given_in_code(monkeypatch):
+    """The same check holds for a Problem built in code (not through its TOML)."""
+    problem = load_problem("ptp-3phase")
+    bad = dataclasses.replace(problem, planners=(*problem.planners, "rns-inspection"))
+    no_solve(monkeypatch)
+    with pytest.raises(PlannerError, match="planner 'rns-inspection' does not apply to kind 'ptp'"):
+        solve(bad, "rns-inspection")

@@ -94,6 +94,26 @@ def test_report_never_deletes_what_a_manifest_names_outside_its_directory(tmp_pa
     assert (figures / "a.png").is_file()
 
 
+def test_a_stopped_report_lists_the_records_it_wrote(tmp_path, monkeypatch):
+    """SIGTERM or Ctrl-C after some runs: their records are in the manifest, so a later
+    report that no longer has them removes them (unlisted, they stayed for ever)."""
+    path = _small(tmp_path)
+    out = tmp_path / "out"
+    real = report.run_all
+
+    def stopped(*args, **kwargs):
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "run_all", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        report.run_report(out, progress=False, problems=[path])
+    written = sorted(p.name for p in (out / "records").glob("*.json"))
+    assert written, "the run wrote no record"
+    listed = json.loads((out / "records" / RECORDS_MANIFEST).read_text())["records"]
+    assert listed == written
+
+
 # ------------------------------------------------------------------ N2. a failed plot keeps the earlier record
 
 

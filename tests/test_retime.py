@@ -30,14 +30,23 @@ def test_retimed_path_is_the_records_path_at_the_new_speed(line_record):
     path, rec = line_record
     problem = load_problem(NAME)
     robot = problem.load_robot()
-    traj, label = retimed_plan(str(path), robot.arm_joints, problem.params.q_i, 60.0)
+    traj, label = retimed_plan(str(path), robot.arm_joints, problem.params.q_i, problem.params.q_f, 60.0)
     assert (traj.t0, traj.t1) == pytest.approx((0.0, 60.0))
-    assert "120 s -> 60 s" in label
+    assert label.endswith("120 s -> 60 s")  # it ends on q_f
     t, q, qdot = (np.asarray(rec[k]) for k in ("t", "q", "qdot"))
     k = np.array([0, 1234, 6000, 9999, len(t) - 1])
     q_new, v_new = traj.sample(t[k] / 2.0)
     np.testing.assert_allclose(q_new, q[k], atol=1e-12)
     np.testing.assert_allclose(v_new, 2.0 * qdot[k], atol=1e-12)
+
+
+def test_a_record_that_ends_away_from_q_f_says_how_far(tmp_path, line_record):
+    """A solve that did not land may be restarted from its record: it is taken, and the
+    warm start's name (the result record's ``warm_start``) says where it ends."""
+    problem = load_problem(NAME)
+    edited = _edited(tmp_path, line_record, lambda rec: rec["q"][-1].__setitem__(3, rec["q"][-1][3] + 0.25))
+    _, label = retimed_plan(edited, problem.load_robot().arm_joints, problem.params.q_i, problem.params.q_f, 60.0)
+    assert label.endswith("120 s -> 60 s, ending 0.25 rad from q_f"), label
 
 
 def _cli_error(capsys, *argv) -> str:

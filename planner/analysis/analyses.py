@@ -309,6 +309,10 @@ PLANNERS = {
     "cerr-map": run_cerr_map,
     "cerr-param-variation": run_param_variation,
 }
+PLANNER_KINDS = {
+    "cerr-map": frozenset({"energy-planar", "energy-spatial"}),
+    "cerr-param-variation": frozenset({"energy-param-variation"}),
+}
 KINDS = {
     "energy-planar": PlanarParams,
     "energy-param-variation": ParamVariationParams,

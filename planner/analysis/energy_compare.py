@@ -259,4 +259,5 @@ def _conditions_validity(rows: list[dict]) -> dict:
 
 
 PLANNERS = {"energy-compare": run_energy_compare}
+PLANNER_KINDS = {"energy-compare": frozenset({"energy-compare"})}
 KINDS = {"energy-compare": CompareParams}

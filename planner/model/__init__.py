@@ -1,7 +1,8 @@
 """The robot and its physics: what every planner and analysis builds on.
 
-- ``robot``, ``urdf_check``, ``codegen``: the URDF model (Pinocchio), its checks, and the
-  compiled CasADi functions with their cache
+- ``robot``, ``urdf_check``, ``urdf_parse``, ``codegen``: the URDF model (Pinocchio), its
+  checks, its parse (urdfdom's reasons as one error line), and the compiled CasADi
+  functions with their cache
 - ``momentum``: the momentum equations in CasADi (eq. 1-7), symbolic and numeric
 - ``attitude``: quaternions and the roll/pitch/yaw deviation
 - ``rns``: the reaction null space (the projector of eq. 4) and its residual

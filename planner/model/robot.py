@@ -18,6 +18,7 @@ from planner.errors import JointGroupError, PlannerError
 from planner.model.codegen import BatchFunction
 from planner.model.momentum import build_symbolic, energy_inertia, motion_axis, reduced_blocks
 from planner.model.urdf_check import check_urdf_physics
+from planner.model.urdf_parse import free_flyer_model
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 ROBOTS_DIR = REPO_ROOT / "problems" / "robots"
@@ -136,11 +137,7 @@ class Robot:
             raise PlannerError(f"{self.urdf}: expected a <robot> root element, got <{tree.getroot().tag}>")
         check_urdf_physics(self.urdf, tree.getroot())
         self._urdf_acceleration = _acceleration_attributes(tree.getroot())
-        try:
-            self.model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
-        except (RuntimeError, ValueError) as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise PlannerError(f"{self.urdf}: cannot parse URDF: {first}") from None
+        self.model = free_flyer_model(self.urdf)
         self.name = self.model.name or self.urdf.stem
         movable = [self.model.names[j] for j in range(2, self.model.njoints)]
         if wheel_joints is None:

@@ -126,8 +126,11 @@ def check_joint_limits(robot, lower, upper, q, where: str, fmt: str = ".2f") -> 
     """Refuse a configuration ``q`` (n,) [rad] outside ``lower``/``upper`` (n,) [rad]: one line
     naming ``where``, the first joint out and its limits, in degrees formatted by ``fmt``."""
     for k in np.flatnonzero((q < lower) | (q > upper)):
+        with np.errstate(over="ignore"):  # a value near 1.8e308 rad has no degrees: give radians
+            deg = np.rad2deg(q[k])
+        value = f"{deg:{fmt}} deg" if np.isfinite(deg) else f"{q[k]:.3g} rad"
         raise PlannerError(
-            f"{where}: joint {robot.arm_joints[k]} = {np.rad2deg(q[k]):{fmt}} deg is outside its limits "
+            f"{where}: joint {robot.arm_joints[k]} = {value} is outside its limits "
             f"[{np.rad2deg(lower[k]):{fmt}}, {np.rad2deg(upper[k]):{fmt}}] deg"
         )
 

@@ -252,5 +252,17 @@ PLANS = {
     "rns-deploy-partial": plan_rns_deploy_partial,
 }
 PLANNERS = {name: _planner(name) for name in PLANS}
+# the problem kinds each planner applies to (the params it reads)
+PLANNER_KINDS = {
+    "rns-inspection": frozenset({"inspection"}),
+    "wrist-inverse-jacobian": frozenset({"inspection"}),
+    "rns-3phase": frozenset({"ptp"}),
+    # needs only q_i, q_f and a duration
+    "joint-interp": frozenset({"ptp", "deploy-partial", "ptp-reactionless"}),
+    "inverse-jacobian": frozenset({"ptp"}),
+    "transpose-jacobian": frozenset({"ptp"}),
+    "rns-deploy": frozenset({"deploy-full"}),
+    "rns-deploy-partial": frozenset({"deploy-partial"}),
+}
 # every planner here has the RW mode of eq. (26): the wheels hold the base (energy-compare's premise)
 HOLDS_BASE = frozenset(PLANNERS)

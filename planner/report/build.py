@@ -81,7 +81,10 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     remove_stale_tmp(out, [p.name for p in loaded])
     sections = plan_sections(loaded)
     total = sum(len(s.runs) for s in sections)
-    run_all(sections, full, progress, code, out)
+    try:
+        run_all(sections, full, progress, code, out)
+    finally:  # a report stopped half way (Ctrl-C, SIGTERM) lists the records it wrote: a later one may prune them
+        _list_records(out, sections)
     for s in sections:
         section_figures(s, out, progress)
         s.view = section_view(s, out, progress)
@@ -125,6 +128,20 @@ def _output_dir(out: Path) -> Path:
     return out
 
 
+def _record_names(out: Path, sections: list[Section]) -> set[str]:
+    """The file names of every run's record in ``out/records``."""
+    return {record_path(out, s.problem.name, r.stem).name for s in sections for r in s.runs}
+
+
+def _list_records(out: Path, sections: list[Section]) -> None:
+    """Add the records of ``sections`` that exist to ``records/RECORDS_MANIFEST`` (none removed)."""
+    records = out / "records"
+    listed = read_manifest(records / RECORDS_MANIFEST, "records", ".json")[1]
+    ours = sorted(set(listed) | {n for n in _record_names(out, sections) if (records / n).is_file()})
+    if records.is_dir() and ours != sorted(listed):
+        write_text_atomic(records / RECORDS_MANIFEST, json.dumps({"records": ours}), "report manifest")
+
+
 def _prune(out: Path, sections: list[Section]) -> None:
     """Remove records and figures the report wrote earlier that are no longer part of it.
 
@@ -133,7 +150,7 @@ def _prune(out: Path, sections: list[Section]) -> None:
     """
     records = out / "records"
     manifest = records / RECORDS_MANIFEST
-    keep = {record_path(out, s.problem.name, r.stem).name for s in sections for r in s.runs}
+    keep = _record_names(out, sections)
     listed = read_manifest(manifest, "records", ".json")[1]
     for name in set(listed) - keep:
         path = records / name

@@ -307,4 +307,5 @@ PLANNERS = {
     "nlp-3phase": partial(plan, name="nlp-3phase", warm="rns-3phase"),
     "nlp-deploy": partial(plan, name="nlp-deploy", warm="rns-deploy-partial"),
 }
+PLANNER_KINDS = {"nlp-3phase": frozenset({"ptp"}), "nlp-deploy": frozenset({"deploy-partial"})}
 KINDS = {}

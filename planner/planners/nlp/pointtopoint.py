@@ -217,7 +217,7 @@ def _warm_start(params, robot, options, settings: ArmSettings) -> tuple[WarmStar
     phases = (Phase(PHASE_NAME, 0.0, T, True),)
     if options.warm_start is None:
         return WarmStart(LINE, phases, joint_interpolation(params.q_i, params.q_f, 0.0, T)), settings, {}
-    traj, label = retime.retimed_plan(options.warm_start, robot.arm_joints, params.q_i, T)
+    traj, label = retime.retimed_plan(options.warm_start, robot.arm_joints, params.q_i, params.q_f, T)
     return WarmStart(label, phases, traj), dataclasses.replace(settings, coupling_homotopy=()), dict(RETIMED_IPOPT)
 
 
@@ -237,4 +237,5 @@ def _landed(builder, built, res, dt: float, substeps: int):
 
 
 PLANNERS = {"nlp-reactionless": partial(plan, name="nlp-reactionless")}
+PLANNER_KINDS = {"nlp-reactionless": frozenset({"ptp-reactionless"})}
 KINDS = {"ptp-reactionless": ReactionlessPTPParams}

@@ -59,7 +59,7 @@ def _read(path: str) -> dict:
     return rec
 
 
-def retimed_plan(path: str, joint_names: list[str], q_i, duration: float) -> tuple[Trajectory, str]:
+def retimed_plan(path: str, joint_names: list[str], q_i, q_f, duration: float) -> tuple[Trajectory, str]:
     """The joint path of the record at ``path``, re-timed to last ``duration``.
 
     Parameters
@@ -67,11 +67,14 @@ def retimed_plan(path: str, joint_names: list[str], q_i, duration: float) -> tup
     path : a result record (JSON) with ``joint_names``, ``t`` (N,) [s], ``q``, ``qdot`` (N, n)
     joint_names : the robot's arm joints, which the record's must equal
     q_i : (n,) the problem's start [rad]; the record must start within :data:`START_TOL_RAD`
+    q_f : (n,) the problem's end [rad]; a record that ends elsewhere (a solve that did not
+        land, restarted) is taken, and the name says how far from q_f it ends
     duration : [s] the new duration
 
     Returns
     -------
-    (trajectory on [0, duration], the warm start's name for the record)
+    (trajectory on [0, duration], the warm start's name for the record, which the result
+    record keeps as its ``warm_start``)
     """
     rec = _read(path)
     where = str(path)
@@ -96,4 +99,6 @@ def retimed_plan(path: str, joint_names: list[str], q_i, duration: float) -> tup
     span = float(t[-1] - t[0])
     scale = span / float(duration)  # new rates are the record's times this
     traj = Trajectory.from_samples((t - t[0]) / scale, q, qdot * scale)
-    return traj, f"record {Path(path).name} re-timed {span:g} s -> {float(duration):g} s"
+    label = f"record {Path(path).name} re-timed {span:g} s -> {float(duration):g} s"
+    miss = float(np.abs(q[-1] - np.asarray(q_f, dtype=float)).max())
+    return traj, label if miss <= START_TOL_RAD else f"{label}, ending {miss:.3g} rad from q_f"
