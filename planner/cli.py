@@ -18,6 +18,7 @@ from planner import solving
 from planner import suite as st
 from planner.animate import animate
 from planner.errors import PlannerError
+from planner.exit_status import run_command
 from planner.info import generic_rank, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
@@ -31,7 +32,6 @@ from planner.report.build import run_report
 from planner.report.plots import plot_compare, plot_record
 from planner.report.reference_update import update_reference
 from planner.report.tables import print_table
-from planner.terminate import TERMINATED_STATUS, Terminated, sigterm_raises
 
 
 def _options(args):
@@ -251,15 +251,36 @@ def cmd_reference(args) -> int:
     return 0
 
 
+PROG = "planner"
+
+
+class _Once(argparse.Action):
+    """argparse's ``store``, refusing an option given twice (argparse kept the last one:
+    ``--out a --out b`` wrote only b)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, self.dest, None) is not self.default:
+            parser.error(f"{option_string} given twice; expected it once")
+        setattr(namespace, self.dest, values)
+
+
 class _OneLineParser(argparse.ArgumentParser):
-    """argparse with one line on stderr for a usage error (its subcommands inherit it)."""
+    """argparse with one ``planner: error:`` line on stderr for a usage error, and options
+    that take a value given at most once (its subcommands inherit both)."""
+
+    def add_argument(self, *args, **kwargs):
+        if args and str(args[0]).startswith("-") and "action" not in kwargs:
+            kwargs["action"] = _Once
+        return super().add_argument(*args, **kwargs)
 
     def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        command = self.prog.removeprefix(PROG).strip()
+        where = f"{command}: " if command else ""
+        self.exit(2, f"{PROG}: error: {where}{message} (see '{self.prog} --help')\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _OneLineParser(prog="planner", description="Reactionless motion planning for free-floating space robots.")
+    p = _OneLineParser(prog=PROG, description="Reactionless motion planning for free-floating space robots.")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("info", help="robot masses, joint groups, RNS dimension, M~_wm singular values")
@@ -367,22 +388,12 @@ def _refuse_empty(args) -> None:
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
-    try:
-        with sigterm_raises():
-            _refuse_empty(args)
-            return args.func(args)
-    except PlannerError as exc:
-        print(f"planner: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("planner: interrupted", file=sys.stderr)
-        return 130
-    except Terminated:
-        print("planner: terminated", file=sys.stderr)
-        return TERMINATED_STATUS
-    except BrokenPipeError:  # output piped into head & co.: stop quietly
-        sys.stderr.close()
-        return 0
+
+    def command() -> int:
+        _refuse_empty(args)
+        return args.func(args)
+
+    return run_command(command)
 
 
 if __name__ == "__main__":

@@ -103,6 +103,8 @@ def build(cls, data: dict, where: str):
     A field may carry ``metadata={"min": x, "max": y}`` (inclusive bounds, applied to
     numbers and to every element of a tuple of numbers).
     """
+    if not isinstance(data, dict):  # e.g. `limits = 5` where a [limits] table belongs
+        raise PlannerError(f"{where}: expected a table, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {}

@@ -214,5 +214,8 @@ def check_pairs(pairs, where: str = "--ipopt") -> tuple[tuple[str, int | float |
     for pair in pairs:
         if not isinstance(pair, (tuple, list)) or len(pair) != 2:
             raise PlannerError(f"{where}: expected (key, value) pairs, got {pair!r}")
-        out.append((str(pair[0]), check_option(str(pair[0]), pair[1], where)))
+        key = str(pair[0])
+        if any(key == k for k, _ in out):  # the last one won silently
+            raise PlannerError(f"{where}: option '{key}' given twice; expected each option once")
+        out.append((key, check_option(key, pair[1], where)))
     return tuple(out)

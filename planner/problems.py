@@ -130,6 +130,7 @@ class Problem:
         """The problem's robot, with its joint mapping applied; its task and wrist frames
         must be moved by the arm (a frame fixed to the base gives a zero Jacobian)."""
         j = self.joints
+        self.urdf()
         try:
             robot = load_robot(self.robot_path(), j.arm, j.wheels, j.positioning, j.wrist)
         except JointGroupError as exc:
@@ -153,9 +154,16 @@ class Problem:
         cand = (self.path.parent / self.robot) if self.robot.endswith(".urdf") else None
         return cand if cand is not None else self.robot
 
+    def urdf(self) -> Path:
+        """The robot's URDF file; a robot that is not there is refused naming ``FILE.robot``."""
+        try:
+            return resolve_urdf(self.robot_path())
+        except PlannerError as exc:
+            raise PlannerError(f"{self.path}.robot: {exc}") from None
+
     def input_files(self) -> set[Path]:
         """Every file the problem reads (resolved): its own, its robot's URDF, its subproblems'."""
-        files = {self.path.resolve(), resolve_urdf(self.robot_path()).resolve()}
+        files = {self.path.resolve(), self.urdf().resolve()}
         for sub in self.subproblems.values():
             files |= sub.input_files()
         return files

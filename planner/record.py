@@ -158,7 +158,10 @@ def refuse_protected(path: str | Path, what: str) -> None:
 
 def check_output_file(path: str | Path, what: str = "--out") -> Path:
     """Refuse an output file path before any work: an existing directory, symlink, FIFO or
-    device node (never replaced), a parent that is not a directory, an unwritable place."""
+    device node (never replaced), a parent that is not a directory, an unwritable place, or
+    a path ending in '/' (a directory's name: ``Path`` would drop the slash)."""
+    if str(path).endswith(("/", os.sep)):
+        raise PlannerError(f"{what} {path}: ends in '/', a directory; expected the path of a file to write")
     path = Path(path)
     if path.is_symlink() or (path.exists() and not path.is_file()):
         kind = "a symlink" if path.is_symlink() else ("a directory" if path.is_dir() else "not a regular file")

@@ -125,6 +125,12 @@ def draw_cases(robot, cmodel: CollisionModel, gen: Generate, where: str) -> list
     """``gen.cases`` pairs (q_i, q_f) [rad] of admissible configurations, seeded."""
     rng = np.random.default_rng(gen.seed)
     r = _ranges(gen, robot, where)
+    widest = float((r[:, 1] - r[:, 0]).max())
+    if gen.min_travel >= widest:  # no draw can travel that far: refused before minutes of draws
+        raise PlannerError(
+            f"{where}.generate.min_travel_deg: {math.degrees(gen.min_travel):.6g} deg is not below the widest "
+            f"draw range ({math.degrees(widest):.6g} deg); expected a travel the ranges allow"
+        )
     out, start = [], None
     for _ in range(gen.max_draws):
         q = rng.uniform(r[:, 0], r[:, 1])

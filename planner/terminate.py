@@ -18,19 +18,43 @@ class Terminated(BaseException):
     """SIGTERM arrived (a BaseException, as KeyboardInterrupt: no ``except Exception`` stops it)."""
 
 
-def _raise(signum, frame):
-    raise Terminated
+SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+
+class _Raiser:
+    """A SIGTERM / SIGINT handler that raises Terminated / KeyboardInterrupt and remembers
+    the signal: CasADi's IPOPT checks for signals between iterations and turns the raised
+    exception into its own (the solve ends with NonIpopt_Exception_Thrown), so the caller
+    asks afterwards (:func:`raise_if_signalled`)."""
+
+    def __init__(self):
+        self.received = None
+
+    def __call__(self, signum, frame):
+        self.received = signum
+        raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+
+def raise_if_signalled() -> None:
+    """Raise Terminated (SIGTERM) or KeyboardInterrupt (SIGINT) when such a signal arrived
+    within :func:`sigterm_raises` but the exception was swallowed by C++ code on the way."""
+    for signum in SIGNALS:
+        handler = signal.getsignal(signum)
+        if isinstance(handler, _Raiser) and handler.received is not None:
+            raise Terminated if handler.received == signal.SIGTERM else KeyboardInterrupt
 
 
 @contextlib.contextmanager
 def sigterm_raises():
-    """Within the block SIGTERM raises :class:`Terminated` (in the main thread only: Python
-    sets signal handlers there; elsewhere the block runs unchanged)."""
+    """Within the block SIGTERM raises :class:`Terminated` and SIGINT KeyboardInterrupt, each
+    remembered for :func:`raise_if_signalled` (in the main thread only: Python sets signal
+    handlers there; elsewhere the block runs unchanged)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _raise)
+    previous = {signum: signal.signal(signum, _Raiser()) for signum in SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)

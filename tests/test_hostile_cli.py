@@ -14,6 +14,7 @@ from pathlib import Path
 
 import casadi as ca
 import distributed
+import numpy as np
 import pytest
 from conftest import no_solve, one_line
 
@@ -21,7 +22,9 @@ from planner import ipopt_options
 from planner.analysis.sweep import dask_client
 from planner.cli import main
 from planner.errors import PlannerError
+from planner.model import simulate
 from planner.model.robot import ROBOTS_DIR, load_robot
+from planner.options import Options
 from planner.problems import PROBLEMS_DIR, load_problem, named_file
 from planner.report import reference_update
 from planner.solving import solve
@@ -273,6 +276,35 @@ sys.exit(cli.main(["list"]))
     assert marker.exists()
 
 
+def test_sigterm_in_ipopt_iterations_is_termination_not_a_solver_failure(tmp_path):
+    """CasADi's IPOPT checks for signals between iterations and swallows the raised
+    exception (the solve ended with NonIpopt_Exception_Thrown, reported as a failed
+    solve, exit 2); solve_nlp asks afterwards. A 2000-variable Rosenbrock chain takes
+    about 3000 iterations (6 s); the signal comes after 1 s."""
+    script = """
+import os, signal, sys, threading, time
+from types import SimpleNamespace
+import casadi as ca, numpy as np
+from planner.planners.nlp.problem import solve_nlp
+from planner.terminate import Terminated, sigterm_raises
+n = 2000
+x, p = ca.SX.sym("x", n), ca.SX.sym("p")
+f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2) + p
+built = SimpleNamespace(nlp={"x": x, "p": p, "f": f}, bounds={"x0": np.full(n, -1.2), "p": [0.0]},
+                        functions={}, param_names=["w_jerk"])
+threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM)).start()
+try:
+    with sigterm_raises():
+        res = solve_nlp(built, {"max_iter": 100000, "tol": 1e-14, "print_level": 0, "sb": "yes"})
+    print("returned", res.status)
+except Terminated:
+    print("terminated")
+"""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env)
+    assert proc.stdout.strip() == "terminated", (proc.stdout, proc.stderr)
+
+
 def test_rw_mode_on_a_robot_without_wheels_is_refused_up_front(capsys, monkeypatch):
     no_solve(monkeypatch)
     for command in ("compare", "solve"):
@@ -501,3 +533,152 @@ def test_solve_refuses_a_planner_of_another_kind_given_in_code(monkeypatch):
     no_solve(monkeypatch)
     with pytest.raises(PlannerError, match="planner 'rns-inspection' does not apply to kind 'ptp'"):
         solve(bad, "rns-inspection")
+
+
+@pytest.mark.parametrize("line", ["limits = 5", "limits = [1, 2]", "nlp = 5"])
+def test_a_table_key_that_is_no_table_is_one_line(tmp_path, capsys, monkeypatch, line):
+    """`limits = 5` where a [limits] table belongs was an AttributeError traceback."""
+    text = (PROBLEMS_DIR / "inspection.toml").read_text()
+    path = tmp_path / "p.toml"
+    path.write_text(text.replace("\ndescription", f"\n{line}\ndescription", 1))
+    no_solve(monkeypatch)
+    key = line.split()[0]
+    _one_line(capsys, main(["solve", str(path)]), f"{path}.{key}: expected a table, got")
+
+
+def test_a_path_the_system_refuses_is_one_line(tmp_path, capsys, monkeypatch):
+    """A name component over 255 bytes, a symbolic link loop: OSError / RuntimeError
+    tracebacks from wherever the path was first used."""
+    no_solve(monkeypatch)
+    long = tmp_path / ("a" * 300)
+    for argv in (
+        ["solve", "ptp-3phase", "--planner", "joint-interp", "--out", f"{long}.json"],
+        ["solve", f"{long}.toml"],
+        ["info", f"{long}.urdf"],
+    ):
+        _one_line(capsys, main(argv), "File name too long")
+    (tmp_path / "loop1").symlink_to(tmp_path / "loop2")
+    (tmp_path / "loop2").symlink_to(tmp_path / "loop1")
+    out = tmp_path / "loop1" / "x.json"
+    code = main(["solve", "ptp-3phase", "--planner", "joint-interp", "--out", str(out)])
+    _one_line(capsys, code, "symbolic link loop")
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        (  # a revolute wheel's position limits were never checked (wheel_q 608 rad, valid)
+            '<joint name="rw_x" type="continuous">',
+            '<joint name="rw_x" type="revolute">',
+            'wheel joint rw_x: expected type "continuous"',
+        ),
+        (  # taken as an independent seventh arm joint
+            '<joint name="joint2" type="revolute">',
+            '<joint name="joint2" type="revolute"><mimic joint="joint1"/>',
+            "joint 'joint2' <mimic joint=\"joint1\">: mimic joints are not modelled",
+        ),
+    ],
+)
+def test_a_wheel_with_limits_or_a_mimic_joint_is_refused(tmp_path, capsys, old, new, needle):
+    path = _copy(ROBOTS_DIR / "ets7-7dof.urdf", tmp_path / "r.urdf", old, new)
+    _one_line(capsys, main(["info", str(path)]), str(path), needle)
+
+
+def test_a_zero_joint_axis_is_named_as_such(tmp_path, capsys):
+    """Pinocchio called it 'JointModelRevoluteUnaligned ... neither revolute nor prismatic'."""
+    text = (ROBOTS_DIR / "ets7-7dof.urdf").read_text()
+    start = text.index('<joint name="joint2"')
+    axis = text.index("<axis", start)
+    path = tmp_path / "r.urdf"
+    path.write_text(text[:axis] + '<axis xyz="0 1e-300 0"/>' + text[text.index("/>", axis) + 2 :])
+    _one_line(capsys, main(["info", str(path)]), "joint 'joint2' <axis xyz=\"0 1e-300 0\">: expected a non-zero axis")
+
+
+@pytest.mark.parametrize("values", ["[-1.0]", "[1e9]", "[0.0]"])
+def test_clearance_relaxations_are_fractions(tmp_path, values):
+    """Like coupling_homotopy: a negative relaxation tightened the rows beyond the exact ones."""
+    path = _copy(
+        PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", "\n[nlp]\n", f"\n[nlp]\nclearance_homotopy = {values}\n"
+    )
+    with pytest.raises(PlannerError, match=rf"^{path}\.nlp\.clearance_homotopy: expected values in \(0, 1\]"):
+        load_problem(path)
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["solve", "ptp-3phase", "--planner", "joint-interp", "--planner", "rns-3phase"], "--planner given twice"),
+        (["solve", "ptp-3phase", "--out", "a.json", "--out", "b.json"], "--out given twice"),
+        (["suite", "ptp-random", "--cases", "1", "--cases", "2"], "--cases given twice"),
+        (["info", "--q-deg", "0", "--q-deg", "1"], "--q-deg given twice"),
+    ],
+)
+def test_an_option_given_twice_is_refused(capsys, monkeypatch, argv, needle):
+    """argparse kept the last value silently (only rns-3phase ran; only b.json was written)."""
+    no_solve(monkeypatch)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    line = one_line(exc.value.code, capsys.readouterr().err, needle)
+    assert line.startswith(f"planner: error: {argv[0]}: "), line  # was 'planner solve: error:'
+
+
+def test_an_ipopt_option_given_twice_is_refused(capsys, monkeypatch):
+    no_solve(monkeypatch)
+    argv = ["solve", "ptp-3phase", "--planner", "nlp-3phase", "--ipopt", "max_iter=0", "--ipopt", "max_iter=5"]
+    _one_line(capsys, main(argv), "--ipopt: option 'max_iter' given twice")
+
+
+def test_an_out_file_ending_in_a_slash_is_refused(capsys, monkeypatch, tmp_path):
+    """`--out DIR/` wrote a file named DIR (pathlib drops the trailing slash)."""
+    no_solve(monkeypatch)
+    out = f"{tmp_path / 'newdir'}/"
+    code = main(["solve", "ptp-3phase", "--planner", "joint-interp", "--out", out])
+    _one_line(capsys, code, f"--out {out}: ends in '/'")
+    assert not (tmp_path / "newdir").exists()
+
+
+@pytest.mark.parametrize(
+    "problem, old, new, key",
+    [
+        ("inspection", "axis = [1.0, 0.0, 0.0]", "axis = [0.0, 0.0, 0.0]", "params.axis"),
+        ("deploy-full", "report_time = 30.0", "report_time = 100.0", "params.report_time"),
+        ("inspection", 'robot = "ets7-7dof"', 'robot = "nosuch"', "robot"),
+    ],
+)
+def test_error_lines_name_the_file_and_key(tmp_path, capsys, monkeypatch, problem, old, new, key):
+    """These named neither the file nor the key ('rotation axis must be non-zero')."""
+    path = _copy(PROBLEMS_DIR / f"{problem}.toml", tmp_path / "p.toml", old, new)
+    no_solve(monkeypatch)
+    _one_line(capsys, main(["solve", str(path)]), f"{path}.{key}: ")
+
+
+def test_a_spatial_wrist_of_the_wrong_length_names_the_file(tmp_path):
+    old, new = "wrist_deg = [180.0, 180.0, 0.0]", "wrist_deg = [180.0, 180.0]"
+    path = _copy(PROBLEMS_DIR / "energy-spatial-4dof.toml", tmp_path / "p.toml", old, new)
+    with pytest.raises(PlannerError, match=rf"^{path}\.params\.wrist: 2 values for 3 wrist joints"):
+        solve(load_problem(path), "cerr-map", Options(grid=3))
+
+
+def test_a_travel_no_draw_can_reach_is_refused_at_once(tmp_path, capsys, monkeypatch):
+    """min_travel_deg beyond every range: 100000 draws (a minute) before the refusal."""
+    path = _small_suite(tmp_path, ("min_travel_deg = 30.0", "min_travel_deg = 1e6"))
+    no_solve(monkeypatch)
+    code = main(["suite", str(path), "--planner", "joint-interp", "--out", str(tmp_path / "out")])
+    _one_line(capsys, code, f"{path}.generate.min_travel_deg: 1e+06 deg is not below the widest draw range")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_long_law_is_integrated_in_interruptible_calls(monkeypatch):
+    """Signals run only between compiled calls: a 999 s law at 1 kHz ignored SIGTERM for
+    minutes in one call. In calls of CHUNK_STEPS the nodes are the same RK4 nodes."""
+    x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
+    law = ca.Function("law", [t, x], [ca.vertcat(-x[1] + ca.sin(t), x[0])])
+    whole = simulate.integrate_law(law, [1.0, 0.0], 0.0, 2.0, 0.01)
+    monkeypatch.setattr(simulate, "CHUNK_STEPS", 7)  # 200 steps: 28 calls and a remainder
+    calls = []
+    real = ca.Function.mapaccum
+    monkeypatch.setattr(ca.Function, "mapaccum", lambda self, n: calls.append(n) or real(self, n))
+    chunked = simulate.integrate_law(law, [1.0, 0.0], 0.0, 2.0, 0.01)
+    assert calls == [7, 4]  # one accumulator per chunk length
+    ts = np.linspace(0.0, 2.0, 201)
+    np.testing.assert_allclose(chunked.sample(ts)[0], whole.sample(ts)[0], rtol=0, atol=1e-14)

@@ -41,7 +41,7 @@ from planner.analysis.sweep import (
     run_sweep,
     sweep_cerr,
 )
-from planner.errors import PlannerError
+from planner.errors import FieldError, PlannerError
 from planner.record import relative_path, solver_info
 
 
@@ -234,9 +234,9 @@ def run_param_variation(problem, robot, options) -> dict:
 def spatial_task(robot, p: SpatialParams) -> CerrTask:
     """C_err task over the positioning subchain of ``robot`` with the wrist at ``p.wrist``."""
     if len(p.wrist) != len(robot.wrist_index):
-        raise PlannerError(f"params.wrist: {len(p.wrist)} values for {len(robot.wrist_index)} wrist joints")
+        raise FieldError("wrist", f"{len(p.wrist)} values for {len(robot.wrist_index)} wrist joints")
     if len(p.lower) != len(robot.positioning_index):
-        raise PlannerError(f"params.lower: {len(p.lower)} values for {len(robot.positioning_index)} positioning joints")
+        raise FieldError("lower", f"{len(p.lower)} values for {len(robot.positioning_index)} positioning joints")
     q_fixed = np.zeros(robot.n)
     q_fixed[robot.wrist_index] = p.wrist
     return CerrTask(
@@ -254,7 +254,10 @@ def run_spatial(problem, robot, options) -> dict:
     n = sweep_grid(problem, options, len(p.lower))
     check_points(len(p.slices) * p.slice_grid**2, f"{problem.path}.params.slice_grid", "the Fig. 16 slices")
     axes = tuple(axis_values(lo, hi, n, per) for lo, hi, per in zip(p.lower, p.upper, p.periodic))
-    task, grid = spatial_task(robot, p), Grid(axes)
+    try:
+        task, grid = spatial_task(robot, p), Grid(axes)
+    except FieldError as exc:
+        raise PlannerError(f"{problem.path}.params.{exc.key}: {exc.message}") from None
     res = sweep_cerr(task, grid, p.chunk, options.scheduler, options.progress, "spatial C_err")
     shape = grid.shape
     cerr = res["cerr"].reshape(shape)

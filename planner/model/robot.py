@@ -79,6 +79,7 @@ def load_robot(
     return Robot(resolve_urdf(name_or_path), arm_joints, wheel_joints, positioning_joints, wrist_joints)
 
 
+WHEEL_TYPE = "continuous"
 ROTOR_TOL = 1e-6  # relative: a wheel's mass off its axis, or its inertia not symmetric about it
 
 
@@ -87,7 +88,14 @@ def _check_rotors(urdf: Path, root, model, wheels) -> None:
     axis, inertia symmetric about it): eq. (26) and the NLP's wheel model take its inertia
     as independent of the wheel angle."""
     axes = {j.get("name"): j.find("axis") for j in root.iter("joint")}
+    types = {j.get("name"): j.get("type") for j in root.iter("joint")}
     for name in wheels:
+        if types.get(name) != WHEEL_TYPE:  # a revolute wheel's position limits would go unchecked
+            raise JointGroupError(
+                f'{urdf}: wheel joint {name}: expected type "{WHEEL_TYPE}" (a reaction wheel spins '
+                f'without limit), got "{types.get(name)}"',
+                "wheels",
+            )
         el = axes.get(name)
         a = np.array([float(x) for x in el.get("xyz").split()]) if el is not None else np.array([1.0, 0.0, 0.0])
         a = a / np.linalg.norm(a)

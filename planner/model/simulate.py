@@ -116,6 +116,26 @@ class Trajectory:
         return Trajectory(parts[0].t0, parts[-1].t1, sampler)
 
 
+# RK4 steps per compiled call: Python runs signal handlers (Ctrl-C, SIGTERM) only between
+# calls, and one call over a 999 s law at 1 kHz took minutes
+CHUNK_STEPS = 20_000
+
+
+def _accumulate(step: ca.Function, x0: np.ndarray, ts: np.ndarray) -> np.ndarray:
+    """(len(ts), n) states x_{k+1} = step(x_k, ts[k]) from ``x0``, in calls of at most
+    :data:`CHUNK_STEPS` steps."""
+    out, x = [], x0
+    accumulators: dict[int, ca.Function] = {}
+    for a in range(0, len(ts), CHUNK_STEPS):
+        part = ts[a : a + CHUNK_STEPS]
+        if len(part) not in accumulators:
+            accumulators[len(part)] = step.mapaccum(len(part))
+        xs = np.array(accumulators[len(part)](x, part.reshape(1, -1))).T
+        out.append(xs)
+        x = xs[-1]
+    return np.vstack(out)
+
+
 def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) -> Trajectory:
     """Integrate ``qdot = law(t, q)`` by RK4 from ``q0`` over [t0, t1].
 
@@ -140,8 +160,7 @@ def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) 
     k4 = law(t + h, x + h * k3)
     step = ca.Function("rk4", [x, t], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     ts = t0 + h * np.arange(nsteps + 1)
-    xs = np.array(step.mapaccum(nsteps)(q0, ts[:-1].reshape(1, -1)))
-    qs = np.vstack([q0, xs.T])
+    qs = np.vstack([q0, _accumulate(step, q0, ts[:-1])])
     qd = np.array(law.map(nsteps + 1)(ts.reshape(1, -1), qs.T)).T
     if not np.all(np.isfinite(qs)):
         raise PlannerError("joint-velocity law produced non-finite joint angles (singular configuration?)")

@@ -21,6 +21,7 @@ INERTIA_KEYS = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
 LIMIT_KEYS = ("lower", "upper", "velocity", "effort", "acceleration")
 LIMIT_DEFAULT = 0.0  # urdfdom's value of an absent lower/upper attribute
 PRISMATIC = "prismatic"
+AXIS_MIN_NORM = 1e-9  # a joint <axis xyz> shorter than this has no direction
 
 
 def _tag(elem: ET.Element, keys=None) -> str:
@@ -111,13 +112,36 @@ def check_urdf_physics(path: Path, root: ET.Element) -> None:
         * a joint ``<limit>`` has ``lower > upper`` (rad, or m for prismatic joints; absent
           ones are 0 as in urdfdom), a non-finite ``lower``, ``upper``, ``velocity``
           (rad/s or m/s) or ``effort`` (N m or N), a negative velocity or effort, or an
-          ``acceleration`` (rad/s^2 or m/s^2, a project extension) that is not finite > 0.
+          ``acceleration`` (rad/s^2 or m/s^2, a project extension) that is not finite > 0;
+        * a joint ``<axis xyz>`` is not three finite numbers or has zero length, or a joint
+          has a ``<mimic>`` element.
     """
     for link in root.findall("link"):
         inertial = link.find("inertial")
         if inertial is not None:
             _check_inertial(f"{path}: link '{link.get('name')}'", inertial)
     for joint in root.findall("joint"):
+        where = f"{path}: joint '{joint.get('name')}'"
         limit = joint.find("limit")
         if limit is not None:
-            _check_limit(f"{path}: joint '{joint.get('name')}'", joint.get("type"), limit)
+            _check_limit(where, joint.get("type"), limit)
+        _check_axis_and_mimic(where, joint)
+
+
+def _check_axis_and_mimic(where: str, joint: ET.Element) -> None:
+    """An ``<axis xyz>`` of three finite numbers and non-zero length; no ``<mimic>`` (the
+    models here take every movable joint as independent)."""
+    mimic = joint.find("mimic")
+    if mimic is not None:
+        raise PlannerError(f"{where} {_tag(mimic)}: mimic joints are not modelled; expected independent joints")
+    axis = joint.find("axis")
+    if axis is None or axis.get("xyz") is None:
+        return
+    try:
+        xyz = [float(v) for v in axis.get("xyz").split()]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3 or not all(map(math.isfinite, xyz)):
+        raise PlannerError(f"{where} {_tag(axis)}: expected three finite numbers")
+    if math.hypot(*xyz) < AXIS_MIN_NORM:
+        raise PlannerError(f"{where} {_tag(axis)}: expected a non-zero axis")

@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.errors import PlannerError
+from planner.errors import FieldError, PlannerError
 from planner.model.attitude import deviation_deg
 from planner.planners.controllers import axis_rotation_np
 from planner.planners.frames import frame_positions
 
 _POS = {"min": 0.0}
+AXIS_MIN_NORM = 1e-12  # a rotation axis shorter than this has no direction
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,8 @@ class InspectionParams:
 
     def __post_init__(self):
         finite_q(self.q0, "q0")
+        if not math.hypot(*self.axis) > AXIS_MIN_NORM:
+            raise FieldError("axis", f"expected a non-zero rotation axis, got {list(self.axis)}")
 
     @property
     def total_time(self) -> float:
@@ -168,7 +171,7 @@ class DeployFullParams:
     def __post_init__(self):
         finite_q(self.q0, "q0")
         if self.report_time > self.duration:
-            raise PlannerError(f"report_time {self.report_time} s is after the end of the motion ({self.duration} s)")
+            raise FieldError("report_time", f"{self.report_time} s is after the end of the motion ({self.duration} s)")
 
     @property
     def total_time(self) -> float:

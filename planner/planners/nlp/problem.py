@@ -17,6 +17,7 @@ import numpy as np
 
 from planner.model.codegen import compiled_functions
 from planner.planners.nlp.pointmaps import derivative_functions
+from planner.terminate import raise_if_signalled
 
 
 @dataclass(frozen=True)
@@ -355,6 +356,7 @@ def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = (), parameter: s
         args["p"] = np.array(args["p"], dtype=float)
         args["p"][index] = value
         sol = solver(**args)
+        raise_if_signalled()  # a SIGTERM / Ctrl-C in IPOPT's iterations is no solver failure
         stats = solver.stats()
         iters = stats.get("iterations", {})
         last = (sol, stats, iters)

@@ -166,6 +166,8 @@ class ArmSettings:
         check_mesh_settings(self)
         if any(not 0.0 < a <= 1.0 for a in self.coupling_homotopy):
             raise FieldError("coupling_homotopy", f"expected values in (0, 1], got {list(self.coupling_homotopy)}")
+        if any(not 0.0 < r <= 1.0 for r in self.clearance_homotopy):  # 1: as loose as the guess needs
+            raise FieldError("clearance_homotopy", f"expected values in (0, 1], got {list(self.clearance_homotopy)}")
         if len(set(self.joints)) != len(self.joints):
             raise FieldError("joints", f"a joint is listed twice in {list(self.joints)}")
 
