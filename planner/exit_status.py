@@ -21,7 +21,8 @@ QUOTE = "'"
 
 
 def _error(message: str) -> int:
-    print(f"planner: error: {message}", file=sys.stderr)
+    """One line: a newline the input put in (a path, a key) is shown escaped."""
+    print(f"planner: error: {message}".replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
     return INPUT_ERROR_STATUS
 
 

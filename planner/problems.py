@@ -125,6 +125,7 @@ class Problem:
     # params key -> the problem it names, for kinds whose planner runs other problems'
     # planners (``SUBPROBLEMS`` of the params class: energy-compare); loaded and checked here
     subproblems: dict = field(default_factory=dict)
+    frames: FrameMap = field(default_factory=FrameMap)  # as written: errors name [frames] keys
 
     def load_robot(self):
         """The problem's robot, with its joint mapping applied; its task and wrist frames
@@ -137,13 +138,20 @@ class Problem:
             if getattr(j, exc.group) is None:  # the URDF's own default groups: not this file's
                 raise
             raise PlannerError(f"{self.path}.joints.{exc.group}: {exc}") from None
-        for field_name in (f for fields in _FRAME_FIELDS.values() for f in fields):
-            frame = getattr(self.params, field_name, "")
-            if frame and frame in robot.frames and not robot.moved_by_arm(frame):
-                raise PlannerError(
-                    f"{self.path}: {field_name} '{frame}' is moved by no arm joint (fixed to the base or "
-                    "a wheel); expected a link of the arm ([frames] task / wrist)"
-                )
+        for key, fields in _FRAME_FIELDS.items():
+            for field_name in fields:
+                frame = getattr(self.params, field_name, "")
+                # the key the file wrote: [frames] sets the params field
+                where = f"{self.path}.frames.{key}" if getattr(self.frames, key) else f"{self.path}.params.{field_name}"
+                if frame and frame not in robot.frames:
+                    raise PlannerError(
+                        f"{where}: no frame '{frame}' in the robot; frames (links): {', '.join(robot.frames)}"
+                    )
+                if frame and not robot.moved_by_arm(frame):
+                    raise PlannerError(
+                        f"{where}: '{frame}' is moved by no arm joint (fixed to the base or a wheel); "
+                        "expected a link of the arm"
+                    )
         return robot
 
     def resolved_limits(self, robot) -> Limits:
@@ -207,8 +215,12 @@ def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
     return cand
 
 
-def problem_path(name_or_path: str | Path) -> Path:
-    """File of a named problem (``problems/NAME.toml``) or a given path."""
+def problem_path(name_or_path: str | Path, referrer: Path | None = None) -> Path:
+    """File of a named problem (``problems/NAME.toml``) or a given path; a relative .toml
+    path named inside the file ``referrer`` is taken from that file's directory (as a
+    problem's ``robot`` URDF path is), not from the working directory."""
+    if referrer is not None and str(name_or_path).endswith(".toml") and not Path(name_or_path).is_absolute():
+        name_or_path = Path(referrer).parent / name_or_path
     return named_file(name_or_path, PROBLEMS_DIR, "problem")
 
 
@@ -223,7 +235,7 @@ def _subproblems(params, where: str, stack: tuple[Path, ...]) -> dict:
     out = {}
     for key in getattr(type(params), "SUBPROBLEMS", ()):
         try:
-            path = problem_path(getattr(params, key))
+            path = problem_path(getattr(params, key), Path(where))
             if path.resolve() in stack:
                 raise PlannerError(f"'{getattr(params, key)}' names a problem that is being loaded (a cycle)")
             out[key] = _load(path, (*stack, path.resolve()))
@@ -291,4 +303,5 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
         limits=limits,
         rw_planners=header.rw_planners,
         subproblems=subproblems,
+        frames=header.frames,
     )

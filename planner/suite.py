@@ -45,7 +45,7 @@ from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.options import Options
 from planner.planners.frames import frame_positions
-from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file, nlp_settings
+from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file, nlp_settings, problem_path
 from planner.record import check_output_file, refuse_protected, write_record, write_text_atomic
 from planner.registry import restrict
 from planner.solving import solve
@@ -171,7 +171,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
     if not NAME_PATTERN.match(spec.name):
         raise PlannerError(f"{where}.name: {spec.name!r} is not a valid suite name (it names output files)")
     try:
-        base = load_problem(spec.base)
+        base = load_problem(problem_path(spec.base, path))
     except PlannerError as exc:
         raise PlannerError(f"{where}.base: {exc}") from None
     if base.kind != "ptp":

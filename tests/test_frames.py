@@ -59,7 +59,7 @@ def test_unknown_frame_is_one_line_listing_links(renamed, capsys):
     code = cli.main(["solve", str(path), "--planner", "inverse-jacobian", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert "params.task_frame: frame 'camera' not in the robot" in err[0] and "Link_EE" in err[0]
+    assert f"{path}.frames.task: no frame 'camera' in the robot" in err[0] and "Link_EE" in err[0]
 
 
 def test_frames_table_on_a_kind_without_frames(tmp_path):

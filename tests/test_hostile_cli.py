@@ -682,3 +682,56 @@ def test_a_long_law_is_integrated_in_interruptible_calls(monkeypatch):
     assert calls == [7, 4]  # one accumulator per chunk length
     ts = np.linspace(0.0, 2.0, 201)
     np.testing.assert_allclose(chunked.sample(ts)[0], whole.sample(ts)[0], rtol=0, atol=1e-14)
+
+
+def test_a_frames_table_link_that_is_not_there_names_frames_key(tmp_path, capsys, monkeypatch):
+    """It was reported as params.task_frame, a key the file does not have."""
+    path = _copy(
+        PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", "[params]", '[frames]\ntask = "nolink"\n\n[params]'
+    )
+    no_solve(monkeypatch)
+    code = main(["solve", str(path), "--planner", "inverse-jacobian"])
+    _one_line(capsys, code, f"{path}.frames.task: no frame 'nolink' in the robot")
+
+
+def test_a_newline_in_a_path_stays_one_line(capsys):
+    code = main(["solve", "/nonexistent/a\nb.toml"])
+    _one_line(capsys, code, "/nonexistent/a\\nb.toml")
+
+
+def test_a_base_without_inertial_is_refused(tmp_path, capsys):
+    """Pinocchio made it a massless base: ets7-7dof weighed 240 kg instead of 2792 kg."""
+    text = (ROBOTS_DIR / "ets7-7dof.urdf").read_text()
+    start = text.index("<inertial>", text.index('<link name="base_link"'))
+    end = text.index("</inertial>", start) + len("</inertial>")
+    path = tmp_path / "r.urdf"
+    path.write_text(text[:start] + text[end:])
+    _one_line(capsys, main(["info", str(path)]), f"{path}: root link 'base_link' has no <inertial>")
+
+
+def test_a_relative_base_is_taken_from_the_suite_files_directory(tmp_path, monkeypatch):
+    """As a problem's robot URDF path is; it was taken from the working directory."""
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "mybase.toml").write_text((PROBLEMS_DIR / "ptp-3phase.toml").read_text())
+    path = _copy(_small_suite(sub), sub / "s.toml", 'base = "ptp-3phase"', 'base = "mybase.toml"')
+    monkeypatch.chdir(tmp_path)
+    assert len(load_suite(path).cases) == 1
+
+
+@pytest.mark.parametrize(
+    "old, new, needle",
+    [
+        (
+            "[params]",
+            '[joints]\npositioning = ["joint1", "joint2", "joint4"]\n\n[params]',
+            "joints.positioning: the fold",
+        ),
+        ("trace_step_deg = 0.05", "trace_step_deg = 6e-5", "params.rns.trace_step_deg: 6e-05 deg"),
+    ],
+)
+def test_fold_path_errors_name_their_own_key(tmp_path, capsys, old, new, needle):
+    """Both were blamed on params.q_i ('cofactor null vector needs an (m, m+1) matrix';
+    '1 s at a 5e-07 s step')."""
+    path = _copy(PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", old, new)
+    _one_line(capsys, main(["solve", str(path), "--planner", "rns-3phase"]), f"{path}.{needle}")

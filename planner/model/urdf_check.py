@@ -105,7 +105,8 @@ def check_urdf_physics(path: Path, root: ET.Element) -> None:
         One line naming the file, the link or joint and the element, when
 
         * a link's ``<inertial>`` lacks ``<mass>`` or ``<inertia>``, or its mass is not a
-          finite number > 0 kg (a link without ``<inertial>`` is a massless frame: fine);
+          finite number > 0 kg (a link without ``<inertial>`` is a massless frame: fine,
+          but not the root link, the free-floating base);
         * its inertia ``ixx iyy izz ixy ixz iyz`` (kg m^2) is not finite, not positive
           definite, or its principal moments violate the triangle inequality
           ``I1 <= I2 + I3`` (relative tolerance ``TRIANGLE_RTOL`` of the trace);
@@ -116,10 +117,15 @@ def check_urdf_physics(path: Path, root: ET.Element) -> None:
         * a joint ``<axis xyz>`` is not three finite numbers or has zero length, or a joint
           has a ``<mimic>`` element.
     """
+    children = {c.get("link") for j in root.findall("joint") for c in j.findall("child")}
     for link in root.findall("link"):
         inertial = link.find("inertial")
         if inertial is not None:
             _check_inertial(f"{path}: link '{link.get('name')}'", inertial)
+        elif link.get("name") not in children:  # Pinocchio took it as a massless base
+            raise PlannerError(
+                f"{path}: root link '{link.get('name')}' has no <inertial>; expected the base body's mass and inertia"
+            )
     for joint in root.findall("joint"):
         where = f"{path}: joint '{joint.get('name')}'"
         limit = joint.find("limit")

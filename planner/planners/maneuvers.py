@@ -56,6 +56,8 @@ def _fold_path(robot, params, q0, target, duration, dt, key: str) -> FoldPath:
     r = params.rns
     try:
         return fold_path(robot, q0, target, duration, r, dt)
+    except FieldError:  # a key of its own (joints.positioning, params.rns.trace_step_deg)
+        raise
     except PlannerError as exc:
         raise FieldError(
             f"params.{key}",

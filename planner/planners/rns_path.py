@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planner.errors import PlannerError
+from planner.errors import FieldError, PlannerError
 from planner.model.guards import DIV_GUARD
 from planner.model.rns import cofactor_null_vector
-from planner.model.simulate import Trajectory, integrate_law
+from planner.model.simulate import MAX_SIM_STEPS, Trajectory, integrate_law
 from planner.planners.controllers import coupling_sx, embed_rates, quintic_sx
 from planner.planners.kinds import RNSPathSettings
 
@@ -100,6 +100,9 @@ def _path_law(robot, k_fold: int, span: float, gain_cap: float) -> ca.Function:
     return ca.Function("rns_path", [sig, robot.sym.q], [qd])
 
 
+MOMENTUM_ROWS = 3  # the rows of M~_wm: the angular momentum's components
+
+
 def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, dt: float) -> FoldPath:
     """Reactionless fold/unfold motion from ``q0`` toward fold angle ``target`` (paper 4.2.2, 4.3).
 
@@ -117,12 +120,24 @@ def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, d
     fold_joint, k_p, trace_step = rns.fold_joint, rns.k_p, rns.trace_step
     min_singular_value, max_gain = rns.min_singular_value, rns.max_path_gain
     q0 = robot.check_q(q0, "initial configuration")
+    if len(robot.positioning_index) != MOMENTUM_ROWS + 1:  # else no 1-D null space to follow
+        raise FieldError(
+            "joints.positioning",
+            f"the fold path needs {MOMENTUM_ROWS + 1} positioning joints (a 1-D null space of the "
+            f"{MOMENTUM_ROWS} x m M~_wm,P), got {len(robot.positioning_index)}",
+        )
     i_fold, k_fold = fold_index(robot, fold_joint)
     theta0 = float(q0[i_fold])
     span = target - theta0
     if abs(span) < 1e-9:
         raise PlannerError(f"the fold joint is already at its target {np.rad2deg(target):.2f} deg")
     nodes = max(2, int(np.ceil(abs(span) / trace_step)))
+    if nodes > MAX_SIM_STEPS:
+        raise FieldError(
+            "params.rns.trace_step_deg",
+            f"{np.rad2deg(trace_step):.3g} deg over the fold's {np.rad2deg(abs(span)):.4g} deg is {nodes:.3g} "
+            f"trace steps, over the limit of {MAX_SIM_STEPS:.0e}",
+        )
     pre = integrate_law(_path_law(robot, k_fold, span, 10.0 * max_gain), q0, 0.0, 1.0, 1.0 / nodes)
     sig = np.linspace(0.0, 1.0, nodes + 1)
     qs, _ = pre.sample(sig)
