@@ -129,7 +129,7 @@ def draw_cases(robot, cmodel: CollisionModel, gen: Generate, where: str) -> list
     if gen.min_travel >= widest:  # no draw can travel that far: refused before minutes of draws
         raise PlannerError(
             f"{where}.generate.min_travel_deg: {math.degrees(gen.min_travel):.6g} deg is not below the widest "
-            f"draw range ({math.degrees(widest):.6g} deg); expected a travel the ranges allow"
+            f"draw range ({math.degrees(widest):.6g} deg); widen range_deg or lower min_travel_deg"
         )
     out, start = [], None
     for _ in range(gen.max_draws):

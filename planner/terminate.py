@@ -52,7 +52,9 @@ def sigterm_raises():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {signum: signal.signal(signum, _Raiser()) for signum in SIGNALS}
+    # a signal ignored at start (SIGINT of `cmd &` in a script) stays ignored
+    taken = [s for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
+    previous = {signum: signal.signal(signum, _Raiser()) for signum in taken}
     try:
         yield
     finally:

@@ -10,6 +10,8 @@ import os
 import signal
 import subprocess
 import sys
+import threading
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import casadi as ca
@@ -22,8 +24,9 @@ from planner import ipopt_options
 from planner.analysis.sweep import dask_client
 from planner.cli import main
 from planner.errors import PlannerError
-from planner.model import simulate
+from planner.model import simulate, urdf_parse
 from planner.model.robot import ROBOTS_DIR, load_robot
+from planner.model.urdf_check import check_mimic
 from planner.options import Options
 from planner.problems import PROBLEMS_DIR, load_problem, named_file
 from planner.report import reference_update
@@ -575,7 +578,7 @@ def test_a_path_the_system_refuses_is_one_line(tmp_path, capsys, monkeypatch):
         (  # taken as an independent seventh arm joint
             '<joint name="joint2" type="revolute">',
             '<joint name="joint2" type="revolute"><mimic joint="joint1"/>',
-            "joint 'joint2' <mimic joint=\"joint1\">: mimic joints are not modelled",
+            "joint 'joint2' <mimic joint=\"joint1\">: an arm or wheel joint in a mimic coupling is not modelled",
         ),
     ],
 )
@@ -682,6 +685,45 @@ def test_a_long_law_is_integrated_in_interruptible_calls(monkeypatch):
     assert calls == [7, 4]  # one accumulator per chunk length
     ts = np.linspace(0.0, 2.0, 201)
     np.testing.assert_allclose(chunked.sample(ts)[0], whole.sample(ts)[0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(chunked.sample(ts)[1], whole.sample(ts)[1], rtol=0, atol=1e-14)
+
+
+def test_a_signal_ignored_at_start_stays_ignored(tmp_path):
+    """`planner report &` in a script starts with SIGINT ignored; the CLI's handlers must
+    not make the script's Ctrl-C end it."""
+    script = """
+import signal
+from planner.terminate import sigterm_raises
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+with sigterm_raises():
+    print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN, callable(signal.getsignal(signal.SIGTERM)))
+"""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env)
+    assert proc.stdout.split() == ["True", "True"], (proc.stdout, proc.stderr)
+
+
+def test_urdf_parses_in_threads_leave_stderr_alone(tmp_path, monkeypatch):
+    """Descriptor 2 is redirected in the main thread only: two threads' redirections could
+    interleave and leave it on a deleted temporary file. A worker thread's parse makes no
+    dup2 call, and its error is still one PlannerError."""
+    path = _copy(ROBOTS_DIR / "ets7-7dof.urdf", tmp_path / "bad.urdf", 'type="revolute"', 'type="bogus"')
+    calls, errors = [], []
+    real = os.dup2
+    monkeypatch.setattr(urdf_parse.os, "dup2", lambda *a: calls.append(threading.current_thread().name) or real(*a))
+
+    def parse():
+        try:
+            urdf_parse.free_flyer_model(path)
+        except PlannerError as exc:
+            errors.append(str(exc))
+
+    worker = threading.Thread(target=parse, name="worker")
+    worker.start()
+    worker.join()
+    parse()  # the main thread captures urdfdom's lines: two dup2 calls
+    assert calls == [threading.main_thread().name] * 2
+    assert len(errors) == 2 and all(f"{path}: cannot parse URDF" in e for e in errors)
 
 
 def test_a_frames_table_link_that_is_not_there_names_frames_key(tmp_path, capsys, monkeypatch):
@@ -706,7 +748,32 @@ def test_a_base_without_inertial_is_refused(tmp_path, capsys):
     end = text.index("</inertial>", start) + len("</inertial>")
     path = tmp_path / "r.urdf"
     path.write_text(text[:start] + text[end:])
-    _one_line(capsys, main(["info", str(path)]), f"{path}: root link 'base_link' has no <inertial>")
+    _one_line(capsys, main(["info", str(path)]), f"{path}: the root link and the links fixed to it have no <inertial>")
+
+
+def test_a_massless_root_fixed_to_the_base_and_a_fixed_joints_zero_axis_are_accepted(tmp_path, capsys):
+    """Valid URDFs a review found refused: the KDL-style dummy root link fixed to the real
+    base, and the "0 0 0" axis exporters write on fixed joints (urdfdom ignores it)."""
+    text = (ROBOTS_DIR / "ets7-7dof.urdf").read_text()
+    start = text.index('<link name="base_link"')
+    dummy = '<link name="dummy"/>\n<joint name="dummy_fixed" type="fixed"><parent link="dummy"/><child link="base_link"/></joint>\n'
+    end = text.index("</joint>", text.index('<joint name="camera_fixed"'))
+    for name, edited in (
+        ("dummy.urdf", text[:start] + dummy + text[start:]),
+        ("axis.urdf", text[:end] + '<axis xyz="0 0 0"/>' + text[end:]),
+    ):
+        (tmp_path / name).write_text(edited)
+        assert main(["info", str(tmp_path / name)]) == 0, capsys.readouterr().err
+        assert "total mass   2792.00 kg" in capsys.readouterr().out
+
+
+def test_a_mimic_coupling_outside_the_arm_and_wheels_is_allowed(tmp_path):
+    root = ET.fromstring(
+        '<robot name="r"><joint name="finger2" type="prismatic"><mimic joint="finger1"/></joint></robot>'
+    )
+    check_mimic(tmp_path / "r.urdf", root, ["joint1", "rw_x"])
+    with pytest.raises(PlannerError, match="joint 'finger2' <mimic joint=\"finger1\">: an arm or wheel joint"):
+        check_mimic(tmp_path / "r.urdf", root, ["joint1", "finger1"])
 
 
 def test_a_relative_base_is_taken_from_the_suite_files_directory(tmp_path, monkeypatch):

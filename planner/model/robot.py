@@ -17,7 +17,7 @@ import pinocchio as pin
 from planner.errors import JointGroupError, PlannerError
 from planner.model.codegen import BatchFunction
 from planner.model.momentum import build_symbolic, energy_inertia, motion_axis, reduced_blocks
-from planner.model.urdf_check import check_urdf_physics
+from planner.model.urdf_check import check_mimic, check_urdf_physics
 from planner.model.urdf_parse import free_flyer_model
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -178,6 +178,7 @@ class Robot:
                     "wheels",
                 )
         _check_rotors(self.urdf, tree.getroot(), self.model, wheel_joints)
+        check_mimic(self.urdf, tree.getroot(), [*arm_joints, *wheel_joints])
         self.arm_joints = tuple(arm_joints)
         self.wheel_joints = tuple(wheel_joints)
         self.positioning_joints = tuple(positioning_joints if positioning_joints is not None else arm_joints[:4])

@@ -136,6 +136,18 @@ def _accumulate(step: ca.Function, x0: np.ndarray, ts: np.ndarray) -> np.ndarray
     return np.vstack(out)
 
 
+def _rates(law: ca.Function, ts: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    """(N, n) rates law(ts[k], qs[k]), in calls of at most :data:`CHUNK_STEPS` nodes."""
+    out = []
+    maps: dict[int, ca.Function] = {}
+    for a in range(0, len(ts), CHUNK_STEPS):
+        t, q = ts[a : a + CHUNK_STEPS], qs[a : a + CHUNK_STEPS]
+        if len(t) not in maps:
+            maps[len(t)] = law.map(len(t))
+        out.append(np.array(maps[len(t)](t.reshape(1, -1), q.T)).T)
+    return np.vstack(out)
+
+
 def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) -> Trajectory:
     """Integrate ``qdot = law(t, q)`` by RK4 from ``q0`` over [t0, t1].
 
@@ -161,7 +173,7 @@ def integrate_law(law: ca.Function, q0, t0: float, t1: float, dt: float = 1e-3) 
     step = ca.Function("rk4", [x, t], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     ts = t0 + h * np.arange(nsteps + 1)
     qs = np.vstack([q0, _accumulate(step, q0, ts[:-1])])
-    qd = np.array(law.map(nsteps + 1)(ts.reshape(1, -1), qs.T)).T
+    qd = _rates(law, ts, qs)
     if not np.all(np.isfinite(qs)):
         raise PlannerError("joint-velocity law produced non-finite joint angles (singular configuration?)")
     return Trajectory.from_samples(ts, qs, qd)

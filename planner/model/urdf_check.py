@@ -22,6 +22,7 @@ LIMIT_KEYS = ("lower", "upper", "velocity", "effort", "acceleration")
 LIMIT_DEFAULT = 0.0  # urdfdom's value of an absent lower/upper attribute
 PRISMATIC = "prismatic"
 AXIS_MIN_NORM = 1e-9  # a joint <axis xyz> shorter than this has no direction
+AXIS_TYPES = ("revolute", "continuous", "prismatic")  # the joints whose <axis> urdfdom reads
 
 
 def _tag(elem: ET.Element, keys=None) -> str:
@@ -114,32 +115,37 @@ def check_urdf_physics(path: Path, root: ET.Element) -> None:
           ones are 0 as in urdfdom), a non-finite ``lower``, ``upper``, ``velocity``
           (rad/s or m/s) or ``effort`` (N m or N), a negative velocity or effort, or an
           ``acceleration`` (rad/s^2 or m/s^2, a project extension) that is not finite > 0;
-        * a joint ``<axis xyz>`` is not three finite numbers or has zero length, or a joint
-          has a ``<mimic>`` element.
+        * a moving joint's ``<axis xyz>`` is not three finite numbers or has zero length
+          (a fixed joint's axis is ignored, as urdfdom does: exporters write "0 0 0" there).
     """
-    children = {c.get("link") for j in root.findall("joint") for c in j.findall("child")}
     for link in root.findall("link"):
         inertial = link.find("inertial")
         if inertial is not None:
             _check_inertial(f"{path}: link '{link.get('name')}'", inertial)
-        elif link.get("name") not in children:  # Pinocchio took it as a massless base
-            raise PlannerError(
-                f"{path}: root link '{link.get('name')}' has no <inertial>; expected the base body's mass and inertia"
-            )
     for joint in root.findall("joint"):
         where = f"{path}: joint '{joint.get('name')}'"
         limit = joint.find("limit")
         if limit is not None:
             _check_limit(where, joint.get("type"), limit)
-        _check_axis_and_mimic(where, joint)
+        if joint.get("type") in AXIS_TYPES:
+            _check_axis(where, joint)
 
 
-def _check_axis_and_mimic(where: str, joint: ET.Element) -> None:
-    """An ``<axis xyz>`` of three finite numbers and non-zero length; no ``<mimic>`` (the
-    models here take every movable joint as independent)."""
-    mimic = joint.find("mimic")
-    if mimic is not None:
-        raise PlannerError(f"{where} {_tag(mimic)}: mimic joints are not modelled; expected independent joints")
+def check_mimic(path: Path, root: ET.Element, modelled) -> None:
+    """Refuse a ``<mimic>`` coupling that involves a joint of ``modelled`` (the arm and wheel
+    joints, which the models take as independent); joints outside them (a gripper's
+    fingers) may mimic each other."""
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and {joint.get("name"), mimic.get("joint")} & set(modelled):
+            raise PlannerError(
+                f"{path}: joint '{joint.get('name')}' {_tag(mimic)}: an arm or wheel joint in a mimic "
+                "coupling is not modelled; expected independent joints"
+            )
+
+
+def _check_axis(where: str, joint: ET.Element) -> None:
+    """An ``<axis xyz>`` of three finite numbers and non-zero length (absent: urdfdom's x)."""
     axis = joint.find("axis")
     if axis is None or axis.get("xyz") is None:
         return

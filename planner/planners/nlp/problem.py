@@ -356,7 +356,9 @@ def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = (), parameter: s
         args["p"] = np.array(args["p"], dtype=float)
         args["p"][index] = value
         sol = solver(**args)
-        raise_if_signalled()  # a SIGTERM / Ctrl-C in IPOPT's iterations is no solver failure
+        # a SIGTERM / Ctrl-C in IPOPT's iterations is no solver failure (CasADi has printed
+        # its own KeyboardInterruptException warning line by then)
+        raise_if_signalled()
         stats = solver.stats()
         iters = stats.get("iterations", {})
         last = (sol, stats, iters)
