@@ -126,6 +126,11 @@ class Problem:
     # planners (``SUBPROBLEMS`` of the params class: energy-compare); loaded and checked here
     subproblems: dict = field(default_factory=dict)
     frames: FrameMap = field(default_factory=FrameMap)  # as written: errors name [frames] keys
+    params_keys: frozenset = frozenset()  # the [params] keys as written (q_i or q_i_deg)
+
+    def params_key(self, name: str) -> str:
+        """The ``[params]`` key the file wrote for field ``name`` (``NAME_deg`` if in degrees)."""
+        return f"{name}_deg" if f"{name}_deg" in self.params_keys else name
 
     def load_robot(self):
         """The problem's robot, with its joint mapping applied; its task and wrist frames
@@ -304,4 +309,5 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
         rw_planners=header.rw_planners,
         subproblems=subproblems,
         frames=header.frames,
+        params_keys=frozenset(params_raw) if isinstance(params_raw, dict) else frozenset(),
     )

@@ -802,3 +802,11 @@ def test_fold_path_errors_name_their_own_key(tmp_path, capsys, old, new, needle)
     '1 s at a 5e-07 s step')."""
     path = _copy(PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", old, new)
     _one_line(capsys, main(["solve", str(path), "--planner", "rns-3phase"]), f"{path}.{needle}")
+
+
+def test_a_configuration_in_degrees_is_named_as_written(tmp_path, capsys):
+    """`q_i_deg` of six values was reported as params.q_i, a key the file does not have."""
+    old = "q_i_deg = [-20, -40, 0, -60, 180, 180, 0]"
+    path = _copy(PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", old, old.replace(", 0]", "]"))
+    code = main(["solve", str(path), "--planner", "joint-interp"])
+    _one_line(capsys, code, f"{path}.params.q_i_deg has shape (6,)")

@@ -189,8 +189,9 @@ def validate_params(problem, robot):
     cmodel = CollisionModel(robot, limits.exclude_pairs)
     for f in fields(params):
         value = getattr(params, f.name)
+        key = f"{where}.{problem.params_key(f.name)}"
         if f.name.startswith("q") and isinstance(value, tuple):
-            check_configuration(robot, limits, robot.check_q(value, f"{where}.{f.name}"), f"{where}.{f.name}", cmodel)
+            check_configuration(robot, limits, robot.check_q(value, key), key, cmodel)
         if f.name.endswith("_frame"):
             params = replace(params, **{f.name: robot.resolve_frame(value, f"{where}.{f.name}")})
     rns = getattr(params, "rns", None)
@@ -204,7 +205,7 @@ def validate_params(problem, robot):
             value = getattr(params, key, None)
             if value is not None and not lo - 1e-9 <= value <= hi + 1e-9:
                 raise PlannerError(
-                    f"{where}.{key}: {np.rad2deg(value):.1f} deg is outside the fold joint's range "
+                    f"{where}.{problem.params_key(key)}: {np.rad2deg(value):.1f} deg is outside the fold joint's range "
                     f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
                 )
     return params
