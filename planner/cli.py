@@ -17,6 +17,7 @@ import numpy as np
 from planner import solving
 from planner import suite as st
 from planner.animate import animate
+from planner.arguments import PROG, OneLineParser, refuse_empty
 from planner.errors import PlannerError
 from planner.exit_status import run_command
 from planner.info import generic_rank, mwm_rank, regular_configuration
@@ -27,7 +28,7 @@ from planner.options import FLAGS, Options, given_options
 from planner.planners.nlp.settings import ARM_OBJECTIVES
 from planner.problems import list_problems, load_problem
 from planner.record import check_output_dir, check_output_file, refuse_protected, write_record
-from planner.registry import APPLICABLE, restrict, takers
+from planner.registry import ANALYSES, APPLICABLE, restrict, takers
 from planner.report.build import run_report
 from planner.report.plots import plot_compare, plot_record
 from planner.report.reference_update import update_reference
@@ -55,10 +56,18 @@ def _check_plot_dir(path) -> None:
 
 
 def _plot(fn, path, *args) -> list:
-    """Figures by ``fn(*args, path)``; an OS error (an unwritable place) is one PlannerError line."""
+    """Figures by ``fn(*args, path)``; an OS error (an unwritable place) is one PlannerError
+    line, and a failed call removes the figures it had written (none is left behind)."""
+    place = Path(path)
+    before = set(place.iterdir()) if place.is_dir() else set()
     try:
         return fn(*args, path)
-    except OSError as exc:
+    except (OSError, PlannerError) as exc:
+        for new in set(place.iterdir()) - before if place.is_dir() else ():
+            if new.is_file() and not new.is_symlink():
+                new.unlink()
+        if isinstance(exc, PlannerError):
+            raise
         raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
@@ -182,6 +191,8 @@ def cmd_compare(args) -> int:
     prob = load_problem(args.problem)
     options = _options(args)
     _check_plot_dir(args.plot)
+    if args.plot and set(prob.planners) & ANALYSES:  # its figures overlay trajectories
+        raise PlannerError(f"compare --plot: {prob.name}'s planners are analyses; their figures: planner solve --plot")
     _refuse_unused(options, prob.planners, prob.name)
     solving.check_wheels(prob, prob.load_robot(), options)
     records, failed = [], {}
@@ -251,36 +262,8 @@ def cmd_reference(args) -> int:
     return 0
 
 
-PROG = "planner"
-
-
-class _Once(argparse.Action):
-    """argparse's ``store``, refusing an option given twice (argparse kept the last one:
-    ``--out a --out b`` wrote only b)."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        if getattr(namespace, self.dest, None) is not self.default:
-            parser.error(f"{option_string} given twice; expected it once")
-        setattr(namespace, self.dest, values)
-
-
-class _OneLineParser(argparse.ArgumentParser):
-    """argparse with one ``planner: error:`` line on stderr for a usage error, and options
-    that take a value given at most once (its subcommands inherit both)."""
-
-    def add_argument(self, *args, **kwargs):
-        if args and str(args[0]).startswith("-") and "action" not in kwargs:
-            kwargs["action"] = _Once
-        return super().add_argument(*args, **kwargs)
-
-    def error(self, message: str):
-        command = self.prog.removeprefix(PROG).strip()
-        where = f"{command}: " if command else ""
-        self.exit(2, f"{PROG}: error: {where}{message} (see '{self.prog} --help')\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _OneLineParser(prog=PROG, description="Reactionless motion planning for free-floating space robots.")
+    p = OneLineParser(prog=PROG, description="Reactionless motion planning for free-floating space robots.")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("info", help="robot masses, joint groups, RNS dimension, M~_wm singular values")
@@ -358,39 +341,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-# what a string argument names, for the message refusing it empty (argparse takes '' as given)
-_EXPECTED = {
-    "robot": "a robot name or URDF path",
-    "problem": "a problem name or TOML path",
-    "suite": "a suite name or TOML path",
-    "planner": "a planner name",
-    "out": "a file path",
-    "plot": "a directory",
-    "scheduler": "a scheduler address",
-    "ipopt": "KEY=VALUE",
-    "only": "a problem/planner entry",
-}
-_POSITIONAL = ("robot", "problem", "suite")
-_DIR_OUT = ("suite", "report")  # commands whose --out is a directory
-
-
-def _refuse_empty(args) -> None:
-    """Refuse an empty string argument: it would silently mean the default (or the current directory)."""
-    for dest, what in _EXPECTED.items():
-        value = getattr(args, dest, None)
-        if "" in (value if isinstance(value, list) else [value]):
-            if dest == "out" and args.command in _DIR_OUT:
-                what = "a directory"
-            name = dest if dest in _POSITIONAL else f"--{dest}"
-            raise PlannerError(f"{name}: expected {what}, got ''")
-
-
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
 
     def command() -> int:
-        _refuse_empty(args)
+        refuse_empty(args)
         return args.func(args)
 
     return run_command(command)

@@ -32,3 +32,8 @@ class FieldError(PlannerError, ValueError):
     def __init__(self, key: str, message: str):
         super().__init__(f"{key}: {message}")
         self.key, self.message = key, message
+
+
+class CacheError(PlannerError):
+    """The compile cache (``$PLANNER_CACHE``) is unusable: not a directory, or an entry that
+    is no loadable library. Its message names the place; no caller prefixes a problem key."""

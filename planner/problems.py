@@ -278,6 +278,10 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
             f"{where}.name: {header.name!r} is not a valid problem name (letters, digits, '.', '_', '-'; "
             "not starting with '.', '_' or '-'): it names output files"
         )
+    if path.parent.resolve() == PROBLEMS_DIR.resolve() and header.name != path.stem:  # names its outputs
+        raise PlannerError(
+            f"{where}.name: '{header.name}' differs from the file's name '{path.stem}'; expected them equal"
+        )
     header.joints.check(f"{where}.joints")
     kinds = problem_kinds()
     if header.kind not in kinds:

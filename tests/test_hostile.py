@@ -444,17 +444,22 @@ def test_energy_compare_refuses_duplicates(tmp_path, old, new, key):
 def test_info_refuses_a_configuration_outside_the_limits(capsys):
     assert main(["info", "--q-deg", "1e308", "0", "0", "0", "0", "0", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["planner: error: --q-deg: joint joint1 = 1e+308 deg is outside its limits [-360.001, 360.001] deg"]
+    assert err == ["planner: error: --q-deg: joint joint1 = 1.75e+306 rad; expected an angle within +-1e+06 rad"]
+    assert main(["info", "--q-deg", "400", "0", "0", "0", "0", "0", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["planner: error: --q-deg: joint joint1 = 400 deg is outside its limits [-360.001, 360.001] deg"]
 
 
-def test_info_names_a_configuration_beyond_degrees_in_radians(capsys):
-    """1e308 rad has no finite value in degrees: the line gives radians, and numpy's overflow
-    warning (a second stderr line before) is not raised."""
+@pytest.mark.parametrize("robot", ["ets7-7dof", "orbiter-7dof"])
+def test_info_refuses_an_angle_beyond_any_precision(capsys, robot):
+    """1e308 rad: numpy's overflow warning was a second stderr line (ets7-7dof), and a
+    continuous joint (orbiter-7dof, no limits) took it, printing inf degrees."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert main(["info", "--q", "1e308", "0", "0", "0", "0", "0", "0"]) == 2
+        assert main(["info", robot, "--q", "1e308", "0.3", "0.2", "0.4", "0.1", "0.5", "0.3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["planner: error: --q: joint joint1 = 1e+308 rad is outside its limits [-360.001, 360.001] deg"]
+    assert len(err) == 1 and err[0].startswith("planner: error: --q: joint "), err
+    assert err[0].endswith(" = 1e+308 rad; expected an angle within +-1e+06 rad"), err
 
 
 def test_usage_error_is_one_line(capsys):

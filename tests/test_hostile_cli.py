@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 from conftest import no_solve, one_line
 
-from planner import ipopt_options
+from planner import ipopt_options, problems
 from planner.analysis.sweep import dask_client
 from planner.cli import main
-from planner.errors import PlannerError
-from planner.model import simulate, urdf_parse
+from planner.errors import CacheError, PlannerError
+from planner.model import codegen, simulate, urdf_parse
 from planner.model.robot import ROBOTS_DIR, load_robot
 from planner.model.urdf_check import check_mimic
 from planner.options import Options
@@ -810,3 +810,51 @@ def test_a_configuration_in_degrees_is_named_as_written(tmp_path, capsys):
     path = _copy(PROBLEMS_DIR / "ptp-3phase.toml", tmp_path / "p.toml", old, old.replace(", 0]", "]"))
     code = main(["solve", str(path), "--planner", "joint-interp"])
     _one_line(capsys, code, f"{path}.params.q_i_deg has shape (6,)")
+
+
+def test_an_unusable_compile_cache_is_one_line_naming_it(tmp_path, capsys, monkeypatch):
+    """A cache entry that is a directory or garbage was an OSError traceback from ctypes; a
+    PLANNER_CACHE that is a file was a bare 'File exists'."""
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path / "cache"))
+    make = "import casadi as ca\nx = ca.SX.sym('x', 2)\nfun = ca.Function('hostile_square', [x], [x * x])\n"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    # compiled in another process: this one must not have the library mapped when it is spoilt
+    script = make + "from planner.model.codegen import BatchFunction\nBatchFunction(fun)\n"
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=120, env=env)
+    (lib,) = (tmp_path / "cache").glob("hostile_square_*.so")
+    lib.write_bytes(b"garbage")
+    x = ca.SX.sym("x", 2)
+    with pytest.raises(CacheError, match=rf"^{lib}: the compile cache's entry cannot be loaded"):
+        codegen.BatchFunction(ca.Function("hostile_square", [x], [x * x]))
+    (tmp_path / "file").write_text("hi")
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path / "file"))
+    code = main(["solve", "ptp-3phase", "--planner", "joint-interp", "--quiet"])
+    _one_line(capsys, code, f"PLANNER_CACHE {tmp_path / 'file'}: expected a writable directory")
+
+
+def test_compare_plot_of_analyses_is_refused_before_work(capsys, monkeypatch, tmp_path):
+    """plot_compare overlays trajectories: on an analysis it was a ValueError traceback."""
+    no_solve(monkeypatch)
+    code = main(["compare", "energy-planar-2dof", "--grid", "3", "--plot", str(tmp_path / "p"), "--quiet"])
+    _one_line(capsys, code, "compare --plot: energy-planar-2dof's planners are analyses")
+    assert not (tmp_path / "p").exists()
+
+
+def test_a_failed_plot_leaves_none_of_its_figures(capsys, tmp_path):
+    """The first figures were left behind when a later one could not be written."""
+    plot = tmp_path / "p"
+    (plot / "inspection_compare_snapshots.png").mkdir(parents=True)
+    code = main(["compare", "inspection", "--quiet", "--plot", str(plot)])
+    _one_line(capsys, code, "inspection_compare_snapshots.png: is a directory")
+    assert [p.name for p in plot.iterdir()] == ["inspection_compare_snapshots.png"]
+
+
+def test_a_named_problem_is_named_as_its_file(tmp_path, monkeypatch):
+    """problems/dup.toml with name = "deploy-full" wrote deploy-full's records (and the report
+    would have written both problems to the same files)."""
+    monkeypatch.setattr(problems, "PROBLEMS_DIR", tmp_path)
+    (tmp_path / "dup.toml").write_text((PROBLEMS_DIR / "deploy-full.toml").read_text())
+    (tmp_path / "deploy-full.toml").write_text((PROBLEMS_DIR / "deploy-full.toml").read_text())
+    assert load_problem("deploy-full").name == "deploy-full"
+    with pytest.raises(PlannerError, match=rf"^{tmp_path / 'dup.toml'}\.name: 'deploy-full' differs from the file's"):
+        load_problem("dup")

@@ -22,6 +22,7 @@ LAYERS = {
     "options": SHARED,
     "terminate": SHARED,  # SIGTERM as an exception (the CLI)
     "exit_status": 10,  # how a CLI command ends (beside cli)
+    "arguments": 10,  # the CLI's argument checks (beside cli)
     "model": 1,
     "record": 2,  # the result record: built from the model, read by everything above
     "info": 2,

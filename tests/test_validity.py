@@ -313,7 +313,7 @@ def test_colliding_configuration_is_refused(tmp_path, capsys, ets7):
     code = cli.main(["solve", str(path), "--planner", "joint-interp", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert "params.q_i: the configuration is in collision: base_link and link6 overlap by 0.530 m" in err[0]
+    assert "params.q_i_deg: the configuration is in collision: base_link and link6 overlap by 0.530 m" in err[0]
 
 
 def test_strict_exits_3_on_an_invalid_plan(tmp_path, capsys):

@@ -22,7 +22,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from planner.errors import PlannerError
+from planner.errors import CacheError, PlannerError
 
 _LOOP = r"""
 #include <stdlib.h>
@@ -58,8 +58,18 @@ def cache_dir() -> Path:
     """Directory for compiled code: ``$PLANNER_CACHE`` or ``~/.cache/planner``."""
     root = os.environ.get("PLANNER_CACHE") or Path.home() / ".cache" / "planner"
     path = Path(root)
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CacheError(f"PLANNER_CACHE {path}: expected a writable directory ({exc.strerror or exc})") from None
     return path
+
+
+def _unloadable(lib: Path, exc: Exception) -> CacheError:
+    """The one line for a cache entry that is no loadable library (not written by us: ours
+    are renamed into place whole)."""
+    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return CacheError(f"{lib}: the compile cache's entry cannot be loaded ({first}); remove it to rebuild")
 
 
 def find_compiler() -> str | None:
@@ -153,7 +163,10 @@ class BatchFunction:
         res_assign = " ".join(f"res[{i}] = y + k * nout + {o};" for i, o in enumerate(offsets))
         src += _LOOP.format(name=name, res_assign=res_assign)
         lib = compile_library(src, name, ("-O3", "-fopenmp"))
-        handle = ctypes.CDLL(str(lib))
+        try:
+            handle = ctypes.CDLL(str(lib))
+        except OSError as exc:
+            raise _unloadable(lib, exc) from None
         fn = getattr(handle, f"{name}_batch")
         fn.restype = ctypes.c_int
         fn.argtypes = [
@@ -244,4 +257,7 @@ def compiled_functions(
         with os.fdopen(fd, "w") as fh:
             fh.write("\n".join(f.name() for f in funs))
         os.replace(tmp_index, index)
-    return [ca.external(n, str(lib)) for n in index.read_text().split()]
+    try:
+        return [ca.external(n, str(lib)) for n in index.read_text().split()]
+    except (OSError, RuntimeError) as exc:
+        raise _unloadable(lib, exc) from None

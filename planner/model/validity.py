@@ -122,15 +122,23 @@ def clearance(cmodel: CollisionModel, t: np.ndarray, q: np.ndarray):
     return float(d[i]), int(pair[i]), i, d
 
 
+# [rad] beyond this a continuous joint's angle has lost its precision (sin and cos of 1e20
+# are noise): refused as no configuration
+MAX_JOINT_ANGLE_RAD = 1e6
+
+
 def check_joint_limits(robot, lower, upper, q, where: str, fmt: str = ".2f") -> None:
-    """Refuse a configuration ``q`` (n,) [rad] outside ``lower``/``upper`` (n,) [rad]: one line
-    naming ``where``, the first joint out and its limits, in degrees formatted by ``fmt``."""
-    for k in np.flatnonzero((q < lower) | (q > upper)):
-        with np.errstate(over="ignore"):  # a value near 1.8e308 rad has no degrees: give radians
-            deg = np.rad2deg(q[k])
-        value = f"{deg:{fmt}} deg" if np.isfinite(deg) else f"{q[k]:.3g} rad"
+    """Refuse a configuration ``q`` (n,) [rad] outside ``lower``/``upper`` (n,) [rad], or
+    beyond :data:`MAX_JOINT_ANGLE_RAD` (a continuous joint has no limits): one line naming
+    ``where``, the first joint out and its limits, in degrees formatted by ``fmt``."""
+    for k in np.flatnonzero(np.abs(q) > MAX_JOINT_ANGLE_RAD):
         raise PlannerError(
-            f"{where}: joint {robot.arm_joints[k]} = {value} is outside its limits "
+            f"{where}: joint {robot.arm_joints[k]} = {q[k]:.3g} rad; expected an angle within "
+            f"+-{MAX_JOINT_ANGLE_RAD:g} rad"
+        )
+    for k in np.flatnonzero((q < lower) | (q > upper)):
+        raise PlannerError(
+            f"{where}: joint {robot.arm_joints[k]} = {np.rad2deg(q[k]):{fmt}} deg is outside its limits "
             f"[{np.rad2deg(lower[k]):{fmt}}, {np.rad2deg(upper[k]):{fmt}}] deg"
         )
 

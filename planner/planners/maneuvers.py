@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from planner.errors import FieldError, PlannerError
+from planner.errors import CacheError, FieldError, PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.simulate import Trajectory, integrate_law, simulate
 from planner.model.validity import check_configuration
@@ -56,7 +56,7 @@ def _fold_path(robot, params, q0, target, duration, dt, key: str) -> FoldPath:
     r = params.rns
     try:
         return fold_path(robot, q0, target, duration, r, dt)
-    except FieldError:  # a key of its own (joints.positioning, params.rns.trace_step_deg)
+    except (FieldError, CacheError):  # a key of its own (joints.positioning, ...), or the cache's
         raise
     except PlannerError as exc:
         raise FieldError(
