@@ -80,6 +80,12 @@ def _convert(value, tp, where: str):
     raise PlannerError(f"{where}: unsupported field type {_type_name(tp)}")
 
 
+def _is_configuration(name: str, tp) -> bool:
+    """A joint configuration field (``q_i``, ``q_f``, ``q0``: a tuple of floats), which
+    problem files give in degrees (``q_i_deg``)."""
+    return name.startswith("q") and typing.get_origin(tp) is tuple and float in typing.get_args(tp)
+
+
 def _deg_to_rad(value):
     if isinstance(value, list):
         return [_deg_to_rad(v) for v in value]
@@ -134,8 +140,9 @@ def build(cls, data: dict, where: str):
         for n, f in fields.items()
         if n not in values and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
     ]
-    if missing:
-        raise PlannerError(f"{where}: missing key(s) {', '.join(missing)}")
+    if missing:  # a configuration is usually given in degrees: say so (the file may have meant NAME_deg)
+        shown = [f"{n} (or {n}_deg)" if _is_configuration(n, hints[n]) else n for n in missing]
+        raise PlannerError(f"{where}: missing key(s) {', '.join(shown)}")
     try:
         return cls(**values)
     except FieldError as exc:

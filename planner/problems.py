@@ -205,7 +205,9 @@ def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
     """A ``.toml`` path as given (it must exist), or ``directory/NAME.toml`` for a name;
     ``what`` ('problem', 'suite') names the kind in the one-line error."""
     p = Path(name_or_path)
-    if p.suffix == ".toml":
+    if p.suffix.lower() == ".toml":  # UP.TOML is a path too, not a name
+        if p.exists() and not p.is_file():
+            raise PlannerError(f"{p}: not a regular file; expected a {what} TOML file")
         if not p.is_file():
             raise PlannerError(f"{p}: {what} file not found")
         return p

@@ -149,6 +149,14 @@ def test_a_directory_named_toml_is_no_known_problem(tmp_path):
     with pytest.raises(PlannerError) as info:
         named_file("nope", tmp_path, "problem")
     assert "known problems: real" in str(info.value) and "dir" not in str(info.value).split("known problems:")[1]
+    with pytest.raises(PlannerError, match=r"dir\.toml: not a regular file; expected a problem TOML file"):
+        named_file(tmp_path / "dir.toml", tmp_path, "problem")  # it said 'problem file not found'
+
+
+def test_an_upper_case_toml_suffix_is_a_path(tmp_path):
+    """UP.TOML was taken as a problem name: 'unknown problem'."""
+    (tmp_path / "UP.TOML").write_text("")
+    assert named_file(tmp_path / "UP.TOML", tmp_path, "problem") == tmp_path / "UP.TOML"
 
 
 def test_suite_output_goes_under_the_suite_name(capsys, tmp_path, monkeypatch):
@@ -858,3 +866,12 @@ def test_a_named_problem_is_named_as_its_file(tmp_path, monkeypatch):
     assert load_problem("deploy-full").name == "deploy-full"
     with pytest.raises(PlannerError, match=rf"^{tmp_path / 'dup.toml'}\.name: 'deploy-full' differs from the file's"):
         load_problem("dup")
+
+
+def test_a_missing_configuration_mentions_its_degree_key(tmp_path):
+    """The file's key is q_f_deg: 'missing key(s) q_f' did not say it is also accepted."""
+    text = (PROBLEMS_DIR / "ptp-3phase.toml").read_text()
+    path = tmp_path / "p.toml"
+    path.write_text("\n".join(line for line in text.splitlines() if not line.startswith("q_f_deg")))
+    with pytest.raises(PlannerError, match=rf"^{path}\.params: missing key\(s\) q_f \(or q_f_deg\)$"):
+        load_problem(path)
