@@ -7,6 +7,7 @@ tests/test_hostile.py for the earlier cases.
 
 import dataclasses
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -875,3 +876,16 @@ def test_a_missing_configuration_mentions_its_degree_key(tmp_path):
     path.write_text("\n".join(line for line in text.splitlines() if not line.startswith("q_f_deg")))
     with pytest.raises(PlannerError, match=rf"^{path}\.params: missing key\(s\) q_f \(or q_f_deg\)$"):
         load_problem(path)
+
+
+@pytest.mark.parametrize(
+    "cc, needle", [("/bin/true", "exited 0 but wrote no library"), ("/bin/false", "failed (exit 1): no output")]
+)
+def test_a_compiler_that_is_none_is_named(tmp_path, monkeypatch, cc, needle):
+    """CC=/bin/true was a FileNotFoundError line naming a temporary; /bin/false ended 'failed (exit 1): '."""
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", cc)
+    x = ca.SX.sym("x", 2)
+    with pytest.raises(PlannerError, match=rf"the C compiler {cc} \(\$CC\) {re.escape(needle)}"):
+        codegen.BatchFunction(ca.Function("hostile_cube", [x], [x * x * x]))
+    assert list((tmp_path / "cache").iterdir()) == []  # no temporary left behind

@@ -113,9 +113,12 @@ def compile_library(src, name: str, flags: tuple[str, ...], key: str | None = No
             fh.write(src)
         cmd = [compiler, *flags, "-fPIC", "-shared", str(cfile), "-o", str(tmp_lib), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True)
+        which = f"the C compiler {compiler}" + (" ($CC)" if os.environ.get("CC") else "")
         if done.returncode:
             first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr.strip()[:200])
-            raise PlannerError(f"{cfile.name}: {Path(compiler).name} failed (exit {done.returncode}): {first}")
+            raise PlannerError(f"{cfile.name}: {which} failed (exit {done.returncode}): {first or 'no output'}")
+        if not tmp_lib.is_file():  # e.g. CC=/bin/true
+            raise PlannerError(f"{cfile.name}: {which} exited 0 but wrote no library; expected a C compiler")
         os.replace(tmp_lib, lib)
     finally:
         cfile.unlink(missing_ok=True)
