@@ -32,7 +32,11 @@ class _Raiser:
 
     def __call__(self, signum, frame):
         self.received = signum
-        raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+        raise _exception(signum)
+
+
+def _exception(signum) -> type[BaseException]:
+    return Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
 
 def raise_if_signalled() -> None:
@@ -41,7 +45,7 @@ def raise_if_signalled() -> None:
     for signum in SIGNALS:
         handler = signal.getsignal(signum)
         if isinstance(handler, _Raiser) and handler.received is not None:
-            raise Terminated if handler.received == signal.SIGTERM else KeyboardInterrupt
+            raise _exception(handler.received)
 
 
 @contextlib.contextmanager

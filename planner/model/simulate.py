@@ -19,6 +19,7 @@ the demand allows.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -125,12 +126,10 @@ def _accumulate(step: ca.Function, x0: np.ndarray, ts: np.ndarray) -> np.ndarray
     """(len(ts), n) states x_{k+1} = step(x_k, ts[k]) from ``x0``, in calls of at most
     :data:`CHUNK_STEPS` steps."""
     out, x = [], x0
-    accumulators: dict[int, ca.Function] = {}
+    accumulator = functools.cache(step.mapaccum)  # one per chunk length: at most two
     for a in range(0, len(ts), CHUNK_STEPS):
         part = ts[a : a + CHUNK_STEPS]
-        if len(part) not in accumulators:
-            accumulators[len(part)] = step.mapaccum(len(part))
-        xs = np.array(accumulators[len(part)](x, part.reshape(1, -1))).T
+        xs = np.array(accumulator(len(part))(x, part.reshape(1, -1))).T
         out.append(xs)
         x = xs[-1]
     return np.vstack(out)
@@ -139,12 +138,10 @@ def _accumulate(step: ca.Function, x0: np.ndarray, ts: np.ndarray) -> np.ndarray
 def _rates(law: ca.Function, ts: np.ndarray, qs: np.ndarray) -> np.ndarray:
     """(N, n) rates law(ts[k], qs[k]), in calls of at most :data:`CHUNK_STEPS` nodes."""
     out = []
-    maps: dict[int, ca.Function] = {}
+    mapped = functools.cache(law.map)  # one per chunk length: at most two
     for a in range(0, len(ts), CHUNK_STEPS):
         t, q = ts[a : a + CHUNK_STEPS], qs[a : a + CHUNK_STEPS]
-        if len(t) not in maps:
-            maps[len(t)] = law.map(len(t))
-        out.append(np.array(maps[len(t)](t.reshape(1, -1), q.T)).T)
+        out.append(np.array(mapped(len(t))(t.reshape(1, -1), q.T)).T)
     return np.vstack(out)
 
 

@@ -106,8 +106,8 @@ def check_urdf_physics(path: Path, root: ET.Element) -> None:
         One line naming the file, the link or joint and the element, when
 
         * a link's ``<inertial>`` lacks ``<mass>`` or ``<inertia>``, or its mass is not a
-          finite number > 0 kg (a link without ``<inertial>`` is a massless frame: fine,
-          but not the root link, the free-floating base);
+          finite number > 0 kg (a link without ``<inertial>`` is a massless frame: fine;
+          a massless base is refused by :func:`planner.model.urdf_parse.free_flyer_model`);
         * its inertia ``ixx iyy izz ixy ixz iyz`` (kg m^2) is not finite, not positive
           definite, or its principal moments violate the triangle inequality
           ``I1 <= I2 + I3`` (relative tolerance ``TRIANGLE_RTOL`` of the trace);
