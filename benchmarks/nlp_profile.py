@@ -32,8 +32,8 @@ from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.options import Options
 from planner.planners.nlp.fullarm import driven_joints, make_builder
-from planner.planners.nlp.problem import solve_nlp
 from planner.planners.nlp.settings import ipopt_options, mesh_intervals
+from planner.planners.nlp.solver import solve_nlp
 from planner.planners.nlp.warm_start import choose
 from planner.problems import load_problem
 from planner.suite import load_suite

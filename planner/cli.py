@@ -18,7 +18,7 @@ from planner import solving
 from planner import suite as st
 from planner.animate import animate
 from planner.arguments import PROG, OneLineParser, refuse_empty
-from planner.errors import PlannerError
+from planner.errors import PlannerError, SolverError
 from planner.exit_status import run_command
 from planner.info import generic_rank, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
@@ -43,7 +43,10 @@ def _options(args):
         scheduler=getattr(args, "scheduler", None),
         ipopt=tuple(parse_pair(text) for text in getattr(args, "ipopt", None) or ()),
         warm_start=getattr(args, "warm_start", None),
+        verbose=getattr(args, "verbose", False),
         progress=not getattr(args, "quiet", False) and sys.stderr.isatty(),  # progress bars: on a terminal only
+        # a progress line of each IPOPT solve: on a terminal in place, else every few seconds
+        solver_progress=getattr(args, "solver_progress", False) and not getattr(args, "quiet", False),
     )
 
 
@@ -143,7 +146,11 @@ def cmd_solve(args) -> int:
         if args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
             raise PlannerError(f"--out {args.out}: is also the --plot directory; expected a file path for the record")
     _check_plot_dir(args.plot)
-    record = solving.solve(prob, args.planner, options)
+    try:
+        record = solving.solve(prob, args.planner, options)
+    except SolverError as exc:
+        _write_failed(exc, args.out)
+        raise
     paths = []
     if args.plot:  # the figures first: a failed plot must leave an earlier --out file as it was
         paths = _plot(plot_record, args.plot, record, prob)
@@ -160,6 +167,17 @@ def cmd_solve(args) -> int:
     if args.out:
         print(f"wrote {args.out}")
     return _validity_status([record], args.strict)
+
+
+def _write_failed(exc: SolverError, out) -> None:
+    """With ``--out``, the record of a failed solve's best iterate (``solver.success`` false,
+    with its validity block), when the planner made one; the error line then says so."""
+    record = getattr(exc, "record", None)
+    if not out or record is None:
+        return
+    write_record(record, out)
+    valid = "valid" if record["validity"].get("valid") else "not valid"
+    exc.args = (f"{exc.args[0]}; wrote its best iterate to {out} (solver.success false, {valid})",)
 
 
 def _validity_status(records, strict: bool) -> int:
@@ -288,7 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
         )
         s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
         s.add_argument("--quiet", action="store_true", help="no progress output")
+        s.add_argument("--verbose", action="store_true", help="NLP planners: IPOPT's own log, on stderr")
         s.add_argument("--strict", action="store_true", help="exit with status 3 when a plan is not physically valid")
+        s.set_defaults(solver_progress=True)
 
     s = sub.add_parser("solve", help="solve a named problem with one planner")
     s.add_argument("problem", help="problem name or TOML path")

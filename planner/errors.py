@@ -9,11 +9,17 @@ class PlannerError(Exception):
 
 
 class SolverError(PlannerError):
-    """A numerical solver did not converge; carries the solver's own status."""
+    """A numerical solver did not converge; carries the solver's own status.
+
+    record : the record of the solve's best iterate, when the planner could make one
+        (``solver.success`` False), else None; result : the solver's own result, or None
+    """
 
     def __init__(self, message: str, status: str):
         super().__init__(f"{message} (solver status: {status})")
         self.status = status
+        self.record: dict | None = None
+        self.result = None
 
 
 class JointGroupError(PlannerError):

@@ -18,6 +18,7 @@ FLAGS = {
     "scheduler": "--scheduler",
     "ipopt": "--ipopt",
     "warm_start": "--warm-start",
+    "verbose": "--verbose",
 }
 
 
@@ -33,7 +34,10 @@ class Options:
     dt : simulation step [s]
     ipopt : extra IPOPT options as (key, value) pairs
     warm_start : a result record (JSON path) whose plan the NLP starts from, re-timed
+    verbose : IPOPT's own log on stderr (never on stdout)
     progress : show progress bars
+    solver_progress : a progress line of each IPOPT solve on stderr (iteration, objective,
+        infeasibilities, elapsed time; see :mod:`planner.planners.nlp.monitor`)
     """
 
     wheels: bool = False
@@ -43,7 +47,9 @@ class Options:
     dt: float = 1e-3
     ipopt: tuple = field(default_factory=tuple)
     warm_start: str | None = None
+    verbose: bool = False
     progress: bool = False
+    solver_progress: bool = False
 
     def __post_init__(self):
         if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not math.isfinite(self.dt):

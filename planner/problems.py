@@ -9,6 +9,7 @@ by ``kind``::
     default_planner = "rns-3phase"
     planners = ["rns-3phase", "joint-interp", ...]
     rw_planners = ["joint-interp", ...]   # optional: also run in RW mode by `planner report`
+    full_only = ["nlp-reactionless"]      # optional: run by `planner report` with --full only
     description = "..."
     [joints]                     # optional: joint-name mapping for other URDFs
     [frames]                     # optional: task = "Link_EE", wrist = "..." (robot links)
@@ -102,6 +103,7 @@ class Header:
     planners: tuple[str, ...]
     description: str = ""
     rw_planners: tuple[str, ...] = ()
+    full_only: tuple[str, ...] = ()
     joints: JointMap = field(default_factory=JointMap)
     frames: FrameMap = field(default_factory=FrameMap)
 
@@ -122,6 +124,9 @@ class Problem:
     nlp: Any = None
     limits: LimitsTable = field(default_factory=LimitsTable)
     rw_planners: tuple[str, ...] = ()  # the planners `planner report` also runs in RW mode
+    # the planners `planner report` runs only with --full (solves of tens of minutes): the
+    # default report stays minutes long and says what it left out
+    full_only: tuple[str, ...] = ()
     # params key -> the problem it names, for kinds whose planner runs other problems'
     # planners (``SUBPROBLEMS`` of the params class: energy-compare); loaded and checked here
     subproblems: dict = field(default_factory=dict)
@@ -180,6 +185,15 @@ class Problem:
         for sub in self.subproblems.values():
             files |= sub.input_files()
         return files
+
+
+def _check_full_only(header: Header, where: str) -> None:
+    """Every planner the report runs only with --full is one of the problem's, listed once."""
+    for i, pname in enumerate(header.full_only):
+        if pname not in header.planners:
+            raise PlannerError(f"{where}.full_only[{i}]: '{pname}' is not listed in planners")
+    if len(set(header.full_only)) != len(header.full_only):
+        raise PlannerError(f"{where}.full_only: a planner is listed twice")
 
 
 def _check_rw_planners(header: Header, objective: str, where: str) -> None:
@@ -262,7 +276,7 @@ def nlp_settings(raw: dict | None, where: str) -> ArmSettings | None:
     if raw is None:
         return None
     nlp = build(ArmSettings, raw, f"{where}.nlp")
-    check_options(dataclasses.asdict(nlp.ipopt), f"{where}.nlp.ipopt")
+    check_options(nlp.ipopt.options(), f"{where}.nlp.ipopt")
     return nlp
 
 
@@ -299,6 +313,7 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = nlp_settings(nlp_raw, where)
     _check_rw_planners(header, (nlp or ArmSettings()).objective, where)
+    _check_full_only(header, where)
     subproblems = _subproblems(params, where, stack)
     return Problem(
         name=header.name,
@@ -313,6 +328,7 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
         nlp=nlp,
         limits=limits,
         rw_planners=header.rw_planners,
+        full_only=header.full_only,
         subproblems=subproblems,
         frames=header.frames,
         params_keys=frozenset(params_raw) if isinstance(params_raw, dict) else frozenset(),

@@ -63,9 +63,13 @@ def metrics(sim, phases) -> dict:
 
 
 def solver_info(status="success", return_status="closed_form", iterations=0, solve_time_s=0.0, cost=None, **extra):
-    """The ``solver`` block of a record; NLP planners add primal/dual infeasibility."""
+    """The ``solver`` block of a record; NLP planners add primal/dual infeasibility.
+
+    ``success`` is False only in the record of a failed solve's best iterate (``status``
+    'failed'), which ``planner solve --out`` writes for inspection."""
     return {
         "status": status,
+        "success": status == "success",
         "return_status": return_status,
         "iterations": int(iterations),
         "solve_time_s": float(solve_time_s),

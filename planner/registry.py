@@ -6,7 +6,7 @@ Each module that contributes planners exports ``PLANNERS`` (name -> function) an
 ``KINDS`` (problem kind -> params dataclass) and ``PLANNER_KINDS`` (planner name -> the
 kinds it applies to); they are merged here, once.
 ``APPLICABLE`` says which run options (``--wheels``, ``--objective``, ``--grid``,
-``--scheduler``, ``--ipopt``, ``--warm-start``) each planner takes; :func:`planner.solving.solve`
+``--scheduler``, ``--ipopt``, ``--warm-start``, ``--verbose``) each planner takes; :func:`planner.solving.solve`
 refuses any other.
 """
 
@@ -24,7 +24,7 @@ from planner.planners.nlp import fullarm, pointtopoint
 # modules that contribute planners and problem kinds, in registry order
 _MODULES = (maneuvers, analyses, energy_compare, fullarm, pointtopoint)
 
-_NLP = frozenset({"objective", "ipopt"})
+_NLP = frozenset({"objective", "ipopt", "verbose"})
 _SWEEP = frozenset({"grid", "scheduler"})
 _RW = frozenset({"wheels"})  # RW mode: eq. (26) for the trajectory planners, planned wheels for the NLP
 # the run options each planner takes; any other one given is refused (not ignored)
@@ -44,7 +44,7 @@ APPLICABLE: dict[str, frozenset] = {
     "nlp-deploy": _NLP | _RW,
     # one objective (motion); no wheels to plan: the base stays at rest; --warm-start: a plan of
     # the same motion (planner.planners.nlp.retime)
-    "nlp-reactionless": frozenset({"ipopt", "warm_start"}),
+    "nlp-reactionless": frozenset({"ipopt", "verbose", "warm_start"}),
 }
 
 # the planners whose RW mode is eq. (26), the wheels holding the base (energy-compare's premise)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import time
 
-from planner.errors import PlannerError
+from planner.errors import PlannerError, SolverError
 from planner.ipopt_options import check_pairs
 from planner.model.simulate import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable
@@ -55,6 +55,8 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     ``solver.solve_time_s`` is the wall time of the whole planner call (planning and
     re-simulation), the same span for every planner. The record's ``validity`` block is
     computed afterwards from its samples alone (:func:`planner.model.validity.check`).
+    A SolverError may carry ``record``: the failed solve's best iterate (``solver.success``
+    False), finished the same way.
     """
     options = options or Options()
     prob = problem if not isinstance(problem, str) else load_problem(problem)
@@ -65,7 +67,17 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     robot = prob.load_robot()
     check_wheels(prob, robot, options)
     start = time.perf_counter()
-    record = run_planner(fn, prob, robot, options, str(prob.path), name)
+    try:
+        record = run_planner(fn, prob, robot, options, str(prob.path), name)
+    except SolverError as exc:  # the best iterate's record, if the planner made one, is checked too
+        if getattr(exc, "record", None) is not None:
+            exc.record = _finished(exc.record, prob, robot, options, start)
+        raise
+    return _finished(record, prob, robot, options, start)
+
+
+def _finished(record: dict, prob, robot, options: Options, start: float) -> dict:
+    """``record`` with its solve time (since ``start``), validity block and run options."""
     record["solver"]["solve_time_s"] = time.perf_counter() - start
     if record.get("mode") == ANALYSIS_MODE:
         record.setdefault("validity", not_applicable())

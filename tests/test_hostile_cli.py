@@ -297,7 +297,7 @@ def test_sigterm_in_ipopt_iterations_is_termination_not_a_solver_failure(tmp_pat
 import os, signal, sys, threading, time
 from types import SimpleNamespace
 import casadi as ca, numpy as np
-from planner.planners.nlp.problem import solve_nlp
+from planner.planners.nlp.solver import solve_nlp
 from planner.terminate import Terminated, sigterm_raises
 n = 2000
 x, p = ca.SX.sym("x", n), ca.SX.sym("p")

@@ -9,12 +9,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from planner import cli
 from planner.errors import PlannerError
 from planner.options import Options
 from planner.planners.nlp.pointmaps import Memo
 from planner.planners.nlp.problem import NLPProblem, PointFunctions
 from planner.planners.nlp.reactionless import tie_controls
+from planner.planners.nlp.settings import ipopt_options
 from planner.planners.nlp.transcription import (
     PhaseSpec,
     Transcription,
@@ -22,7 +22,7 @@ from planner.planners.nlp.transcription import (
     attitude_midpoints,
     hermite5_weights,
 )
-from planner.problems import load_problem
+from planner.problems import list_problems, load_problem
 from planner.solving import solve
 
 
@@ -148,23 +148,6 @@ def _check_derivatives(fns, bounds, ng, uncurved=None):
     assert np.allclose(hd, fd, rtol=1e-4, atol=1e-5 * np.abs(hd).max())
 
 
-def test_infeasible_limit_fails_with_ipopt_status(tmp_path, capsys):
-    """A rate limit too low to reach q_f in time: SolverError with IPOPT's status, exit 2, no record."""
-    src = load_problem("ptp-3phase").path.read_text()
-    head = src.split("\n[nlp]")[0]
-    problem_file = tmp_path / "ptp-infeasible.toml"
-    problem_file.write_text(
-        head + "\n[nlp]\nintervals = [4, 8, 4]\n[nlp.ipopt]\nmax_iter = 30\n[limits]\nvelocity = 0.02\n"
-    )
-    out = tmp_path / "rec.json"
-    code = cli.main(["solve", str(problem_file), "--planner", "nlp-3phase", "--out", str(out), "--quiet"])
-    err = capsys.readouterr().err
-    assert code != 0
-    assert not out.exists()
-    assert "solver status:" in err and "Solve_Succeeded" not in err
-    assert len(err.strip().splitlines()) == 1
-
-
 def test_settings_are_refused_before_any_solve(tmp_path):
     problem = load_problem("ptp-3phase")
     bad = tmp_path / "ptp.toml"
@@ -177,9 +160,15 @@ def test_settings_are_refused_before_any_solve(tmp_path):
         solve(problem, "nlp-3phase", Options(objective="speed"))
 
 
-def test_wall_time_limit_stops_with_its_ipopt_status():
-    """``[nlp.ipopt] max_wall_time`` (600 s by default) ends a long solve with IPOPT's own status."""
-    assert load_problem("ptp-3phase").nlp.ipopt.max_wall_time == 600.0
+def test_no_wall_time_limit_by_default_and_a_given_one_stops_with_its_ipopt_status():
+    """No problem and no default caps the wall time (an answer must not depend on the load:
+    IPOPT gets no max_wall_time, only max_iter); ``--ipopt max_wall_time`` stays a user
+    option and ends a long solve with IPOPT's own status."""
+    for name in list_problems():
+        nlp = load_problem(name).nlp
+        if nlp is not None:
+            opts = ipopt_options(nlp, Options())
+            assert "max_wall_time" not in opts and opts["max_iter"] >= 1, name
     with pytest.raises(PlannerError, match="Maximum_WallTime_Exceeded") as info:
         solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("max_wall_time", 0.5),)))
     assert "most violated:" in str(info.value)

@@ -21,8 +21,9 @@ from planner.model.rns import relative_residual
 from planner.model.validity import inverse_dynamics
 from planner.options import Options
 from planner.planners.nlp import angle_limits, capsules, clearance, conventional, reactionless, torque
+from planner.planners.nlp.failure import advice, worst_violation
 from planner.planners.nlp.fullarm import driven_joints, make_builder
-from planner.planners.nlp.problem import NLPProblem, worst_violation
+from planner.planners.nlp.problem import NLPProblem
 from planner.planners.nlp.readback import duration_index, read_solution
 from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.warm_start import WarmStart, rns_plan
@@ -453,9 +454,20 @@ def test_worst_violation_names_the_group():
     problem, bounds, _ = nlp.assemble(ca.sumsqr(x))
     # x = (0, 1, 2): "sum" is off by 0.5, "upper" row 1 by 0.8, rows 0 and 2 hold
     assert worst_violation(problem, bounds, nlp.labels, np.array([0.0, 1.0, 2.0])) == (
-        "most violated: upper by 0.8 (row 1 of 3)"
+        "upper",
+        "most violated: upper by 0.8 (row 1 of 3)",
     )
-    assert worst_violation(problem, bounds, nlp.labels, np.array([0.3, 0.2, 0.0])) == "no constraint violated"
+    assert worst_violation(problem, bounds, nlp.labels, np.array([0.3, 0.2, 0.0])) == ("", "no constraint violated")
+
+
+def test_failure_advice_follows_the_status_then_the_row_group():
+    """What to change: the iteration limit for an iteration stop whatever is violated; else
+    by the most violated group (clearance, torque, ...); the dynamics rows by default."""
+    assert "max_iter" in advice("Maximum_Iterations_Exceeded", "clearance link2-link4 (phase II)")
+    assert "clearance_m" in advice("Infeasible_Problem_Detected", "clearance link2-link4 (phase II)")
+    assert "effort" in advice("Restoration_Failed", "phase II: torque limit")
+    assert "min_singular_value" in advice("Infeasible_Problem_Detected", "phase I: singularity guard")
+    assert "intervals" in advice("Restoration_Failed", "phase I: RK4 step")
 
 
 def test_angle_bounds_leave_the_between_point_overshoot():

@@ -27,7 +27,7 @@ from planner.report.cache import cache_key, input_files, source_hash
 from planner.report.reference import load_entries
 from planner.report.render import section_notes
 from planner.report.rows import claim_rows, figure_caption, main_rows
-from planner.report.sections import Run, Section
+from planner.report.sections import Run, Section, plan_sections
 from planner.report.tables import cell
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -401,3 +401,26 @@ def test_pool_solves_in_worker_processes_like_this_one():
         assert got[k].error is None and np.array_equal(got[k].record["q"], ref["q"])
     assert got[2].record is None and got[2].error.startswith("PlannerError: planner 'joint-interp' does not apply")
     assert report_pool.worker_count(1) == 1 and report_pool.worker_count(10) <= report_pool.MAX_WORKERS
+
+
+def test_full_only_planners_run_with_full_only_and_are_said_to_be_left_out():
+    """ptp-reactionless's nlp-reactionless (a solve of tens of minutes) is not run by the
+    default report: its section and the report's header say so and how to get it; --full
+    runs it."""
+    prob = load_problem("ptp-reactionless")
+    assert prob.full_only == ("nlp-reactionless",)
+    (quick,) = plan_sections([prob], full=False)
+    assert [r.planner for r in quick.runs] == ["joint-interp"]
+    assert "nlp-reactionless" in quick.notes[0] and "planner report --full" in quick.notes[0]
+    assert any("ptp-reactionless/nlp-reactionless" in line for line in report.left_out([prob], False))
+    (full,) = plan_sections([prob], full=True)
+    assert [r.planner for r in full.runs] == ["nlp-reactionless", "joint-interp"] and not full.notes
+    assert report.left_out([prob], True) == []
+
+
+def test_full_only_must_name_the_problems_planners(tmp_path):
+    src = load_problem("ptp-reactionless").path.read_text()
+    path = tmp_path / "p.toml"
+    path.write_text(src.replace('full_only = ["nlp-reactionless"]', 'full_only = ["rns-3phase"]', 1))
+    with pytest.raises(PlannerError, match=r"p\.toml\.full_only\[0\]: 'rns-3phase' is not listed in planners"):
+        load_problem(path)

@@ -22,6 +22,7 @@ from planner.report.motion import HEAD, motion_groups, plan_figures
 def _copy(tmp_path, name: str, planners: list[str], extra: str = "") -> tuple:
     src = (PROBLEMS_DIR / f"{name}.toml").read_text()
     src = re.sub(r"^rw_planners = .*$", "rw_planners = []", src, flags=re.M)
+    src = re.sub(r"^full_only = .*$", "full_only = []", src, flags=re.M)
     src = re.sub(r"^planners = .*$", f"planners = {planners!r}".replace("'", '"'), src, flags=re.M)
     src = re.sub(r"^default_planner = .*$", f'default_planner = "{planners[0]}"', src, flags=re.M)
     path = tmp_path / f"{name}.toml"

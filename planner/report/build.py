@@ -50,8 +50,10 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     out : Path
         Output directory (created); records are cached there between runs.
     full : bool
-        Run sweeps on the problem's own grid (6.25e6 configurations for the 4-DoF sweep);
-        otherwise sweeps above ``FULL_POINTS_LIMIT`` points run on ``REDUCED_GRID`` per joint.
+        Run sweeps on the problem's own grid (6.25e6 configurations for the 4-DoF sweep),
+        and the problems' ``full_only`` planners; otherwise sweeps above
+        ``FULL_POINTS_LIMIT`` points run on ``REDUCED_GRID`` per joint and the ``full_only``
+        planners are left out (the header and their sections say so).
     progress : bool
         One line per run on stderr, and the planners' own progress bars.
     problems : list of str or Path, optional
@@ -79,7 +81,7 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
             raise PlannerError(f"{p.path}.rw_planners: robot {p.robot} has no reaction wheels; expected no RW runs")
     check_places(out, [p.name for p in loaded])
     remove_stale_tmp(out, [p.name for p in loaded])
-    sections = plan_sections(loaded)
+    sections = plan_sections(loaded, full)
     total = sum(len(s.runs) for s in sections)
     try:
         run_all(sections, full, progress, code, out)
@@ -104,6 +106,7 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
             if full
             else f"grids above {FULL_POINTS_LIMIT:.0e} points reduced to {REDUCED_GRID} per joint; `planner report --full` for the paper's grids."
         ),
+        *left_out(loaded, full),
         "Deviation: ZYX Euler angles of R(0)^T R(t), roll/pitch/yaw. T_sum, T_max: eqs. (24)-(25). solve time: wall time of the planner call.",
     ]
     write_html(sections, out, header, full)
@@ -112,6 +115,14 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
     if failed:
         raise PlannerError(f"report written to {out}, but {len(failed)} part(s) failed: {', '.join(failed)}")
     return sections
+
+
+def left_out(problems, full: bool) -> list[str]:
+    """The header line naming the runs a report without ``full`` left out (``full_only``)."""
+    runs = [f"{p.name}/{n}" for p in problems for n in p.full_only]
+    if full or not runs:
+        return []
+    return [f"Left out (solves of tens of minutes): {', '.join(runs)}; `planner report --full` runs them."]
 
 
 def _output_dir(out: Path) -> Path:

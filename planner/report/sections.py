@@ -57,12 +57,26 @@ class Section:
         return {r.planner: r.record for r in self.runs if r.record is not None and not r.wheels}
 
 
-def plan_sections(problems) -> list[Section]:
-    """A Section per problem: a Run per planner of ``planners``, then one in RW mode per planner of ``rw_planners``."""
-    return [
-        Section(p, [Run(p, name) for name in p.planners] + [Run(p, name, wheels=True) for name in p.rw_planners])
-        for p in problems
-    ]
+def plan_sections(problems, full: bool = False) -> list[Section]:
+    """A Section per problem: a Run per planner of ``planners``, then one in RW mode per planner
+    of ``rw_planners``; without ``full``, none of ``full_only`` (the section's note says so)."""
+    sections = []
+    for p in problems:
+        skip = () if full else p.full_only
+        runs = [Run(p, name) for name in p.planners if name not in skip]
+        runs += [Run(p, name, wheels=True) for name in p.rw_planners if name not in skip]
+        notes = [left_out_note(p, skip)] if skip else []
+        sections.append(Section(p, runs, notes=notes))
+    return sections
+
+
+def left_out_note(problem, planners) -> str:
+    """The note of a section whose ``planners`` the report left out (``full_only``)."""
+    names = ", ".join(f"`{n}`" for n in planners)
+    return (
+        f"Left out: {names} (solves of tens of minutes); `planner report --full` runs them, "
+        f"`planner solve {problem.name} --planner {planners[0]}` one of them."
+    )
 
 
 def log(progress: bool, text: str) -> None:

@@ -4,7 +4,11 @@ Modules, from the bottom up:
 
 - ``settings``: the ``[nlp]`` table (ArmSettings) and its IPOPT options
 - ``pointmaps``: how the NLP evaluates its point functions (once per iterate)
-- ``problem``: the SX NLP builder around compiled point functions, and the IPOPT solve
+- ``monitor``: what a running IPOPT solve shows (progress line, IPOPT's log on stderr) and
+  keeps (its best iterate)
+- ``problem``: the SX NLP builder around compiled point functions
+- ``solver``: IPOPT on the assembled NLP, optionally after a continuation in one parameter
+- ``failure``: a failed solve in one line (IPOPT's status, the most violated rows, what to change)
 - ``transcription``: quintic Hermite collocation of joint trajectories
 - ``reactionless``: the null-space dynamics qdot = P(q) u over the driven joints, in the NLP
   (RK4 multiple shooting) and integrated exactly for the record

@@ -25,10 +25,12 @@ from planner.planners.nlp import repair
 from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_function
-from planner.planners.nlp.problem import solve_nlp, worst_violation
+from planner.planners.nlp.failure import best_result, solver_error
+from planner.planners.nlp.monitor import Monitor
 from planner.planners.nlp.reactionless import NullSpace, momentum_function
 from planner.planners.nlp.readback import read_solution
 from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_options, mesh_intervals
+from planner.planners.nlp.solver import solve_nlp
 from planner.planners.nlp.torque import needed as torque_needed
 from planner.planners.nlp.torque import torque_function
 from planner.planners.nlp.warm_start import WarmStart, choose
@@ -82,22 +84,22 @@ def check_guard(problem, robot, settings: ArmSettings, ws: WarmStart, driven: np
             )
 
 
-def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name: str):
+def monitor_of(options, name: str) -> Monitor:
+    """The progress line and log of a plan's solves, as the run options ask (``name``: what it shows)."""
+    verbose = options.verbose or any(key == "print_level" for key, _ in options.ipopt)
+    return Monitor(name, progress=options.solver_progress, verbose=verbose)
+
+
+def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name: str, monitor: Monitor | None = None):
     """IPOPT on the built NLP after a continuation in ``parameter`` (see
-    :func:`planner.planners.nlp.problem.solve_nlp`); SolverError, with IPOPT's status and the most
-    violated constraint group, if a stage fails."""
-    res = solve_nlp(built, ipopt, homotopy, parameter)
+    :func:`planner.planners.nlp.solver.solve_nlp`); SolverError, with IPOPT's status, the most
+    violated constraint group and what to change, if a stage fails. The error carries the
+    solve's result (``result``; its x the last iterate) for a record of its best iterate."""
+    res = solve_nlp(built, ipopt, homotopy, parameter, monitor)
     if not res.success:
-        stage = res.stages[-1]
-        p = np.array(built.bounds["p"], dtype=float)
-        p[built.param_names.index(parameter)] = stage[parameter]
-        worst = worst_violation(built.nlp, {**built.bounds, "p": p}, built.labels, res.x)
-        raise SolverError(
-            f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
-            f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
-            f"{res.inf_pr:.3g}; {worst})",
-            res.status,
-        )
+        exc = solver_error(name, built, res, parameter)
+        exc.result = res
+        raise exc
     return res
 
 
@@ -136,14 +138,15 @@ def make_builder(
 @dataclass(frozen=True)
 class PlanSetup:
     """What an NLP plan is solved with: the record's planner ``name``, the ``[nlp]``
-    settings, the warm start, the problem's collision model and the planned wheels (None:
-    free-floating)."""
+    settings, the warm start, the problem's collision model, the planned wheels (None:
+    free-floating) and what its solves show (:func:`monitor_of`; None: nothing)."""
 
     name: str
     settings: ArmSettings
     ws: WarmStart
     cmodel: CollisionModel
     wheels: WheelModel | None = None
+    monitor: Monitor | None = None
 
 
 @dataclass(frozen=True)
@@ -175,7 +178,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
         "nlp_node_t": sol.node_t.tolist(),
         "mesh_history": history,
         "mesh_change": abs(meshes[-1]["cost"] - meshes[-2]["cost"]) / abs(meshes[-1]["cost"])
-        if settings.refine
+        if settings.refine and len(meshes) > 1
         else None,
     }
 
@@ -203,7 +206,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     # the warm start is a free-floating plan (zero wheel momentum) in either mode
     ws = choose(problem, robot, dataclasses.replace(options, wheels=False), warm, driven, cmodel, limits.clearance_m)
     check_guard(problem, robot, settings, ws, driven)
-    setup = PlanSetup(name, settings, ws, cmodel, wheels)
+    setup = PlanSetup(name, settings, ws, cmodel, wheels, monitor_of(options, f"{name} on {problem.name}"))
     solved = _solve_meshes(problem, robot, options, setup, mesh_intervals(settings, ws.phases, str(problem.path)))
     return _repaired(problem, robot, options, setup, solved, limits)
 
@@ -232,10 +235,21 @@ def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solve
     history, label, start = [], f"{setup.name} on {problem.name}", setup.ws
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
+        if setup.monitor is not None:
+            setup.monitor.note(f"building the NLP on mesh {list(mesh)}")
         built = builder.build(mesh, intervals, start)
         # from a coarser optimum IPOPT's default push into the bounds' interior moves the start away
         opts = repair.warm_ipopt(ipopt, options) if level else ipopt
-        res = solve(built, opts, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})")
+        if setup.monitor is not None:
+            setup.monitor.note(f"mesh {list(mesh)}")
+        try:
+            res = solve(
+                built, opts, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})", setup.monitor
+            )
+        except SolverError as exc:
+            failed = Solved(builder, built, exc.result, history)
+            attach_failed_record(exc, problem, robot, options, setup, failed, (mesh, intervals))
+            raise
         history.append(history_entry(mesh, intervals, res))
         # the next mesh's control space holds this optimum: it starts there
         sol = read_solution(built, builder.ns, res.x, options.dt) if level < settings.refine else None
@@ -263,8 +277,12 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         lo, hi = built.bounds["lbx"], built.bounds["ubx"]
         built = dataclasses.replace(built, bounds={**built.bounds, "x0": np.clip(solved.res.x, lo, hi)})
         ipopt = repair.warm_ipopt(ipopt_options(tightened, options), options)
+        if setup.monitor is not None:
+            setup.monitor.note(f"limit repair {k + 1}")
         try:
-            res = solve(built, ipopt, (), "relax", f"{setup.name} on {problem.name} (limit repair {k + 1})")
+            res = solve(
+                built, ipopt, (), "relax", f"{setup.name} on {problem.name} (limit repair {k + 1})", setup.monitor
+            )
         except SolverError as exc:
             repairs[-1]["failed"] = exc.status
             break
@@ -279,6 +297,20 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
     return record
 
 
+def attach_failed_record(exc: SolverError, problem, robot, options, setup: PlanSetup, solved: Solved, meshes) -> None:
+    """``exc.record``: the record of the failed solve's best iterate (``solver.success``
+    False; its plan read back and simulated as any other), for ``planner solve --out`` to
+    write; None when even that iterate cannot be simulated (the error line still says why).
+    ``meshes``: the failed solve's (mesh, control intervals)."""
+    res = best_result(solved.res)
+    best = solved.res.best.iteration if solved.res.best is not None else None
+    history = [*solved.history, history_entry(*meshes, res, best_iterate=best)]
+    try:
+        exc.record = record_of(problem, robot, options, setup, dataclasses.replace(solved, res=res, history=history))
+    except (PlannerError, ValueError, FloatingPointError, np.linalg.LinAlgError):
+        exc.record = None
+
+
 def record_of(problem, robot, options, setup: PlanSetup, solved: Solved) -> dict:
     """The SPEC record of a solved NLP: the plan read back (the reactionless phases
     integrated again at ``options.dt``), simulated, with the solver block and NLP metrics."""
@@ -286,7 +318,7 @@ def record_of(problem, robot, options, setup: PlanSetup, solved: Solved) -> dict
     sol = read_solution(built, solved.builder.ns, res.x, options.dt)
     sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
     solver = solver_info(
-        status="success",
+        status="success" if res.success else "failed",
         return_status=res.status,
         iterations=sum(h["iterations"] for h in history),
         cost=res.cost,

@@ -32,7 +32,7 @@ from functools import partial
 
 import numpy as np
 
-from planner.errors import PlannerError
+from planner.errors import PlannerError, SolverError
 from planner.model.collision import CollisionModel
 from planner.model.simulate import Trajectory
 from planner.planners.controllers import joint_interpolation
@@ -42,10 +42,12 @@ from planner.planners.nlp import endpoint, repair, retime
 from planner.planners.nlp.fullarm import (
     PlanSetup,
     Solved,
+    attach_failed_record,
     check_guard,
     driven_joints,
     history_entry,
     make_builder,
+    monitor_of,
     record_of,
     solve,
 )
@@ -162,7 +164,8 @@ def plan(problem, robot, options, *, name: str) -> dict:
     cmodel = CollisionModel(robot, limits.exclude_pairs)
     driven = driven_joints(robot, settings, str(problem.path))
     ws, settings, ipopt = _warm_start(params, robot, options, settings)
-    record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), ipopt, driven)
+    setup = PlanSetup(name, settings, ws, cmodel, monitor=monitor_of(options, f"{name} on {problem.name}"))
+    record = _solved(problem, robot, options, setup, ipopt, driven)
     records, ratios, repairs = [record], [repair.limit_ratios(record, limits)], []
     for _ in range(repair.MAX_REPAIRS):
         tightened = repair.tightened_margins(settings, *ratios[-1])
@@ -172,7 +175,10 @@ def plan(problem, robot, options, *, name: str) -> dict:
         settings = dataclasses.replace(tightened, coupling_homotopy=())
         landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
         ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
-        record = _solved(problem, robot, options, PlanSetup(name, settings, ws, cmodel), dict(RETIMED_IPOPT), driven)
+        setup = dataclasses.replace(setup, settings=settings, ws=ws)
+        if setup.monitor is not None:
+            setup.monitor.note(f"limit repair {len(repairs)}")
+        record = _solved(problem, robot, options, setup, dict(RETIMED_IPOPT), driven)
         records.append(record)
         ratios.append(repair.limit_ratios(record, limits))
     kept = repair.least_excess(ratios)
@@ -195,10 +201,17 @@ def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> d
     if not homotopy:  # the exact dynamics from the start
         homotopy, parameter = (), "w_jerk"
     ipopt = {**ipopt_options(settings, options), **ipopt, **dict(options.ipopt)}
-    res = solve(built, ipopt, homotopy, parameter, f"{name} on {problem.name}")
+    setup = dataclasses.replace(setup, ws=ws)
+    try:
+        res = solve(built, ipopt, homotopy, parameter, f"{name} on {problem.name}", setup.monitor)
+    except SolverError as exc:  # the best iterate as it is, not landed: its record says how far it ends
+        attach_failed_record(
+            exc, problem, robot, options, setup, Solved(builder, built, exc.result, []), (intervals,) * 2
+        )
+        raise
     history = [history_entry(intervals, intervals, res)]
     res, landing = _landed(builder, built, res, options.dt, settings.substeps)
-    record = record_of(problem, robot, options, dataclasses.replace(setup, ws=ws), Solved(builder, built, res, history))
+    record = record_of(problem, robot, options, setup, Solved(builder, built, res, history))
     record["metrics"].update(
         **endpoint_metrics(np.asarray(record["q"]), params.q_f),
         continuation=[dict(stage) for stage in res.stages],

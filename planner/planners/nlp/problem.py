@@ -5,7 +5,7 @@ the NLP needs the robot (a momentum balance, an energy) at points it gets placeh
 and :meth:`NLPProblem.assemble` wires the compiled :class:`PointFunctions` in: the NLP's
 gradient, constraint Jacobian and Hessian of the Lagrangian are built from the SX part
 and the compiled first and second derivatives (exact, not approximated).
-:func:`solve_nlp` runs IPOPT, optionally after a continuation in a parameter.
+:func:`planner.planners.nlp.solver.solve_nlp` runs IPOPT on it.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import numpy as np
 
 from planner.model.codegen import compiled_functions
 from planner.planners.nlp.pointmaps import derivative_functions
-from planner.terminate import raise_if_signalled
 
 
 @dataclass(frozen=True)
@@ -139,7 +138,7 @@ class NLPProblem:
     def con(self, expr, lo=0.0, hi=0.0, linear: bool = False, label: str = ""):
         """Constraint ``lo <= expr <= hi`` (SX of the variables, parameters and point values).
 
-        ``label`` names the rows in a solver failure's report (:func:`worst_violation`).
+        ``label`` names the rows in a solver failure's report (:func:`planner.planners.nlp.failure.worst_violation`).
 
         Bounds broadcast to ``expr``'s shape (column-major). ``linear`` is the caller's
         promise that the rows are linear in x and hold no point values: they are left out
@@ -287,102 +286,3 @@ class _Group:
             return ca.mtimes([jz.T, ca.diagcat(*self.w_blocks), jz])
         dz = self.Z - self.zs
         return ca.hessian(sum(ca.bilin(self.w_blocks[k], dz[:, k], dz[:, k]) for k in range(self.npts)) / 2, x)[0]
-
-
-def worst_violation(nlp: dict, bounds: dict, labels, x: np.ndarray) -> str:
-    """The most violated constraint group at ``x``: its label, how far and which of its rows.
-
-    nlp, bounds : as :meth:`NLPProblem.assemble` returns them; labels : one per row of g.
-    """
-    g = np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(x, bounds["p"])).ravel()
-    viol = np.maximum(np.maximum(bounds["lbg"] - g, g - bounds["ubg"]), 0.0)
-    if not viol.size or viol.max() <= 0.0:
-        return "no constraint violated"
-    k = int(np.argmax(viol))
-    rows = [i for i, lab in enumerate(labels) if lab == labels[k]]
-    return f"most violated: {labels[k] or 'unlabelled'} by {viol[k]:.3g} (row {rows.index(k)} of {len(rows)})"
-
-
-@dataclass(frozen=True)
-class SolveResult:
-    """What IPOPT returned, over every stage of a continuation (see :func:`solve_nlp`).
-
-    x, cost, status, success, inf_pr, inf_du : of the last stage run
-    iterations, ipopt_time_s : summed over the stages
-    stages : per stage, the jerk weight and IPOPT's iterations, cost and status
-    """
-
-    x: np.ndarray
-    cost: float
-    status: str
-    success: bool
-    inf_pr: float
-    inf_du: float
-    iterations: int
-    ipopt_time_s: float
-    stages: tuple[dict, ...]
-
-
-def solve_nlp(built, ipopt: dict, homotopy: tuple[float, ...] = (), parameter: str = "w_jerk") -> SolveResult:
-    """Solve with IPOPT (exact Hessian), after a continuation in one NLP parameter.
-
-    Parameters
-    ----------
-    built : an object with ``nlp``, ``bounds``, ``functions`` (see
-        :meth:`NLPProblem.assemble`) and ``param_names`` (the parameters in p's order)
-    ipopt : IPOPT options
-    homotopy : values of ``parameter`` solved first, in turn, each to a loose tolerance
-        and from the previous stage's primal and dual solution (warm-started stages
-        start at mu = 1e-5); then the problem's own value. The derivative functions are
-        built once, since the value is an input.
-    parameter : name of the continued parameter
-
-    Returns
-    -------
-    SolveResult; it stops at the first stage IPOPT does not solve (``success`` False).
-    """
-    base = {"print_time": False, "record_time": True, "calc_lam_p": False, **built.functions}
-    args = dict(built.bounds)
-    index = list(built.param_names).index(parameter)
-    final = float(args["p"][index])
-    stages, last, wall = [], None, 0.0
-    for k, value in enumerate((*homotopy, final)):
-        opts = dict(ipopt)
-        if k < len(homotopy):  # only the basin matters here: a loose tolerance
-            opts.update(tol=1e-3, acceptable_tol=1e-2)
-        if k:  # warm start: the previous stage's solution is close, keep the barrier small
-            opts.update(warm_start_init_point="yes", mu_init=1e-5)
-        solver = ca.nlpsol("nlp", "ipopt", built.nlp, {**base, "ipopt": opts})
-        args["p"] = np.array(args["p"], dtype=float)
-        args["p"][index] = value
-        sol = solver(**args)
-        # a SIGTERM / Ctrl-C in IPOPT's iterations is no solver failure (CasADi has printed
-        # its own KeyboardInterruptException warning line by then)
-        raise_if_signalled()
-        stats = solver.stats()
-        iters = stats.get("iterations", {})
-        last = (sol, stats, iters)
-        wall += float(stats.get("t_wall_total", float("nan")))
-        stages.append(
-            {
-                parameter: value,
-                "iterations": int(stats.get("iter_count", 0)),
-                "cost": float(sol["f"]),
-                "return_status": stats.get("return_status", "unknown"),
-            }
-        )
-        if not stats.get("success", False):
-            break
-        args.update(x0=sol["x"], lam_x0=sol["lam_x"], lam_g0=sol["lam_g"])
-    sol, stats, iters = last
-    return SolveResult(
-        x=np.array(sol["x"]).ravel(),
-        cost=float(sol["f"]),
-        status=stats.get("return_status", "unknown"),
-        success=bool(stats.get("success", False)),
-        inf_pr=float(iters["inf_pr"][-1]) if iters.get("inf_pr") else float("nan"),
-        inf_du=float(iters["inf_du"][-1]) if iters.get("inf_du") else float("nan"),
-        iterations=sum(st["iterations"] for st in stages),
-        ipopt_time_s=wall,
-        stages=tuple(stages),
-    )

@@ -13,11 +13,12 @@ from planner.errors import FieldError, PlannerError
 class IpoptSettings:
     """IPOPT options of the ``[nlp.ipopt]`` sub-table (names as in IPOPT's manual)."""
 
+    # the only default cap: an iteration count gives the same answer on any machine and under
+    # any load, where a time limit would not
     max_iter: int = field(default=500, metadata={"min": 1})
-    # [s] a solve that has not converged by then stops with Maximum_WallTime_Exceeded: on
-    # the 2-core box converged solves take 1-2 min, and a failing one can spend half an
-    # hour in a few iterations (MUMPS)
-    max_wall_time: float = field(default=600.0, metadata={"min": 0.0})
+    # [s] None (the default): no time limit. A limit set here or by ``--ipopt max_wall_time``
+    # stops the solve with Maximum_WallTime_Exceeded, at an iterate that depends on the load
+    max_wall_time: float | None = field(default=None, metadata={"min": 0.0})
     tol: float = field(default=1e-5, metadata={"min": 0.0})
     constr_viol_tol: float = field(default=1e-8, metadata={"min": 0.0})
     acceptable_tol: float = field(default=1e-4, metadata={"min": 0.0})
@@ -34,7 +35,8 @@ class IpoptSettings:
     print_level: int = field(default=0, metadata={"min": 0, "max": 12})
 
     def options(self) -> dict:
-        return dataclasses.asdict(self)
+        """The IPOPT options: every field, less those left unset (None: IPOPT's own default)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
 MIN_INTERVALS = 2
