@@ -5,7 +5,9 @@ Run: ``.venv/bin/python benchmarks/nlp_profile.py [PROBLEM] [--repeats 5] [--pro
 PROBLEM is a problem (``ptp-3phase``, ``deploy-partial``) or a suite case
 (``ptp-random-05``); its NLP is built as ``nlp-3phase`` / ``nlp-deploy`` build it (the
 problem's ``[nlp]`` table, the RNS warm start) and solved once with IPOPT's timing
-statistics. At the optimum the script times each derivative piece on its own (median of
+statistics. At the optimum it counts the rows of each group and how many of the inequality
+rows lie near a bound (those that bind or could; the rest only cost), and times each
+derivative piece on its own (median of
 ``repeats`` calls): the constraint Jacobian from a fresh iterate, its SX part alone (the
 point functions' memos hit), the Hessian of the Lagrangian at the Jacobian's iterate (as
 IPOPT calls it), and each compiled point function's value, Jacobian and curvature maps.
@@ -41,6 +43,7 @@ from planner.suite import load_suite
 WARM = {"nlp-3phase": "rns-3phase", "nlp-deploy": "rns-deploy-partial"}
 TIMING_ROWS = ("OverallAlgorithm", "Function Evaluations", "PDSystemSolverTotal", "LinearSystemBackSolve")
 SUITE_CASE = re.compile(r"^(?P<suite>.+)-\d+$")
+NEAR = (1e-3, 1e-2, 5e-2)  # distances to a bound of the row census (the rows' own units)
 
 
 def load_case(name: str):
@@ -117,6 +120,30 @@ def piece_times(built, builder, x: np.ndarray, repeats: int) -> list[tuple[str, 
     return out
 
 
+def row_group(label: str) -> str:
+    """A constraint label without its phase or pair: 'clearance', 'RK4 step', ..."""
+    if label.startswith("clearance"):
+        return "clearance"
+    return label.split(": ", 1)[-1] or "unlabelled"
+
+
+def row_census(built, x: np.ndarray) -> list[tuple[str, int, int, list[int]]]:
+    """Per row group: rows, equality rows, and the inequality rows within each of
+    ``NEAR`` of a bound at ``x`` (in the rows' own units: metres for clearance): the rows
+    that bind or could, against those that are far from their bounds."""
+    g = np.array(ca.Function("g", [built.nlp["x"], built.nlp["p"]], [built.nlp["g"]])(x, built.bounds["p"])).ravel()
+    lo, hi = built.bounds["lbg"], built.bounds["ubg"]
+    slack = np.minimum(g - lo, hi - g)
+    groups = np.array([row_group(label) for label in built.labels])
+    out = []
+    for name in sorted(set(groups), key=lambda n: -np.sum(groups == n)):
+        rows = groups == name
+        eq = rows & (lo == hi)
+        ineq = rows & (lo != hi)
+        out.append((name, int(rows.sum()), int(eq.sum()), [int(np.sum(ineq & (slack <= d))) for d in NEAR]))
+    return out
+
+
 def factorizations(path: Path) -> tuple[list[int], list[int]]:
     """Trial factorizations per iteration and MUMPS's factor sizes (INFO(9), doubles)."""
     text = path.read_text()
@@ -158,6 +185,9 @@ def main(argv=None) -> int:
         for name, (cpu, wall) in stats["rows"].items():
             per = 1e3 * wall / max(res.iterations, 1)
             print(f"  {name:22s} {cpu:8.1f} s CPU {wall:8.1f} s wall  {per:7.1f} ms/iteration")
+        print("rows at the optimum: group, rows, equalities, inequalities within " + ", ".join(f"{d:g}" for d in NEAR))
+        for name, rows, eq, near in row_census(built, res.x):
+            print(f"  {name:36s} {rows:6d} {eq:6d}  " + " ".join(f"{n:6d}" for n in near))
         print("per call at the optimum (median of", args.repeats, "calls):")
         for name, ms in piece_times(built, builder, res.x, args.repeats):
             print(f"  {name:44s} {ms:8.2f} ms")

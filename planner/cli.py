@@ -1,7 +1,8 @@
 """Command line: ``planner info|list|solve|compare|suite|report|animate|reference``.
 
 Errors caused by input or by a failed solve print one line on stderr and exit with
-status 2; no output file is left behind.
+status 2; bad input leaves no output file behind, and a failed NLP solve writes, with
+``--out``, only the record of its best iterate (``solver.success`` false).
 """
 
 from __future__ import annotations
@@ -172,7 +173,7 @@ def cmd_solve(args) -> int:
 def _write_failed(exc: SolverError, out) -> None:
     """With ``--out``, the record of a failed solve's best iterate (``solver.success`` false,
     with its validity block), when the planner made one; the error line then says so."""
-    record = getattr(exc, "record", None)
+    record = exc.record
     if not out or record is None:
         return
     write_record(record, out)

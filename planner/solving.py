@@ -13,7 +13,7 @@ from planner.ipopt_options import check_pairs
 from planner.model.simulate import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 from planner.options import Options
-from planner.planners.running import run_planner
+from planner.planners.running import check_finite, run_planner
 from planner.problems import load_problem
 from planner.registry import check_applicable, check_kind, get_planner
 
@@ -70,8 +70,12 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     try:
         record = run_planner(fn, prob, robot, options, str(prob.path), name)
     except SolverError as exc:  # the best iterate's record, if the planner made one, is checked too
-        if getattr(exc, "record", None) is not None:
-            exc.record = _finished(exc.record, prob, robot, options, start)
+        if exc.record is not None:
+            try:
+                check_finite(exc.record, str(prob.path), name)
+                exc.record = _finished(exc.record, prob, robot, options, start)
+            except Exception:  # noqa: BLE001 (the record is an extra: the SolverError says what failed)
+                exc.record = None
         raise
     return _finished(record, prob, robot, options, start)
 

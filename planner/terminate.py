@@ -39,6 +39,13 @@ def _exception(signum) -> type[BaseException]:
     return Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
 
+def signalled() -> bool:
+    """A SIGTERM or SIGINT arrived within :func:`sigterm_raises` (and is remembered there)."""
+    return any(
+        isinstance(handler := signal.getsignal(signum), _Raiser) and handler.received is not None for signum in SIGNALS
+    )
+
+
 def raise_if_signalled() -> None:
     """Raise Terminated (SIGTERM) or KeyboardInterrupt (SIGINT) when such a signal arrived
     within :func:`sigterm_raises` but the exception was swallowed by C++ code on the way."""

@@ -4,8 +4,10 @@ answer whatever else the machine runs."""
 
 import io
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 from types import SimpleNamespace
 
 import casadi as ca
@@ -18,6 +20,8 @@ from planner.planners.nlp.monitor import PROGRESS_EVERY_S, BestIterate, Iteratio
 from planner.planners.nlp.problem import NLPProblem
 from planner.planners.nlp.solver import solve_nlp
 from planner.problems import load_problem
+from planner.report import build as report_build
+from planner.report.sections import plan_sections
 
 # an iteration line as IPOPT 3.14 prints it (print_level 5), and one of its restoration phase
 LINE = "  12  3.2047517e-01 1.20e-03 4.51e+01  -1.0 2.68e-01    -  9.88e-01 1.00e+00h  1"
@@ -186,3 +190,63 @@ def test_the_same_nlp_run_twice_at_the_same_time_gives_the_same_answer(tmp_path)
         [{k: v for k, v in h.items() if k != "ipopt_time_s"} for h in r["metrics"]["mesh_history"]] for r in (a, b)
     ]
     assert a["q"] == b["q"] and untimed[0] == untimed[1]
+
+
+def test_a_restoration_line_with_a_wide_objective_is_read():
+    """IPOPT writes restoration lines as "%4dr%14.7e": a negative or very large objective
+    follows the r without a space."""
+    it = Iteration.parse("  40r-5.0000000e+00 8.00e-01 9.99e+02   0.5 0.00e+00    -  0.00e+00 0.00e+00R  1")
+    assert (it.index, it.objective, it.restoration) == (40, -5.0, True)
+    assert Iteration.parse(" 123-4.0e+00 1.0e-01 1.0e+00  -1.0 1.0e-01    -  1.0e+00 1.0e+00f  1") is None
+
+
+def test_the_log_follows_verbose_or_a_print_level_above_zero():
+    """``print_level = 0`` asks for no log (only the progress line's level is raised, and its
+    text stays hidden); a level above 0, from a TOML table or --ipopt, shows IPOPT's log on
+    stderr as ``--verbose`` does."""
+    mon = Monitor("x", progress=True)
+    assert mon.ipopt_options({"print_level": 0})["print_level"] == 5 and not mon.log
+    assert mon.ipopt_options({"print_level": 3})["print_level"] == 5 and mon.log
+    quiet_one = Monitor("x")
+    assert quiet_one.ipopt_options({"print_level": 0}) == {"print_level": 0} and not quiet_one.active
+    assert Monitor("x", verbose=True).ipopt_options({})["print_level"] == 5
+
+
+def test_ctrl_c_during_a_watched_solve_interrupts_it(tmp_path):
+    """With the progress line on, a Ctrl-C that lands in the monitor's writer is not lost
+    (CasADi's writer drops an exception raised there): the callback stops IPOPT at the next
+    iteration and the solve raises KeyboardInterrupt; nothing reaches stdout. A 2000-variable
+    Rosenbrock chain takes about 3000 iterations (6 s); the signal comes after 1 s."""
+    script = """
+import io, os, signal, threading
+from types import SimpleNamespace
+import casadi as ca, numpy as np
+from planner.planners.nlp.monitor import Monitor
+from planner.planners.nlp.solver import solve_nlp
+from planner.terminate import sigterm_raises
+n = 2000
+x, p = ca.SX.sym("x", n), ca.SX.sym("p")
+f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2) + p
+built = SimpleNamespace(nlp={"x": x, "p": p, "f": f}, bounds={"x0": np.full(n, -1.2), "p": [0.0]},
+                        functions={}, param_names=["w_jerk"])
+threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()
+mon = Monitor("chain", progress=True, verbose=True, stream=io.StringIO())
+try:
+    with sigterm_raises():
+        res = solve_nlp(built, {"max_iter": 100000, "tol": 1e-14, "sb": "yes"}, monitor=mon)
+    os.write(2, ("returned " + res.status).encode())
+except KeyboardInterrupt:
+    os.write(2, b"interrupted")
+"""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env)
+    assert proc.stderr.strip().endswith("interrupted"), proc.stderr[-2000:]
+    assert proc.stdout == ""
+
+
+def test_a_default_report_keeps_the_records_of_full_only_runs(tmp_path):
+    """A plain report after a --full one does not delete the full-only runs' records (each
+    tens of minutes of solving); it only leaves them out of its pages."""
+    prob = load_problem("ptp-reactionless")
+    names = report_build._record_names(tmp_path, plan_sections([prob], full=False))
+    assert "ptp-reactionless__nlp-reactionless.json" in names and "ptp-reactionless__joint-interp.json" in names

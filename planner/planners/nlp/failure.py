@@ -89,7 +89,8 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
 
 def best_result(res):
     """``res`` (a failed SolveResult) at its best iterate: x, cost and primal infeasibility
-    (the largest bound violation of g, unscaled) of that iterate."""
+    (the largest bound violation of g, unscaled) of that iterate; its dual infeasibility is
+    not known there (NaN)."""
     if res.best is None or res.best.x is None:
         return res
-    return dataclasses.replace(res, x=res.best.x, cost=res.best.cost, inf_pr=res.best.violation)
+    return dataclasses.replace(res, x=res.best.x, cost=res.best.cost, inf_pr=res.best.violation, inf_du=float("nan"))

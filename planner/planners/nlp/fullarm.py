@@ -86,8 +86,7 @@ def check_guard(problem, robot, settings: ArmSettings, ws: WarmStart, driven: np
 
 def monitor_of(options, name: str) -> Monitor:
     """The progress line and log of a plan's solves, as the run options ask (``name``: what it shows)."""
-    verbose = options.verbose or any(key == "print_level" for key, _ in options.ipopt)
-    return Monitor(name, progress=options.solver_progress, verbose=verbose)
+    return Monitor(name, progress=options.solver_progress, verbose=options.verbose)
 
 
 def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name: str, monitor: Monitor | None = None):
@@ -163,7 +162,7 @@ class Solved:
 def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
     """The record's NLP metrics: warm start, switches, clearance rows, mesh history."""
     settings, ws, cmodel, built, history = setup.settings, setup.ws, setup.cmodel, solved.built, solved.history
-    meshes = [h for h in history if "limit_repair" not in h]
+    meshes = [h for h in history if "limit_repair" not in h and "best_iterate" not in h]  # solved meshes
     return {
         "objective": settings.objective,
         "warm_start": ws.name,
@@ -307,7 +306,7 @@ def attach_failed_record(exc: SolverError, problem, robot, options, setup: PlanS
     history = [*solved.history, history_entry(*meshes, res, best_iterate=best)]
     try:
         exc.record = record_of(problem, robot, options, setup, dataclasses.replace(solved, res=res, history=history))
-    except (PlannerError, ValueError, FloatingPointError, np.linalg.LinAlgError):
+    except Exception:  # noqa: BLE001 (the record is an extra: the SolverError says what failed)
         exc.record = None
 
 

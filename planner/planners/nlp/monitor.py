@@ -3,8 +3,8 @@
 A :class:`Monitor` stands between IPOPT and the terminal for the length of one solve:
 
 - IPOPT's log (CasADi prints it through Python's ``sys.stdout``) is taken off stdout, so
-  that a result table there is never mixed with it; with ``verbose`` (``--verbose``, or a
-  ``print_level`` the user set) it goes to stderr as IPOPT wrote it;
+  that a result table there is never mixed with it; with ``verbose`` (``--verbose``) or a
+  print level above 0 in the options it goes to stderr as IPOPT wrote it;
 - a progress line on stderr (iteration, objective, primal and dual infeasibility, elapsed
   time) read from IPOPT's own iteration lines: rewritten in place on a terminal, one line
   every :data:`PROGRESS_EVERY_S` otherwise (a log file, a CI job);
@@ -19,17 +19,21 @@ from __future__ import annotations
 import contextlib
 import re
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from planner.terminate import Terminated, signalled
+
 PROGRESS_EVERY_S = 5.0  # [s] between progress lines when stderr is no terminal
 ITERATION_PRINT_LEVEL = 5  # IPOPT's print level of its per-iteration summary lines
 # an IPOPT iteration line: iter (r: restoration), objective, inf_pr, inf_du, lg(mu), ...
 _NUMBER = r"[-+]?(?:\d+\.?\d*(?:[eE][-+]?\d+)?|nan|inf)"
-ITERATION_LINE = re.compile(rf"^\s*(\d+)(r?)\s+({_NUMBER})\s+({_NUMBER})\s+({_NUMBER})\s+(?:{_NUMBER}|-)")
+# (IPOPT writes "%4dr%14.7e" in its restoration phase: no space before a wide objective)
+ITERATION_LINE = re.compile(rf"^\s*(\d+)(?:(r)|\s)\s*({_NUMBER})\s+({_NUMBER})\s+({_NUMBER})\s+(?:{_NUMBER}|-)")
 
 
 @dataclass(frozen=True)
@@ -48,7 +52,7 @@ class Iteration:
         if match is None:
             return None
         it, r, obj, pr, du = match.groups()
-        return cls(int(it), float(obj), float(pr), float(du), r == "r")
+        return cls(int(it), float(obj), float(pr), float(du), r is not None)
 
 
 @dataclass
@@ -108,6 +112,8 @@ class _IterateCallback(ca.Callback):
         return ca.Sparsity.dense(size, 1) if size else ca.Sparsity(0, 0)
 
     def eval(self, arg):
+        if signalled():  # a Ctrl-C or SIGTERM the solver swallowed: stop it here (1: stop)
+            return [1]
         x, f, g = (np.array(arg[k]).ravel() for k in (0, 1, 2))
         self.keeper.offer(x, float(f[0]) if f.size else float("nan"), g)
         return [0]
@@ -123,8 +129,14 @@ class _Sink:
     def write(self, text: str) -> int:
         self.pending += text
         *lines, self.pending = self.pending.split("\n")
-        for line in lines:
-            self.monitor.line(line)
+        try:
+            for line in lines:
+                self.monitor.line(line)
+        except (KeyboardInterrupt, Terminated):
+            # CasADi's writer would drop the exception and print the text on C's stdout; the
+            # signal is remembered (the iteration callback stops IPOPT, the solve re-raises)
+            if not signalled():
+                raise
         return len(text)
 
     def flush(self) -> None:
@@ -150,10 +162,11 @@ class Monitor:
     stage: str = ""
     shown_at: float = -float("inf")
     dirty: bool = False
+    log: bool = False  # IPOPT's log is shown (``verbose``, or a print level the options set)
 
     @property
     def active(self) -> bool:
-        return self.progress or self.verbose
+        return self.progress or self.log
 
     def _out(self):
         return self.stream if self.stream is not None else sys.stderr
@@ -163,11 +176,18 @@ class Monitor:
         return bool(isatty and isatty())
 
     def ipopt_options(self, options: dict) -> dict:
-        """``options`` with at least the print level whose iteration lines the progress line
-        and the log show (none when this monitor shows nothing)."""
+        """The options of the next solve: IPOPT's log is shown when ``verbose`` or when they
+        ask a print level above 0 (on stderr, never stdout); with the log or the progress line
+        the print level is at least the one of IPOPT's iteration lines. Off the main thread
+        (a dask worker's) nothing is redirected: stdout is the whole process's."""
+        if not _main_thread():
+            self.log = False
+            return options
+        level = int(options.get("print_level", 0))
+        self.log = self.verbose or level > 0
         if not self.active:
             return options
-        return {**options, "print_level": max(int(options.get("print_level", 0)), ITERATION_PRINT_LEVEL)}
+        return {**options, "print_level": max(level, ITERATION_PRINT_LEVEL)}
 
     def note(self, text: str) -> None:
         """A stage of the plan (building, a continuation stage, a repair), on the progress line."""
@@ -177,7 +197,7 @@ class Monitor:
 
     def line(self, text: str) -> None:
         """One line of IPOPT's output."""
-        if self.verbose:
+        if self.log:
             self._clear()
             print(text, file=self._out(), flush=True)
         it = Iteration.parse(text)
@@ -185,7 +205,7 @@ class Monitor:
             self.last = it
             if self.progress:
                 self._show()
-        elif not self.verbose and "warning" in text.lower():  # CasADi's and IPOPT's warnings stay visible
+        elif not self.log and "warning" in text.lower():  # CasADi's and IPOPT's warnings stay visible
             self._clear()
             print(text, file=self._out(), flush=True)
 
@@ -206,7 +226,7 @@ class Monitor:
     def _show(self, force: bool = False) -> None:
         now = time.perf_counter()
         out = self._out()
-        if self._tty() and not self.verbose:
+        if self._tty() and not self.log:
             if force or now - self.shown_at >= 0.1:
                 out.write("\r\033[K" + self._text())
                 out.flush()
@@ -224,7 +244,7 @@ class Monitor:
         """The last progress line of a solve: its IPOPT status."""
         if self.progress:
             self.stage = status
-            if self._tty() and not self.verbose:
+            if self._tty() and not self.log:
                 self._show(force=True)
                 self._out().write("\n")
                 self.dirty = False
@@ -234,7 +254,7 @@ class Monitor:
     @contextlib.contextmanager
     def watching(self):
         """During the block: IPOPT's output through :meth:`line` (never onto stdout)."""
-        if not self.active:
+        if not self.active or not _main_thread():
             yield
             return
         sink = _Sink(self)
@@ -245,6 +265,10 @@ class Monitor:
                 if sink.pending:
                     self.line(sink.pending)
                 self._clear()
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
 
 
 def quiet() -> Monitor:

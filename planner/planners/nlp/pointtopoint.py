@@ -208,6 +208,8 @@ def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> d
         attach_failed_record(
             exc, problem, robot, options, setup, Solved(builder, built, exc.result, []), (intervals,) * 2
         )
+        if exc.record is not None:
+            exc.record["metrics"].update(endpoint_metrics(np.asarray(exc.record["q"]), params.q_f))
         raise
     history = [history_entry(intervals, intervals, res)]
     res, landing = _landed(builder, built, res, options.dt, settings.substeps)
