@@ -94,3 +94,20 @@ def cont3():
 def orbiter():
     """The third-party-style robot: continuous joints, no wheels, a cylindrical bus."""
     return planner.load_robot("orbiter-7dof")
+
+
+# a 2000-variable Rosenbrock chain for solve_nlp in a subprocess (about 3000 IPOPT iterations,
+# 6 s): the start of the scripts of the signal tests (tests/test_hostile_cli.py, test_nlp_monitor.py)
+CHAIN_SCRIPT = """
+import io, os, signal, sys, threading, time
+from types import SimpleNamespace
+import casadi as ca, numpy as np
+from planner.planners.nlp.monitor import Monitor
+from planner.planners.nlp.solver import solve_nlp
+from planner.terminate import Terminated, sigterm_raises
+n = 2000
+x, p = ca.SX.sym("x", n), ca.SX.sym("p")
+f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2) + p
+built = SimpleNamespace(nlp={"x": x, "p": p, "f": f}, bounds={"x0": np.full(n, -1.2), "p": [0.0]},
+                        functions={}, param_names=["w_jerk"])
+"""

@@ -19,7 +19,7 @@ import casadi as ca
 import distributed
 import numpy as np
 import pytest
-from conftest import no_solve, one_line
+from conftest import CHAIN_SCRIPT, no_solve, one_line
 
 from planner import ipopt_options, problems
 from planner.analysis.sweep import dask_client
@@ -293,17 +293,9 @@ def test_sigterm_in_ipopt_iterations_is_termination_not_a_solver_failure(tmp_pat
     exception (the solve ended with NonIpopt_Exception_Thrown, reported as a failed
     solve, exit 2); solve_nlp asks afterwards. A 2000-variable Rosenbrock chain takes
     about 3000 iterations (6 s); the signal comes after 1 s."""
-    script = """
-import os, signal, sys, threading, time
-from types import SimpleNamespace
-import casadi as ca, numpy as np
-from planner.planners.nlp.solver import solve_nlp
-from planner.terminate import Terminated, sigterm_raises
-n = 2000
-x, p = ca.SX.sym("x", n), ca.SX.sym("p")
-f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2) + p
-built = SimpleNamespace(nlp={"x": x, "p": p, "f": f}, bounds={"x0": np.full(n, -1.2), "p": [0.0]},
-                        functions={}, param_names=["w_jerk"])
+    script = (
+        CHAIN_SCRIPT
+        + """
 threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM)).start()
 try:
     with sigterm_raises():
@@ -312,6 +304,7 @@ try:
 except Terminated:
     print("terminated")
 """
+    )
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env)
     assert proc.stdout.strip() == "terminated", (proc.stdout, proc.stderr)

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import one_line
+from conftest import CHAIN_SCRIPT, one_line
 
 from planner import cli
 from planner.planners.nlp.monitor import PROGRESS_EVERY_S, BestIterate, Iteration, Monitor
@@ -217,18 +217,9 @@ def test_ctrl_c_during_a_watched_solve_interrupts_it(tmp_path):
     (CasADi's writer drops an exception raised there): the callback stops IPOPT at the next
     iteration and the solve raises KeyboardInterrupt; nothing reaches stdout. A 2000-variable
     Rosenbrock chain takes about 3000 iterations (6 s); the signal comes after 1 s."""
-    script = """
-import io, os, signal, threading
-from types import SimpleNamespace
-import casadi as ca, numpy as np
-from planner.planners.nlp.monitor import Monitor
-from planner.planners.nlp.solver import solve_nlp
-from planner.terminate import sigterm_raises
-n = 2000
-x, p = ca.SX.sym("x", n), ca.SX.sym("p")
-f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2) + p
-built = SimpleNamespace(nlp={"x": x, "p": p, "f": f}, bounds={"x0": np.full(n, -1.2), "p": [0.0]},
-                        functions={}, param_names=["w_jerk"])
+    script = (
+        CHAIN_SCRIPT
+        + """
 threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()
 mon = Monitor("chain", progress=True, verbose=True, stream=io.StringIO())
 try:
@@ -238,6 +229,7 @@ try:
 except KeyboardInterrupt:
     os.write(2, b"interrupted")
 """
+    )
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env)
     assert proc.stderr.strip().endswith("interrupted"), proc.stderr[-2000:]
