@@ -78,7 +78,11 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
     p = np.array(built.bounds["p"], dtype=float)
     p[built.param_names.index(parameter)] = stage[parameter]
     label, worst = worst_violation(built.nlp, {**built.bounds, "p": p}, built.labels, best_x(res))
-    at = f"at its best iterate ({res.best.iteration})" if res.best is not None and res.best.x is not None else "there"
+    at = (
+        f"at its best iterate (iteration {res.best.iteration}),"
+        if res.best is not None and res.best.x is not None
+        else "there"
+    )
     return SolverError(
         f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
         f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
