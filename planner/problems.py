@@ -225,7 +225,7 @@ def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
         if not p.is_file():
             raise PlannerError(f"{p}: {what} file not found")
         return p
-    if not NAME_PATTERN.match(str(name_or_path)):
+    if not NAME_PATTERN.fullmatch(str(name_or_path)):
         raise PlannerError(
             f"{what} '{name_or_path}': expected a {what} name (letters, digits, '.', '_', '-') or a .toml path"
         )
@@ -289,7 +289,7 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
     nlp_raw = data.pop("nlp", None)
     limits = build(LimitsTable, data.pop("limits", {}), f"{where}.limits")
     header = build(Header, data, where)
-    if not NAME_PATTERN.match(header.name):
+    if not NAME_PATTERN.fullmatch(header.name):
         raise PlannerError(
             f"{where}.name: {header.name!r} is not a valid problem name (letters, digits, '.', '_', '-'; "
             "not starting with '.', '_' or '-'): it names output files"

@@ -168,7 +168,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
     data = read_toml(path)
     nlp = nlp_settings(data.pop("nlp", None), where)
     spec = build(SuiteFile, data, where)
-    if not NAME_PATTERN.match(spec.name):
+    if not NAME_PATTERN.fullmatch(spec.name):
         raise PlannerError(f"{where}.name: {spec.name!r} is not a valid suite name (it names output files)")
     try:
         base = load_problem(problem_path(spec.base, path))

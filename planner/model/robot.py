@@ -6,6 +6,7 @@ plots) is built from the URDF alone.
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from functools import cached_property
 from pathlib import Path
@@ -17,7 +18,7 @@ import pinocchio as pin
 from planner.errors import JointGroupError, PlannerError
 from planner.model.codegen import BatchFunction
 from planner.model.momentum import build_symbolic, energy_inertia, motion_axis, reduced_blocks
-from planner.model.urdf_check import check_mimic, check_urdf_physics
+from planner.model.urdf_check import check_mimic, check_urdf_physics, refuse_declarations
 from planner.model.urdf_parse import free_flyer_model
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -42,9 +43,10 @@ def _acceleration_attributes(root) -> dict[str, float]:
 
 
 def resolve_urdf(name_or_path: str | Path) -> Path:
-    """URDF path of a robot name under ``problems/robots/`` or of a file path."""
-    path = Path(name_or_path)
-    if path.suffix == ".urdf" or path.exists():
+    """URDF path of a path (a ``Path``, or text ending in ``.urdf`` or holding a separator) or
+    of a robot name, under ``problems/robots/`` only (never a file in the working directory)."""
+    path, text = Path(name_or_path), str(name_or_path)
+    if isinstance(name_or_path, Path) or path.suffix == ".urdf" or "/" in text or os.sep in text:
         if path.exists() and not path.is_file():
             raise PlannerError(f"{path}: not a regular file; expected a URDF file")
         if not path.is_file():
@@ -137,6 +139,7 @@ class Robot:
 
     def __init__(self, urdf: Path, arm_joints=None, wheel_joints=None, positioning_joints=None, wrist_joints=None):
         self.urdf = Path(urdf)
+        refuse_declarations(self.urdf)
         try:  # parse first: urdfdom would print its own multi-line XML error on stderr
             tree = ET.parse(self.urdf)
         except ET.ParseError as exc:

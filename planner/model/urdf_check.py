@@ -157,3 +157,23 @@ def _check_axis(where: str, joint: ET.Element) -> None:
         raise PlannerError(f"{where} {_tag(axis)}: expected three finite numbers")
     if math.hypot(*xyz) < AXIS_MIN_NORM:
         raise PlannerError(f"{where} {_tag(axis)}: expected a non-zero axis")
+
+
+# markup that ElementTree (the physics check) and urdfdom (Pinocchio's model) read differently
+DECLARATIONS = (b"<!DOCTYPE", b"<!ENTITY")
+
+
+def refuse_declarations(urdf: Path) -> None:
+    """Refuse a URDF with a DOCTYPE or entity declarations: ElementTree expands internal
+    entities and urdfdom does not, so the file's checks and the model built from it would
+    read different values (a mass of ``&m;`` checked as 30 kg, modelled as none)."""
+    try:
+        head = urdf.read_bytes()
+    except OSError as exc:
+        raise PlannerError(f"{urdf}: cannot read: {exc.strerror or exc}") from None
+    for mark in DECLARATIONS:
+        if mark in head.upper():
+            raise PlannerError(
+                f"{urdf}: a {mark.decode()[2:]} declaration; expected a URDF without DOCTYPE or entities "
+                "(Pinocchio's parser does not expand them, so its model would differ from the file's values)"
+            )

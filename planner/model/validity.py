@@ -194,6 +194,19 @@ def record_dynamics(record: dict, robot):
     return qddot, phiddot, inverse_dynamics(robot, q, qdot, qddot, phidot, phiddot)
 
 
+def _non_finite(quantities: dict, t: np.ndarray) -> list[str]:
+    """One violation per quantity (N, k) with a NaN or infinite sample: a ratio of such a
+    sample is no number, and a check that cannot be made is no pass."""
+    out = []
+    for name, values in quantities.items():
+        bad = ~np.isfinite(np.asarray(values, dtype=float)).reshape(len(t), -1).all(axis=1)
+        if bad.any():
+            out.append(
+                f"{name}: not finite (NaN or inf) at {int(bad.sum())} sample(s) from t = {t[np.argmax(bad)]:.3f} s"
+            )
+    return out
+
+
 def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> dict:
     """The ``validity`` block of a trajectory record (SPEC "Physical validity").
 
@@ -226,6 +239,10 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
     violations += _worst(qdot, t, names, limits.velocity, "rate", "rad/s")
     violations += _worst(qddot, t, names, limits.acceleration, "acceleration", "rad/s^2")
     violations += _worst(tau[:, : robot.n], t, names, limits.effort, "torque", "N m")
+    quantities = {"position": q, "rate": qdot, "acceleration": qddot, "torque": tau}
+    if wheels:
+        quantities["wheel speed"] = phidot
+    violations += _non_finite(quantities, t)
     cmodel = cmodel or CollisionModel(robot, limits.exclude_pairs)
     dmin, pidx, imin, _ = clearance(cmodel, t, q)
     pair = [cmodel.pairs[pidx].a, cmodel.pairs[pidx].b] if cmodel.pairs else None

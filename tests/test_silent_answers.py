@@ -1,0 +1,72 @@
+"""Inputs that gave a silently wrong answer (a hostile review's cases): a URDF whose checks
+and model read different values, a non-finite sample counted as a pass, a stray file in
+the working directory standing in for a named robot, a name with a trailing newline."""
+
+import numpy as np
+import pytest
+from conftest import one_line
+
+import planner
+from planner import cli
+from planner.errors import PlannerError
+from planner.model.robot import ROBOTS_DIR
+from planner.model.validity import check
+from planner.problems import load_problem
+from planner.solving import solve
+
+ETS7 = ROBOTS_DIR / "ets7-7dof.urdf"
+
+
+def test_a_urdf_with_entities_is_refused(tmp_path, capsys):
+    """ElementTree expands an internal entity and urdfdom does not: with a mass of ``&m;``
+    the checks read 30 kg and Pinocchio's model none. Such a file is refused in one line."""
+    text = ETS7.read_text()
+    head, rest = text.split("?>", 1) if text.startswith("<?xml") else ("", text)
+    start = rest.index('<mass value="')
+    end = rest.index('"', start + len('<mass value="'))
+    planted = (head + "?>" if head else "") + '\n<!DOCTYPE robot [<!ENTITY m "30.0">]>' + rest[:start]
+    planted += '<mass value="&m;' + rest[end:]
+    path = tmp_path / "entity.urdf"
+    path.write_text(planted)
+    code = cli.main(["info", str(path)])
+    one_line(code, capsys.readouterr().err, str(path), "DOCTYPE declaration")
+    with pytest.raises(PlannerError, match="without DOCTYPE or entities"):
+        planner.load_robot(path)
+
+
+def test_a_non_finite_sample_makes_a_plan_invalid():
+    """A NaN rate (as an overflowed dynamics gives) has no ratio to its limit: the check
+    names it as a violation instead of passing the plan."""
+    problem = load_problem("ptp-3phase")
+    record = solve(problem, "joint-interp")
+    assert record["validity"]["valid"]
+    robot = problem.load_robot()
+    qdot = np.array(record["qdot"])
+    qdot[len(qdot) // 2, 3] = np.nan
+    block = check({**record, "qdot": qdot.tolist()}, robot, problem.resolved_limits(robot))
+    assert block["valid"] is False
+    assert any(v.startswith("rate: not finite") for v in block["violations"]), block["violations"]
+    assert any(v.startswith("torque: not finite") for v in block["violations"])
+
+
+def test_a_file_in_the_working_directory_does_not_replace_a_named_robot(tmp_path, monkeypatch):
+    """A robot name resolves under problems/robots/ only: a file (or a directory) named
+    like the robot in the working directory changes nothing."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ets7-7dof").write_text((ROBOTS_DIR / "planar-2dof.urdf").read_text())
+    assert planner.load_robot("ets7-7dof").urdf == ETS7
+    assert load_problem("ptp-3phase").urdf() == ETS7
+    (tmp_path / "ets7-7dof").unlink()
+    (tmp_path / "ets7-7dof").mkdir()
+    assert planner.load_robot("ets7-7dof").urdf == ETS7
+
+
+def test_a_problem_name_with_a_trailing_newline_is_refused(tmp_path):
+    """``$`` matches before a final newline: a problem named "p\\n" passed and named its
+    figures with the newline. The whole name must be a plain name."""
+    with pytest.raises(PlannerError, match="expected a problem name"):
+        load_problem("ptp-3phase\n")
+    path = tmp_path / "p.toml"
+    path.write_text(load_problem("ptp-3phase").path.read_text().replace('name = "ptp-3phase"', 'name = "p\\n"', 1))
+    with pytest.raises(PlannerError, match="is not a valid problem name"):
+        load_problem(path)
