@@ -256,3 +256,43 @@ def test_compiled_functions_key_covers_the_derivation(tmp_path, monkeypatch):
     b = np.array(compiled_functions(base, twice)[1](u))
     assert np.allclose(b, 2 * a)
     assert len([p for p in tmp_path.iterdir() if p.suffix == ".so"]) == 2
+
+
+def test_two_builders_of_one_library_compile_it_once(tmp_path, monkeypatch):
+    """Two callers that need the same uncached library at once (the report's two workers):
+    the second waits for the first's compile under the cache's lock and loads its library,
+    instead of compiling it again."""
+    import threading
+    import time
+
+    from planner.model import codegen
+
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    compiles = []
+    real = codegen.compile_library
+
+    def slow_compile(*args, **kwargs):
+        compiles.append(1)
+        time.sleep(1.0)  # long enough for the other caller to arrive while it runs
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(codegen, "compile_library", slow_compile)
+    x = ca.SX.sym("x", 2)
+    base = ca.Function("cg_lock", [x], [x[0] * x[1]])
+
+    def derived(f):
+        return [ca.Function("cg_lock_jac", [x], [ca.jacobian(f(x), x)])]
+
+    results = [None, None]
+
+    def build(k):
+        results[k] = codegen.compiled_functions(base, derived)
+
+    threads = [threading.Thread(target=build, args=(k,)) for k in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join(timeout=120)
+    assert len(compiles) == 1
+    for funs in results:
+        assert float(funs[0](np.array([2.0, 3.0]))) == 6.0

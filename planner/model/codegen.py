@@ -9,7 +9,9 @@ interpreter (``Function.map`` with threads) is used instead.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import fcntl
 import hashlib
 import inspect
 import os
@@ -243,24 +245,43 @@ def compiled_functions(
     lib = cache_dir() / f"{name}_{key}.so"
     index = lib.with_suffix(".names")
     if not lib.exists() or not index.exists():
-        funs = [base, *derived(base)]
         if not find_compiler():
-            return funs
-
-        def source() -> str:
-            with tempfile.TemporaryDirectory() as tmp:
-                cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
-                for f in funs:
-                    cg.add(f)
-                cg.generate(tmp + os.sep)
-                return Path(tmp, f"{name}.c").read_text()
-
-        compile_library(source, name, flags, key)
-        fd, tmp_index = tempfile.mkstemp(prefix=index.name, dir=index.parent)
-        with os.fdopen(fd, "w") as fh:
-            fh.write("\n".join(f.name() for f in funs))
-        os.replace(tmp_index, index)
+            return [base, *derived(base)]
+        with _compile_lock(lib):
+            if not lib.exists() or not index.exists():  # not compiled meanwhile by another process
+                _compile_functions([base, *derived(base)], name, flags, key, index)
     try:
         return [ca.external(n, str(lib)) for n in index.read_text().split()]
     except (OSError, RuntimeError) as exc:
         raise _unloadable(lib, exc) from None
+
+
+@contextlib.contextmanager
+def _compile_lock(lib: Path):
+    """Held while one process compiles ``lib``: another that needs the same library (the
+    report's two workers, two solves of one robot) waits for it and loads it, instead of
+    compiling it a second time on the same cores."""
+    with open(lib.with_suffix(".lock"), "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _compile_functions(funs: list[ca.Function], name: str, flags: tuple[str, ...], key: str, index: Path) -> None:
+    """Compile ``funs`` into the cache's library ``name``_``key`` and write its name index."""
+
+    def source() -> str:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
+            for f in funs:
+                cg.add(f)
+            cg.generate(tmp + os.sep)
+            return Path(tmp, f"{name}.c").read_text()
+
+    compile_library(source, name, flags, key)
+    fd, tmp_index = tempfile.mkstemp(prefix=index.name, dir=index.parent)
+    with os.fdopen(fd, "w") as fh:
+        fh.write("\n".join(f.name() for f in funs))
+    os.replace(tmp_index, index)
