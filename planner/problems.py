@@ -187,22 +187,25 @@ class Problem:
         return files
 
 
-def _check_full_only(header: Header, where: str) -> None:
-    """Every planner the report runs only with --full is one of the problem's, listed once."""
-    for i, pname in enumerate(header.full_only):
+def _check_listed(header: Header, key: str, where: str, each=None) -> None:
+    """Every planner of the header's list ``key`` is one of the problem's ``planners``,
+    listed once; ``each(i, name)`` checks each entry further, in order."""
+    names = getattr(header, key)
+    for i, pname in enumerate(names):
         if pname not in header.planners:
-            raise PlannerError(f"{where}.full_only[{i}]: '{pname}' is not listed in planners")
-    if len(set(header.full_only)) != len(header.full_only):
-        raise PlannerError(f"{where}.full_only: a planner is listed twice")
+            raise PlannerError(f"{where}.{key}[{i}]: '{pname}' is not listed in planners")
+        if each is not None:
+            each(i, pname)
+    if len(set(names)) != len(names):
+        raise PlannerError(f"{where}.{key}: a planner is listed twice")
 
 
 def _check_rw_planners(header: Header, objective: str, where: str) -> None:
     """Every RW-mode planner of the report is one of the problem's and takes ``--wheels``; an
     NLP planner among them needs the attitude objective (``objective``: the ``[nlp]`` one)."""
     rw, nlp = takers("wheels"), takers("objective")
-    for i, pname in enumerate(header.rw_planners):
-        if pname not in header.planners:
-            raise PlannerError(f"{where}.rw_planners[{i}]: '{pname}' is not listed in planners")
+
+    def takes_wheels(i: int, pname: str) -> None:
         if pname not in rw:
             raise PlannerError(
                 f"{where}.rw_planners[{i}]: planner '{pname}' has no RW mode; RW planners: {', '.join(rw)}"
@@ -211,8 +214,8 @@ def _check_rw_planners(header: Header, objective: str, where: str) -> None:
             raise PlannerError(
                 f'{where}.rw_planners[{i}]: \'{pname}\' in RW mode needs [nlp] objective = "attitude", got "{objective}"'
             )
-    if len(set(header.rw_planners)) != len(header.rw_planners):
-        raise PlannerError(f"{where}.rw_planners: a planner is listed twice")
+
+    _check_listed(header, "rw_planners", where, takes_wheels)
 
 
 def named_file(name_or_path: str | Path, directory: Path, what: str) -> Path:
@@ -313,7 +316,7 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
     params = apply_frames(build(kinds[header.kind], params_raw, f"{where}.params"), header.frames, where)
     nlp = nlp_settings(nlp_raw, where)
     _check_rw_planners(header, (nlp or ArmSettings()).objective, where)
-    _check_full_only(header, where)
+    _check_listed(header, "full_only", where)  # the planners the report runs only with --full
     subproblems = _subproblems(params, where, stack)
     return Problem(
         name=header.name,

@@ -39,20 +39,26 @@ def _exception(signum) -> type[BaseException]:
     return Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
 
+def _received() -> int | None:
+    """The SIGTERM or SIGINT that arrived within :func:`sigterm_raises`, or None."""
+    for signum in SIGNALS:
+        handler = signal.getsignal(signum)
+        if isinstance(handler, _Raiser) and handler.received is not None:
+            return handler.received
+    return None
+
+
 def signalled() -> bool:
     """A SIGTERM or SIGINT arrived within :func:`sigterm_raises` (and is remembered there)."""
-    return any(
-        isinstance(handler := signal.getsignal(signum), _Raiser) and handler.received is not None for signum in SIGNALS
-    )
+    return _received() is not None
 
 
 def raise_if_signalled() -> None:
     """Raise Terminated (SIGTERM) or KeyboardInterrupt (SIGINT) when such a signal arrived
     within :func:`sigterm_raises` but the exception was swallowed by C++ code on the way."""
-    for signum in SIGNALS:
-        handler = signal.getsignal(signum)
-        if isinstance(handler, _Raiser) and handler.received is not None:
-            raise _exception(handler.received)
+    received = _received()
+    if received is not None:
+        raise _exception(received)
 
 
 @contextlib.contextmanager

@@ -37,7 +37,7 @@ from planner.report.figures import section_figures
 from planner.report.files import RECORDS_MANIFEST, check_places, read_manifest, remove_stale_tmp
 from planner.report.grid import FULL_POINTS_LIMIT, REDUCED_GRID
 from planner.report.render import write_html, write_summary
-from planner.report.sections import Run, Section, log, plan_sections, run_all
+from planner.report.sections import Section, log, plan_sections, run_all
 from planner.report.views import FAILED_NOTE as VIEW_FAILED
 from planner.report.views import section_view
 
@@ -143,9 +143,8 @@ def _record_names(out: Path, sections: list[Section]) -> set[str]:
     """The file names of every run's record in ``out/records``, and of the runs a report
     without --full leaves out (``full_only``): an earlier --full report's records of those
     (tens of minutes of solving each) stay."""
-    runs = [Run(s.problem, name, wheels=rw) for s in sections for name in s.problem.full_only for rw in (False, True)]
-    runs += [r for s in sections for r in s.runs]
-    return {record_path(out, r.problem.name, r.stem).name for r in runs}
+    every = plan_sections([s.problem for s in sections], full=True)
+    return {record_path(out, s.problem.name, r.stem).name for s in every for r in s.runs}
 
 
 def _list_records(out: Path, sections: list[Section]) -> None:

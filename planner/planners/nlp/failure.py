@@ -73,7 +73,7 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
     """The SolverError of a failed solve ``res`` of ``built`` (see
     :func:`planner.planners.nlp.fullarm.solve`): IPOPT's status, iterations, primal
     infeasibility, the most violated row group at its best iterate (:func:`best_x`), and
-    what to change."""
+    what to change; its ``result`` is ``res``."""
     stage = res.stages[-1]
     p = np.array(built.bounds["p"], dtype=float)
     p[built.param_names.index(parameter)] = stage[parameter]
@@ -83,12 +83,14 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
         if res.best is not None and res.best.x is not None
         else "there"
     )
-    return SolverError(
+    exc = SolverError(
         f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
         f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
         f"{res.inf_pr:.3g}; {at} {worst}; to change: {advice(res.status, label)})",
         res.status,
     )
+    exc.result = res
+    return exc
 
 
 def best_result(res):

@@ -13,7 +13,7 @@ driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
@@ -26,7 +26,7 @@ from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_function
 from planner.planners.nlp.failure import best_result, solver_error
-from planner.planners.nlp.monitor import Monitor
+from planner.planners.nlp.monitor import Monitor, quiet
 from planner.planners.nlp.reactionless import NullSpace, momentum_function
 from planner.planners.nlp.readback import read_solution
 from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_options, mesh_intervals
@@ -96,9 +96,7 @@ def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name:
     solve's result (``result``; its x the last iterate) for a record of its best iterate."""
     res = solve_nlp(built, ipopt, homotopy, parameter, monitor)
     if not res.success:
-        exc = solver_error(name, built, res, parameter)
-        exc.result = res
-        raise exc
+        raise solver_error(name, built, res, parameter)
     return res
 
 
@@ -138,14 +136,14 @@ def make_builder(
 class PlanSetup:
     """What an NLP plan is solved with: the record's planner ``name``, the ``[nlp]``
     settings, the warm start, the problem's collision model, the planned wheels (None:
-    free-floating) and what its solves show (:func:`monitor_of`; None: nothing)."""
+    free-floating) and what its solves show (:func:`monitor_of`; default: nothing)."""
 
     name: str
     settings: ArmSettings
     ws: WarmStart
     cmodel: CollisionModel
     wheels: WheelModel | None = None
-    monitor: Monitor | None = None
+    monitor: Monitor = field(default_factory=quiet)
 
 
 @dataclass(frozen=True)
@@ -234,13 +232,11 @@ def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solve
     history, label, start = [], f"{setup.name} on {problem.name}", setup.ws
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
-        if setup.monitor is not None:
-            setup.monitor.note(f"building the NLP on mesh {list(mesh)}")
+        setup.monitor.note(f"building the NLP on mesh {list(mesh)}")
         built = builder.build(mesh, intervals, start)
         # from a coarser optimum IPOPT's default push into the bounds' interior moves the start away
         opts = repair.warm_ipopt(ipopt, options) if level else ipopt
-        if setup.monitor is not None:
-            setup.monitor.note(f"mesh {list(mesh)}")
+        setup.monitor.note(f"mesh {list(mesh)}")
         try:
             res = solve(
                 built, opts, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})", setup.monitor
@@ -276,8 +272,7 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         lo, hi = built.bounds["lbx"], built.bounds["ubx"]
         built = dataclasses.replace(built, bounds={**built.bounds, "x0": np.clip(solved.res.x, lo, hi)})
         ipopt = repair.warm_ipopt(ipopt_options(tightened, options), options)
-        if setup.monitor is not None:
-            setup.monitor.note(f"limit repair {k + 1}")
+        setup.monitor.note(f"limit repair {k + 1}")
         try:
             res = solve(
                 built, ipopt, (), "relax", f"{setup.name} on {problem.name} (limit repair {k + 1})", setup.monitor

@@ -29,6 +29,8 @@ import numpy as np
 from planner.terminate import Terminated, signalled
 
 PROGRESS_EVERY_S = 5.0  # [s] between progress lines when stderr is no terminal
+TTY_REFRESH_S = 0.1  # [s] between rewrites of the progress line on a terminal
+CLEAR_LINE = "\r\033[K"  # back to the line's start, and erase it
 ITERATION_PRINT_LEVEL = 5  # IPOPT's print level of its per-iteration summary lines
 # an IPOPT iteration line: iter (r: restoration), objective, inf_pr, inf_du, lg(mu), ...
 _NUMBER = r"[-+]?(?:\d+\.?\d*(?:[eE][-+]?\d+)?|nan|inf)"
@@ -198,16 +200,19 @@ class Monitor:
     def line(self, text: str) -> None:
         """One line of IPOPT's output."""
         if self.log:
-            self._clear()
-            print(text, file=self._out(), flush=True)
+            self._say(text)
         it = Iteration.parse(text)
         if it is not None:
             self.last = it
             if self.progress:
                 self._show()
         elif not self.log and "warning" in text.lower():  # CasADi's and IPOPT's warnings stay visible
-            self._clear()
-            print(text, file=self._out(), flush=True)
+            self._say(text)
+
+    def _say(self, text: str) -> None:
+        """``text`` as a line of its own (in place of a progress line being rewritten)."""
+        self._clear()
+        print(text, file=self._out(), flush=True)
 
     def _text(self) -> str:
         elapsed = time.perf_counter() - self.start
@@ -227,8 +232,8 @@ class Monitor:
         now = time.perf_counter()
         out = self._out()
         if self._tty() and not self.log:
-            if force or now - self.shown_at >= 0.1:
-                out.write("\r\033[K" + self._text())
+            if force or now - self.shown_at >= TTY_REFRESH_S:
+                out.write(CLEAR_LINE + self._text())
                 out.flush()
                 self.shown_at, self.dirty = now, True
         elif force or now - self.shown_at >= PROGRESS_EVERY_S:
@@ -237,7 +242,7 @@ class Monitor:
 
     def _clear(self) -> None:
         if self.dirty:
-            self._out().write("\r\033[K")
+            self._out().write(CLEAR_LINE)
             self.dirty = False
 
     def finish(self, status: str) -> None:

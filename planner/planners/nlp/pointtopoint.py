@@ -176,8 +176,7 @@ def plan(problem, robot, options, *, name: str) -> dict:
         landed = Trajectory.from_samples(record["t"], record["q"], record["qdot"])
         ws = WarmStart(f"{ws.name}, then {LANDED}", ws.phases, landed)
         setup = dataclasses.replace(setup, settings=settings, ws=ws)
-        if setup.monitor is not None:
-            setup.monitor.note(f"limit repair {len(repairs)}")
+        setup.monitor.note(f"limit repair {len(repairs)}")
         record = _solved(problem, robot, options, setup, dict(RETIMED_IPOPT), driven)
         records.append(record)
         ratios.append(repair.limit_ratios(record, limits))
