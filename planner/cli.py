@@ -20,7 +20,7 @@ from planner import suite as st
 from planner.animate import animate
 from planner.arguments import PROG, OneLineParser, refuse_empty
 from planner.errors import PlannerError, SolverError
-from planner.exit_status import run_command
+from planner.exit_status import flush_stdout, run_command
 from planner.info import generic_rank, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
@@ -152,6 +152,8 @@ def cmd_solve(args) -> int:
     except SolverError as exc:
         _write_failed(exc, args.out)
         raise
+    print_table([record])
+    flush_stdout()  # before any file: a stdout that cannot take the table leaves none behind
     paths = []
     if args.plot:  # the figures first: a failed plot must leave an earlier --out file as it was
         paths = _plot(plot_record, args.plot, record, prob)
@@ -162,11 +164,8 @@ def cmd_solve(args) -> int:
             for path in paths:  # no figures without their record
                 Path(path).unlink(missing_ok=True)
             raise
-    for path in paths:
+    for path in [*paths, *([args.out] if args.out else [])]:
         print(f"wrote {path}")
-    print_table([record])
-    if args.out:
-        print(f"wrote {args.out}")
     return _validity_status([record], args.strict)
 
 
@@ -223,6 +222,7 @@ def cmd_compare(args) -> int:
             records.append(_failed_row(name, failed[name]))
     print(f"problem {prob.name}")
     print_table(records)
+    flush_stdout()
     records = [r for r in records if r["planner"] not in failed]
     if args.plot and records:
         for path in _plot(plot_compare, args.plot, records, prob):

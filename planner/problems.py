@@ -32,11 +32,10 @@ from planner.config import build, read_toml
 from planner.errors import JointGroupError, PlannerError
 from planner.ipopt_options import check_options
 from planner.limits import Limits, LimitsTable, resolve
-from planner.model.robot import REPO_ROOT, load_robot, resolve_urdf
+from planner.model.paths import PROBLEMS_DIR, resolve_urdf
+from planner.model.robot import load_robot
 from planner.planners.nlp.settings import ArmSettings
 from planner.registry import check_kind, planner_names, problem_kinds, takers
-
-PROBLEMS_DIR = REPO_ROOT / "problems"
 
 # a problem name becomes part of file names (records, figures): one path component
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -13,8 +14,8 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.attitude import deviation_deg
+from planner.model.paths import PROBLEMS_DIR, PROBLEMS_NAME, REPO_ROOT
 from planner.model.rns import relative_residual
-from planner.model.robot import REPO_ROOT
 
 
 @dataclass(frozen=True)
@@ -79,15 +80,56 @@ def solver_info(status="success", return_status="closed_form", iterations=0, sol
 
 
 def relative_path(path: Path) -> str:
-    """Path relative to the repository when inside it, else absolute."""
+    """How a record names a file: ``problems/...`` for a named problem's file (wherever the
+    problems are installed), relative to the repository when inside it, else absolute."""
     path = Path(path).resolve()
-    try:
-        return str(path.relative_to(REPO_ROOT))
-    except ValueError:
-        return str(path)
+    for root, prefix in ((PROBLEMS_DIR.resolve(), Path(PROBLEMS_NAME)), (REPO_ROOT, Path())):
+        with contextlib.suppress(ValueError):
+            return str(prefix / path.relative_to(root))
+    return str(path)
 
 
-def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, extra=None, record_dt: float = 0.01):
+def absolute_path(text: str) -> Path:
+    """The file a record names (see :func:`relative_path`)."""
+    path = Path(text)
+    if path.is_absolute():
+        return path
+    if path.parts and path.parts[0] == PROBLEMS_NAME:
+        return PROBLEMS_DIR.joinpath(*path.parts[1:])
+    return REPO_ROOT / path
+
+
+RECORD_DT = 0.01  # [s] between a record's samples (the simulation's step when that is longer)
+# a phase shorter than this many samples moves unseen between them: its peak rates and the
+# attitude it leaves are not what the record and its validity check read
+MIN_PHASE_SAMPLES = 10
+
+
+def check_sampled(durations, dt: float, where: str) -> None:
+    """Refuse a phase too short for its record: fewer than ``MIN_PHASE_SAMPLES`` samples.
+
+    Parameters
+    ----------
+    durations : sequence of float
+        The phases' durations [s].
+    dt : float
+        The simulation step [s]; the record's samples are ``max(dt, RECORD_DT)`` apart.
+    where : str
+        The file and key the durations came from (``path.params.durations``); an index is
+        appended when there is more than one.
+    """
+    spacing = max(dt, RECORD_DT)
+    shortest = MIN_PHASE_SAMPLES * spacing
+    for k, duration in enumerate(durations):
+        if duration < shortest:
+            key = f"{where}[{k}]" if len(durations) > 1 else where
+            raise PlannerError(
+                f"{key}: {duration:g} s is shorter than {MIN_PHASE_SAMPLES} samples of the record "
+                f"({spacing:g} s apart), so its motion would go unseen between them; expected >= {shortest:g} s"
+            )
+
+
+def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, extra=None, record_dt: float = RECORD_DT):
     """Assemble a SPEC result record from a :class:`planner.model.simulate.Simulation`.
 
     ``q``/``qdot``/``base_quat`` are sampled every ``record_dt`` seconds (and at the
@@ -155,7 +197,7 @@ def refuse_protected(path: str | Path, what: str) -> None:
     URDFs and the regression data: inputs; ``planner reference update`` writes the latter)."""
     resolved = Path(path).resolve()
     for rel in PROTECTED_DIRS:
-        root = (REPO_ROOT / rel).resolve()
+        root = absolute_path(rel).resolve()
         if resolved == root or root in resolved.parents:
             raise PlannerError(f"{what} {path}: inside {rel}/, which holds inputs; expected a path outside it")
 

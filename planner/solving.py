@@ -15,11 +15,13 @@ from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 from planner.options import Options
 from planner.planners.running import check_finite, run_planner
 from planner.problems import load_problem
+from planner.record import check_sampled
 from planner.registry import check_applicable, check_kind, get_planner
 
 
 def check_steps(problem, options: Options) -> None:
-    """Refuse a motion whose simulation would exceed ``MAX_SIM_STEPS`` steps of ``options.dt``."""
+    """Refuse a motion whose simulation would exceed ``MAX_SIM_STEPS`` steps of ``options.dt``,
+    or with a phase too short for its record's samples (:func:`planner.record.check_sampled`)."""
     total = getattr(problem.params, "total_time", None)
     if total is None:
         return
@@ -28,6 +30,8 @@ def check_steps(problem, options: Options) -> None:
         step_count(total, options.dt)
     except PlannerError as exc:
         raise PlannerError(f"{problem.path}.params.{key}: {exc}") from None
+    durations = getattr(problem.params, key)
+    check_sampled(list(durations) if key == "durations" else [durations], options.dt, f"{problem.path}.params.{key}")
 
 
 def check_wheels(problem, robot, options: Options) -> None:

@@ -14,7 +14,7 @@ from planner.analysis import analyses, energy, jacobi
 from planner.analysis.planar import PlanarModel, planar_urdf, robot_from_text
 from planner.analysis.sweep import Grid, axis_values, cerr_chunk, run_sweep
 from planner.errors import PlannerError
-from planner.model.robot import ROBOTS_DIR
+from planner.model.paths import ROBOTS_DIR
 from planner.model.simulate import Trajectory, simulate
 from planner.options import Options
 from planner.problems import load_problem

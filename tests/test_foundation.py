@@ -269,14 +269,14 @@ def test_two_builders_of_one_library_compile_it_once(tmp_path, monkeypatch):
 
     monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
     compiles = []
-    real = codegen.compile_library
+    real = codegen._build_library
 
     def slow_compile(*args, **kwargs):
         compiles.append(1)
         time.sleep(1.0)  # long enough for the other caller to arrive while it runs
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(codegen, "compile_library", slow_compile)
+    monkeypatch.setattr(codegen, "_build_library", slow_compile)
     x = ca.SX.sym("x", 2)
     base = ca.Function("cg_lock", [x], [x[0] * x[1]])
 

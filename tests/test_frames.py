@@ -5,7 +5,7 @@ import pytest
 
 from planner import cli, solving
 from planner.errors import PlannerError
-from planner.model.robot import ROBOTS_DIR
+from planner.model.paths import ROBOTS_DIR
 from planner.problems import load_problem
 
 

@@ -21,7 +21,7 @@ from planner import ipopt_options, registry, solving
 from planner.analysis import energy_compare
 from planner.cli import main
 from planner.errors import PlannerError
-from planner.model.robot import ROBOTS_DIR
+from planner.model.paths import ROBOTS_DIR
 from planner.options import Options
 from planner.problems import PROBLEMS_DIR, load_problem
 from planner.record import write_record

@@ -25,8 +25,9 @@ from planner import ipopt_options, problems
 from planner.analysis.sweep import dask_client
 from planner.cli import main
 from planner.errors import CacheError, PlannerError
-from planner.model import codegen, simulate, urdf_parse
-from planner.model.robot import ROBOTS_DIR, load_robot
+from planner.model import cache, codegen, simulate, urdf_parse
+from planner.model.paths import ROBOTS_DIR
+from planner.model.robot import load_robot
 from planner.model.urdf_check import check_mimic
 from planner.options import Options
 from planner.problems import PROBLEMS_DIR, load_problem, named_file
@@ -826,6 +827,9 @@ def test_an_unusable_compile_cache_is_one_line_naming_it(tmp_path, capsys, monke
     (lib,) = (tmp_path / "cache").glob("hostile_square_*.so")
     lib.write_bytes(b"garbage")
     x = ca.SX.sym("x", 2)
+    with pytest.raises(CacheError, match=rf"^{lib}: the compile cache's library does not match the digest"):
+        codegen.BatchFunction(ca.Function("hostile_square", [x], [x * x]))
+    lib.with_name(lib.name + ".sha256").write_text(cache.file_digest(lib))  # garbage, but trusted
     with pytest.raises(CacheError, match=rf"^{lib}: the compile cache's entry cannot be loaded"):
         codegen.BatchFunction(ca.Function("hostile_square", [x], [x * x]))
     (tmp_path / "file").write_text("hi")
@@ -881,4 +885,5 @@ def test_a_compiler_that_is_none_is_named(tmp_path, monkeypatch, cc, needle):
     x = ca.SX.sym("x", 2)
     with pytest.raises(PlannerError, match=rf"the C compiler {cc} \(\$CC\) {re.escape(needle)}"):
         codegen.BatchFunction(ca.Function("hostile_cube", [x], [x * x * x]))
-    assert list((tmp_path / "cache").iterdir()) == []  # no temporary left behind
+    # no temporary left behind (the library's lock file stays: removing it would race)
+    assert [p.name for p in (tmp_path / "cache").iterdir() if p.suffix != ".lock"] == []

@@ -13,7 +13,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from planner.errors import PlannerError
-from planner.model.robot import resolve_urdf
+from planner.model.paths import resolve_urdf
 from planner.problems import load_problem
 from planner.report import reference as ref
 from planner.report import reference_update as ref_update

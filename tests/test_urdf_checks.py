@@ -8,7 +8,7 @@ import pytest
 import planner
 import planner.cli
 from planner.errors import PlannerError
-from planner.model.robot import ROBOTS_DIR
+from planner.model.paths import ROBOTS_DIR
 
 ETS7 = ROBOTS_DIR / "ets7-7dof.urdf"
 BASE_MASS = '<mass value="2552.0"/>'

@@ -328,14 +328,19 @@ def test_strict_exits_3_on_an_invalid_plan(tmp_path, capsys):
     assert code == 0  # without --strict an invalid baseline is reported, not an error
 
 
-def test_compare_shows_validity_for_every_planner(capsys):
-    code = cli.main(["compare", "ptp-3phase", "--quiet"])
+def test_compare_shows_validity_for_every_planner(capsys, tmp_path):
+    """ptp-3phase's trajectory planners (its NLP plan, minutes of IPOPT, has its validity
+    checked in tests/test_nlp_arm.py: here it would be a second solve of the same plan)."""
+    text = load_problem("ptp-3phase").path.read_text()
+    path = tmp_path / "ptp-3phase.toml"
+    path.write_text(text.replace(', "nlp-3phase"]', "]"))
+    planners = load_problem(path).planners
+    assert "nlp-3phase" not in planners and len(planners) == 4
+    code = cli.main(["compare", str(path), "--quiet"])
     out = capsys.readouterr().out
     assert code == 0
-    rows = [
-        line for line in out.splitlines() if line.split() and line.split()[0] in load_problem("ptp-3phase").planners
-    ]
-    assert len(rows) == len(load_problem("ptp-3phase").planners)
+    rows = [line for line in out.splitlines() if line.split() and line.split()[0] in planners]
+    assert len(rows) == len(planners)
     for row in rows:
         assert " yes " in row or " NO (" in row
 

@@ -27,7 +27,8 @@ from planner.errors import PlannerError
 from planner.model.guards import DIV_GUARD
 from planner.model.momentum import reduced_blocks, skew
 from planner.model.rns import cofactor_null_vector
-from planner.model.robot import REPO_ROOT, load_robot
+from planner.model.robot import load_robot
+from planner.record import absolute_path
 
 
 # ----------------------------------------------------------------- Lambda (eq. 15)
@@ -302,7 +303,7 @@ def energy_costs(t, energy) -> tuple[float, float]:
 
 def record_robot(record: dict):
     """The robot of a record (its URDF path and joint names)."""
-    path = REPO_ROOT / record["robot"]
+    path = absolute_path(record["robot"])
     return load_robot(path, list(record["joint_names"]), record.get("wheel_names"))
 
 

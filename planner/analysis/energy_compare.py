@@ -29,7 +29,7 @@ from planner.options import Options
 from planner.planners.maneuvers import HOLDS_BASE, validate_params
 from planner.planners.maneuvers import PLANNERS as MANEUVERS
 from planner.planners.running import run_planner
-from planner.record import relative_path
+from planner.record import check_sampled, relative_path
 
 # condition tables of the energy-compare file, by task
 _CONDITION_KEYS = {"inspection": "inspection", "ptp": "ptp"}
@@ -157,6 +157,7 @@ def check_jobs(problem, jobs: list, options) -> None:
         step_count(total, options.dt)
     except PlannerError as exc:
         raise PlannerError(f"{problem.path}.params.ptp_durations: {exc}") from None
+    check_sampled(p.ptp_durations, options.dt, f"{problem.path}.params.ptp_durations")
     _check_planners(problem, "inspection_planners", p.inspection_planners, problem.subproblems["inspection_problem"])
     _check_planners(problem, "ptp_planners", p.ptp_planners, problem.subproblems["ptp_problem"])
     models: dict = {}

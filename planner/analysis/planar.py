@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from planner.analysis.sweep import CerrTask, Grid, axis_values
-from planner.model.robot import ROBOTS_DIR, load_robot
+from planner.model.paths import ROBOTS_DIR
+from planner.model.robot import load_robot
 from planner.record import relative_path
 
 POS = {"min": 1e-9}

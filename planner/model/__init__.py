@@ -2,7 +2,11 @@
 
 - ``robot``, ``urdf_check``, ``urdf_parse``, ``codegen``: the URDF model (Pinocchio), its
   checks, its parse (urdfdom's reasons as one error line), and the compiled CasADi
-  functions with their cache
+  functions
+- ``paths``: where the named problems and robots live (the checkout's ``problems/``, or
+  the copy a wheel installs) and how a robot name resolves
+- ``cache``: the compile cache and its trust rule (a private directory; a library is
+  loaded only if it matches the digest recorded when this package compiled it)
 - ``momentum``: the momentum equations in CasADi (eq. 1-7), symbolic and numeric
 - ``attitude``: quaternions and the roll/pitch/yaw deviation
 - ``rns``: the reaction null space (the projector of eq. 4) and its residual

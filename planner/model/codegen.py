@@ -2,16 +2,15 @@
 
 A scalar CasADi function ``f(q) -> (out_1, ...)`` is turned into C by CasADi's code
 generator, wrapped in an OpenMP loop over configurations and compiled once with the
-machine's C compiler into a cache directory (``$PLANNER_CACHE`` or
-``~/.cache/planner``), keyed by a hash of the source. Where no compiler is found, the
-interpreter (``Function.map`` with threads) is used instead.
+machine's C compiler into the compile cache (:mod:`planner.model.cache`: a private
+directory, each library loaded only if it matches the digest recorded when it was
+compiled), keyed by a hash of the source. Where no compiler is found, the interpreter
+(``Function.map`` with threads) is used instead.
 """
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
-import fcntl
 import hashlib
 import inspect
 import os
@@ -25,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import CacheError, PlannerError
+from planner.model import cache
 
 _LOOP = r"""
 #include <stdlib.h>
@@ -56,22 +56,18 @@ int {name}_batch(const casadi_real* x, casadi_real* y, long long npts, long long
 """
 
 
-def cache_dir() -> Path:
-    """Directory for compiled code: ``$PLANNER_CACHE`` or ``~/.cache/planner``."""
-    root = os.environ.get("PLANNER_CACHE") or Path.home() / ".cache" / "planner"
-    path = Path(root)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CacheError(f"PLANNER_CACHE {path}: expected a writable directory ({exc.strerror or exc})") from None
-    return path
-
-
 def _unloadable(lib: Path, exc: Exception) -> CacheError:
-    """The one line for a cache entry that is no loadable library (not written by us: ours
-    are renamed into place whole)."""
+    """The one line for a trusted cache entry that still cannot be used (no library, or
+    without the expected symbol)."""
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     return CacheError(f"{lib}: the compile cache's entry cannot be loaded ({first}); remove it to rebuild")
+
+
+def _unwritable(where: Path, exc: OSError) -> CacheError:
+    """The one line for a cache entry that could not be written (a full disk, a quota)."""
+    return CacheError(
+        f"{where}: cannot write the compile cache's entry ({exc.strerror or exc}); free space or set PLANNER_CACHE"
+    )
 
 
 def find_compiler() -> str | None:
@@ -83,7 +79,7 @@ def find_compiler() -> str | None:
 
 
 def compile_library(src, name: str, flags: tuple[str, ...], key: str | None = None) -> Path:
-    """Compile C source into ``cache_dir()/name_<key>.so`` unless it is there already.
+    """Compile C source into ``cache_dir()/name_<key>.so`` unless it is cached already.
 
     Parameters
     ----------
@@ -94,21 +90,32 @@ def compile_library(src, name: str, flags: tuple[str, ...], key: str | None = No
 
     Returns
     -------
-    Path of the shared library. Raises PlannerError (one line: the C file and the
-    compiler's first error line) if there is no compiler or the compilation fails.
+    Path of the shared library, trusted by :func:`planner.model.cache.trusted`. Raises
+    PlannerError (one line: the C file and the compiler's first error line) if there is
+    no compiler or the compilation fails, CacheError if the cache holds a library this
+    package did not write.
     """
     if key is None:
-        key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{name}_{key}.so"
-    if lib.exists():
+        key = hashlib.sha256((src + " ".join(flags) + cache.CACHE_FORMAT).encode()).hexdigest()[:16]
+    lib = cache.cache_dir() / f"{name}_{key}.so"
+    if cache.trusted(lib):
         return lib
+    with cache.lock(lib):
+        if not cache.trusted(lib):  # not compiled meanwhile by another process
+            _build_library(src() if callable(src) else src, lib, flags)
+    return lib
+
+
+def _build_library(src: str, lib: Path, flags: tuple[str, ...]) -> None:
+    """Compile ``src`` and install it as ``lib`` (with its digest); the caller holds the lock."""
     compiler = find_compiler()
     if compiler is None:
         raise PlannerError(f"{lib.name}: no C compiler found ($CC, gcc, cc, clang)")
-    src = src() if callable(src) else src
-    # unique temporaries and an atomic rename: concurrent builders (dask workers, threads,
-    # parallel test runs) never see a partial source or library
-    fd, cname = tempfile.mkstemp(prefix=f"{name}_{key}.", suffix=".c", dir=lib.parent)
+    # unique temporaries and an atomic rename: a loader never sees a partial library
+    try:
+        fd, cname = tempfile.mkstemp(prefix=f".{lib.stem}.", suffix=".c", dir=lib.parent)
+    except OSError as exc:
+        raise _unwritable(lib.parent, exc) from None
     cfile, tmp_lib = Path(cname), Path(cname).with_suffix(".tmp")
     try:
         with os.fdopen(fd, "w") as fh:
@@ -118,14 +125,15 @@ def compile_library(src, name: str, flags: tuple[str, ...], key: str | None = No
         which = f"the C compiler {compiler}" + (" ($CC)" if os.environ.get("CC") else "")
         if done.returncode:
             first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr.strip()[:200])
-            raise PlannerError(f"{cfile.name}: {which} failed (exit {done.returncode}): {first or 'no output'}")
+            raise PlannerError(f"{lib.stem}.c: {which} failed (exit {done.returncode}): {first or 'no output'}")
         if not tmp_lib.is_file():  # e.g. CC=/bin/true
-            raise PlannerError(f"{cfile.name}: {which} exited 0 but wrote no library; expected a C compiler")
-        os.replace(tmp_lib, lib)
+            raise PlannerError(f"{lib.stem}.c: {which} exited 0 but wrote no library; expected a C compiler")
+        cache.install(tmp_lib, lib)
+    except OSError as exc:
+        raise _unwritable(lib, exc) from None
     finally:
         cfile.unlink(missing_ok=True)
         tmp_lib.unlink(missing_ok=True)
-    return lib
 
 
 class BatchFunction:
@@ -169,10 +177,9 @@ class BatchFunction:
         src += _LOOP.format(name=name, res_assign=res_assign)
         lib = compile_library(src, name, ("-O3", "-fopenmp"))
         try:
-            handle = ctypes.CDLL(str(lib))
-        except OSError as exc:
+            fn = getattr(ctypes.CDLL(str(lib)), f"{name}_batch")
+        except (OSError, AttributeError) as exc:
             raise _unloadable(lib, exc) from None
-        fn = getattr(handle, f"{name}_batch")
         fn.restype = ctypes.c_int
         fn.argtypes = [
             ctypes.c_void_p,
@@ -240,48 +247,33 @@ def compiled_functions(
     name = base.name()
     # the key covers what is compiled: ``base`` and the code of ``derived`` (its source
     # text), so a changed derivation never reuses an old library
-    text = base.serialize() + inspect.getsource(derived) + ca.__version__ + " ".join(flags)
+    text = base.serialize() + inspect.getsource(derived) + ca.__version__ + " ".join(flags) + cache.CACHE_FORMAT
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{name}_{key}.so"
+    lib = cache.cache_dir() / f"{name}_{key}.so"
     index = lib.with_suffix(".names")
-    if not lib.exists() or not index.exists():
+    if not cache.trusted(lib, index):
         if not find_compiler():
             return [base, *derived(base)]
-        with _compile_lock(lib):
-            if not lib.exists() or not index.exists():  # not compiled meanwhile by another process
-                _compile_functions([base, *derived(base)], name, flags, key, index)
+        with cache.lock(lib):
+            if not cache.trusted(lib, index):  # not compiled meanwhile by another process
+                _compile_functions([base, *derived(base)], lib, flags, index)
     try:
         return [ca.external(n, str(lib)) for n in index.read_text().split()]
     except (OSError, RuntimeError) as exc:
         raise _unloadable(lib, exc) from None
 
 
-@contextlib.contextmanager
-def _compile_lock(lib: Path):
-    """Held while one process compiles ``lib``: another that needs the same library (the
-    report's two workers, two solves of one robot) waits for it and loads it, instead of
-    compiling it a second time on the same cores."""
-    with open(lib.with_suffix(".lock"), "a") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
-def _compile_functions(funs: list[ca.Function], name: str, flags: tuple[str, ...], key: str, index: Path) -> None:
-    """Compile ``funs`` into the cache's library ``name``_``key`` and write its name index."""
-
-    def source() -> str:
-        with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
-            for f in funs:
-                cg.add(f)
-            cg.generate(tmp + os.sep)
-            return Path(tmp, f"{name}.c").read_text()
-
-    compile_library(source, name, flags, key)
-    fd, tmp_index = tempfile.mkstemp(prefix=index.name, dir=index.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write("\n".join(f.name() for f in funs))
-    os.replace(tmp_index, index)
+def _compile_functions(funs: list[ca.Function], lib: Path, flags: tuple[str, ...], index: Path) -> None:
+    """Compile ``funs`` into the cache's library ``lib`` and write its name index first."""
+    name = funs[0].name()
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
+        for f in funs:
+            cg.add(f)
+        cg.generate(tmp + os.sep)
+        src = Path(tmp, f"{name}.c").read_text()
+    try:
+        cache.write_private(index, "\n".join(f.name() for f in funs))
+    except OSError as exc:
+        raise _unwritable(index, exc) from None
+    _build_library(src, lib, flags)

@@ -6,7 +6,6 @@ plots) is built from the URDF alone.
 
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
 from functools import cached_property
 from pathlib import Path
@@ -18,11 +17,9 @@ import pinocchio as pin
 from planner.errors import JointGroupError, PlannerError
 from planner.model.codegen import BatchFunction
 from planner.model.momentum import build_symbolic, energy_inertia, motion_axis, reduced_blocks
+from planner.model.paths import resolve_urdf
 from planner.model.urdf_check import check_mimic, check_urdf_physics, refuse_declarations
 from planner.model.urdf_parse import free_flyer_model
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
-ROBOTS_DIR = REPO_ROOT / "problems" / "robots"
 
 
 def _unspecified_is_inf(values) -> np.ndarray:
@@ -40,23 +37,6 @@ def _acceleration_attributes(root) -> dict[str, float]:
         if limit is not None and limit.get("acceleration") is not None:
             out[joint.get("name")] = float(limit.get("acceleration"))
     return out
-
-
-def resolve_urdf(name_or_path: str | Path) -> Path:
-    """URDF path of a path (a ``Path``, or text ending in ``.urdf`` or holding a separator) or
-    of a robot name, under ``problems/robots/`` only (never a file in the working directory)."""
-    path, text = Path(name_or_path), str(name_or_path)
-    if isinstance(name_or_path, Path) or path.suffix == ".urdf" or "/" in text or os.sep in text:
-        if path.exists() and not path.is_file():
-            raise PlannerError(f"{path}: not a regular file; expected a URDF file")
-        if not path.is_file():
-            raise PlannerError(f"{path}: URDF file not found")
-        return path.resolve()
-    cand = ROBOTS_DIR / f"{name_or_path}.urdf"
-    if not cand.is_file():
-        known = sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf"))
-        raise PlannerError(f"robot '{name_or_path}' not found: no {cand}; known robots: {', '.join(known)}")
-    return cand
 
 
 def load_robot(

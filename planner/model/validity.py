@@ -2,8 +2,9 @@
 
 Shares nothing with the planners: it reads a record's ``t``, ``q``, ``qdot`` (and the
 wheels' rates in RW mode), the Pinocchio model and the :class:`planner.limits.Limits`,
-and computes clearance by coal distances, limit margins and ratios, accelerations by
-differencing the recorded rates, and joint torques by inverse dynamics of the
+and computes clearance by coal distances, limit margins and ratios, rates both as recorded
+and as the positions' mean rates between samples (motion between samples is not hidden by
+the recorded rates), accelerations by differencing the recorded rates, and joint torques by inverse dynamics of the
 free-floating system (zero gravity, zero momentum) with Pinocchio's CRBA and RNEA.
 """
 
@@ -41,6 +42,17 @@ def _ratio(values: np.ndarray, limit: np.ndarray) -> float | None:
     if values.size == 0 or not np.any(np.isfinite(limit)):
         return None
     return float((np.abs(values) / limit).max())
+
+
+def rates_between(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean joint rates between consecutive distinct samples (M, n) [rad/s] and the start
+    time of each interval (M,) [s]: what the positions alone say about the motion between
+    samples, a lower bound on its peak rate whatever the recorded rates claim."""
+    keep = np.r_[True, np.diff(t) > 0]  # a sample repeated at a phase boundary spans no time
+    ts, qs = t[keep], q[keep]
+    if len(ts) < 2:
+        return np.zeros((0, q.shape[1])), ts[:0]
+    return np.diff(qs, axis=0) / np.diff(ts)[:, None], ts[:-1]
 
 
 def accelerations(t: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -237,6 +249,8 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
             f"position {names[k]}: {q[i, k]:.4f} rad at t = {t[i]:.3f} s beyond the {side} limit {bound:.4f} rad"
         )
     violations += _worst(qdot, t, names, limits.velocity, "rate", "rad/s")
+    between, t_between = rates_between(t, q)
+    violations += _worst(between, t_between, names, limits.velocity, "rate between samples", "rad/s")
     violations += _worst(qddot, t, names, limits.acceleration, "acceleration", "rad/s^2")
     violations += _worst(tau[:, : robot.n], t, names, limits.effort, "torque", "N m")
     quantities = {"position": q, "rate": qdot, "acceleration": qddot, "torque": tau}
@@ -257,7 +271,7 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
         "clearance_t": t_clear,
         "clearance_margin_m": limits.clearance_m,
         "joint_limit_margin_rad": float(margin.min()),
-        "max_rate_ratio": _ratio(qdot, limits.velocity),
+        "max_rate_ratio": _ratio(np.vstack([qdot, between]), limits.velocity),
         "max_accel_ratio": _ratio(qddot, limits.acceleration),
         "max_torque_ratio": _ratio(tau[:, : robot.n], limits.effort),
     }

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from planner.config import read_toml
 from planner.errors import PlannerError
-from planner.model.robot import ROBOTS_DIR, resolve_urdf
+from planner.model.paths import ROBOTS_DIR, resolve_urdf
 from planner.problems import PROBLEMS_DIR
 from planner.record import read_record
 

@@ -37,7 +37,7 @@ from pathlib import Path
 
 from planner.config import read_toml
 from planner.errors import PlannerError
-from planner.model.robot import REPO_ROOT
+from planner.model.paths import REPO_ROOT
 from planner.report.paper import metric_value
 
 REFERENCE_DIR = REPO_ROOT / "results" / "reference"

@@ -4,13 +4,31 @@ one solve, or a continuation in one NLP parameter, watched by a
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from planner.planners.nlp.monitor import BestIterate, Monitor, quiet
 from planner.terminate import raise_if_signalled
+
+# the BLAS that IPOPT's MUMPS calls: CasADi's own OpenBLAS, apart from NumPy's
+CASADI_OPENBLAS = Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"
+
+
+def single_thread_ipopt_blas() -> bool:
+    """Run IPOPT's BLAS on one thread; whether CasADi's OpenBLAS was found (Linux wheels).
+
+    With its threads an NLP's iterates, and sometimes the local optimum it ends in,
+    depend on the machine's core count; one thread gives the same plan everywhere. Only
+    CasADi's private OpenBLAS is set: the process's NumPy and its environment are left
+    as the user has them."""
+    if not CASADI_OPENBLAS.is_file():
+        return False
+    ctypes.CDLL(str(CASADI_OPENBLAS)).openblas_set_num_threads(1)
+    return True
 
 
 @dataclass(frozen=True)
@@ -68,6 +86,7 @@ def solve_nlp(
     SolveResult; it stops at the first stage IPOPT does not solve (``success`` False).
     """
     monitor = monitor if monitor is not None else quiet()
+    single_thread_ipopt_blas()
     base = {"print_time": False, "record_time": True, "calc_lam_p": False, **built.functions}
     args = dict(built.bounds)
     nx, ng = built.nlp["x"].numel(), built.nlp["g"].numel() if "g" in built.nlp else 0
