@@ -47,9 +47,12 @@ _EXPECTED = {
     "scheduler": "a scheduler address",
     "ipopt": "KEY=VALUE",
     "only": "a problem/planner entry",
+    "skip": "a planner name",
+    "record": "a record file",
+    "records": "a record file",
 }
 _POSITIONAL = ("robot", "problem", "suite")
-_DIR_OUT = ("suite", "report")  # commands whose --out is a directory
+_DIR_OUT = ("suite", "report", "compare", "plot")  # commands whose --out is a directory
 
 
 def refuse_empty(args) -> None:

@@ -1,4 +1,4 @@
-"""Command line: ``planner info|list|solve|compare|suite|report|animate|reference``.
+"""Command line: ``planner info|list|solve|compare|suite|report|animate|plot|export|reference``.
 
 Errors caused by input or by a failed solve print one line on stderr and exit with
 status 2; bad input leaves no output file behind, and a failed NLP solve writes, with
@@ -21,6 +21,7 @@ from planner.animate import animate
 from planner.arguments import PROG, OneLineParser, refuse_empty
 from planner.errors import PlannerError, SolverError
 from planner.exit_status import flush_stdout, run_command
+from planner.figures import check_plot_dir, write_figures
 from planner.info import generic_rank, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
@@ -28,7 +29,8 @@ from planner.model.validity import check_joint_limits
 from planner.options import FLAGS, Options, given_options
 from planner.planners.nlp.settings import ARM_OBJECTIVES
 from planner.problems import list_problems, load_problem
-from planner.record import check_output_dir, check_output_file, refuse_protected, write_record
+from planner.record import check_output_file, refuse_protected, write_record
+from planner.record_commands import add_record_commands, animate_records
 from planner.registry import ANALYSES, APPLICABLE, restrict, takers
 from planner.report.build import run_report
 from planner.report.plots import plot_compare, plot_record
@@ -49,30 +51,6 @@ def _options(args):
         # a progress line of each IPOPT solve: on a terminal in place, else every few seconds
         solver_progress=getattr(args, "solver_progress", False) and not getattr(args, "quiet", False),
     )
-
-
-def _check_plot_dir(path) -> None:
-    """Refuse, before any work, a ``--plot`` directory that is an existing non-directory or
-    symlink, below a file or in an unwritable place."""
-    if path:
-        check_output_dir(path, "--plot")
-        refuse_protected(path, "--plot")
-
-
-def _plot(fn, path, *args) -> list:
-    """Figures by ``fn(*args, path)``; an OS error (an unwritable place) is one PlannerError
-    line, and a failed call removes the figures it had written (none is left behind)."""
-    place = Path(path)
-    before = set(place.iterdir()) if place.is_dir() else set()
-    try:
-        return fn(*args, path)
-    except (OSError, PlannerError) as exc:
-        for new in set(place.iterdir()) - before if place.is_dir() else ():
-            if new.is_file() and not new.is_symlink():
-                new.unlink()
-        if isinstance(exc, PlannerError):
-            raise
-        raise PlannerError(f"--plot {path}: cannot write figures: {exc.strerror or exc}") from None
 
 
 def cmd_info(args) -> int:
@@ -146,7 +124,7 @@ def cmd_solve(args) -> int:
             raise PlannerError(f"--out {args.out}: is an input of {prob.name}; expected another path for the record")
         if args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
             raise PlannerError(f"--out {args.out}: is also the --plot directory; expected a file path for the record")
-    _check_plot_dir(args.plot)
+    check_plot_dir(args.plot)
     try:
         record = solving.solve(prob, args.planner, options)
     except SolverError as exc:
@@ -156,7 +134,7 @@ def cmd_solve(args) -> int:
     flush_stdout()  # before any file: a stdout that cannot take the table leaves none behind
     paths = []
     if args.plot:  # the figures first: a failed plot must leave an earlier --out file as it was
-        paths = _plot(plot_record, args.plot, record, prob)
+        paths = write_figures(plot_record, args.plot, record, prob)
     if args.out:
         try:
             write_record(record, args.out)
@@ -204,17 +182,35 @@ def _refuse_unused(options, planners, what: str) -> None:
             )
 
 
+def _compared(prob, planners, skip) -> list[str]:
+    """The planners ``compare`` runs: ``--planner`` ones (default every planner of the
+    problem) but the ``--skip`` ones; each name must be one of the problem's."""
+    for flag, names in (("--planner", planners), ("--skip", skip)):
+        for name in names or ():
+            if name not in prob.planners:
+                raise PlannerError(
+                    f"{flag} {name}: not a planner of {prob.name}; its planners: {', '.join(prob.planners)}"
+                )
+    chosen = [n for n in (planners or prob.planners) if n not in (skip or ())]
+    if not chosen:
+        raise PlannerError(f"--skip: leaves none of {prob.name}'s planners to compare")
+    return list(dict.fromkeys(chosen))
+
+
 def cmd_compare(args) -> int:
 
     prob = load_problem(args.problem)
+    names = _compared(prob, args.planner, args.skip)
     options = _options(args)
-    _check_plot_dir(args.plot)
-    if args.plot and set(prob.planners) & ANALYSES:  # its figures overlay trajectories
+    check_plot_dir(args.plot)
+    if args.out:
+        check_plot_dir(args.out, "--out")
+    if args.plot and set(names) & ANALYSES:  # its figures overlay trajectories
         raise PlannerError(f"compare --plot: {prob.name}'s planners are analyses; their figures: planner solve --plot")
-    _refuse_unused(options, prob.planners, prob.name)
+    _refuse_unused(options, names, prob.name)
     solving.check_wheels(prob, prob.load_robot(), options)
     records, failed = [], {}
-    for name in prob.planners:
+    for name in names:
         try:
             records.append(solving.solve(prob, name, restrict(options, name)))
         except PlannerError as exc:  # the other planners' rows are still shown
@@ -224,8 +220,11 @@ def cmd_compare(args) -> int:
     print_table(records)
     flush_stdout()
     records = [r for r in records if r["planner"] not in failed]
+    for rec in records if args.out else ():
+        name = f"{prob.name}__{rec['planner']}{'__rw' if rec.get('mode') == 'rw' else ''}.json"
+        print(f"wrote {write_record(rec, Path(args.out) / name)}")
     if args.plot and records:
-        for path in _plot(plot_compare, args.plot, records, prob):
+        for path in write_figures(plot_compare, args.plot, records, prob):
             print(f"wrote {path}")
     status = _validity_status(records, args.strict)
     if failed:
@@ -271,7 +270,15 @@ def cmd_report(args) -> int:
 
 
 def cmd_animate(args) -> int:
-    path = animate(args.problem, args.planner, args.out, wheels=args.wheels, progress=not args.quiet)
+    if args.record:
+        given = [f for f, v in (("PROBLEM", args.problem), ("--planner", args.planner), ("--wheels", args.wheels)) if v]
+        if given:
+            raise PlannerError(f"animate --record: shows saved records as they are; {given[0]} does not apply")
+        path = animate_records(args.record, args.out)
+    elif args.problem is None:
+        raise PlannerError("animate: expected a PROBLEM to solve, or saved records with --record RECORD")
+    else:
+        path = animate(args.problem, args.planner, args.out, wheels=args.wheels, progress=not args.quiet)
     print(f"wrote {path}")
     return 0
 
@@ -279,6 +286,25 @@ def cmd_animate(args) -> int:
 def cmd_reference(args) -> int:
     update_reference(only=args.only, progress=not args.quiet)
     return 0
+
+
+def _run_flags(s) -> None:
+    """The run options of solve and compare."""
+    s.add_argument("--wheels", action="store_true", help="RW mode: wheels hold the base (eq. 26)")
+    s.add_argument("--objective", choices=ARM_OBJECTIVES, help="NLP objective")
+    s.add_argument("--grid", type=int, help="sweep points per joint (small runs)")
+    s.add_argument("--scheduler", help="dask.distributed scheduler address for sweeps")
+    s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
+    s.add_argument(
+        "--warm-start",
+        metavar="RECORD",
+        help="nlp-reactionless: start from this record's plan of the same motion, re-timed to the duration",
+    )
+    s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
+    s.add_argument("--quiet", action="store_true", help="no progress output")
+    s.add_argument("--verbose", action="store_true", help="NLP planners: IPOPT's own log, on stderr")
+    s.add_argument("--strict", action="store_true", help="exit with status 3 when a plan is not physically valid")
+    s.set_defaults(solver_progress=True)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -294,33 +320,19 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("list", help="named problems and the planners that apply")
     s.set_defaults(func=cmd_list)
 
-    def run_flags(s):
-        s.add_argument("--wheels", action="store_true", help="RW mode: wheels hold the base (eq. 26)")
-        s.add_argument("--objective", choices=ARM_OBJECTIVES, help="NLP objective")
-        s.add_argument("--grid", type=int, help="sweep points per joint (small runs)")
-        s.add_argument("--scheduler", help="dask.distributed scheduler address for sweeps")
-        s.add_argument("--ipopt", metavar="KEY=VALUE", action="append", help="IPOPT option (repeatable)")
-        s.add_argument(
-            "--warm-start",
-            metavar="RECORD",
-            help="nlp-reactionless: start from this record's plan of the same motion, re-timed to the duration",
-        )
-        s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
-        s.add_argument("--quiet", action="store_true", help="no progress output")
-        s.add_argument("--verbose", action="store_true", help="NLP planners: IPOPT's own log, on stderr")
-        s.add_argument("--strict", action="store_true", help="exit with status 3 when a plan is not physically valid")
-        s.set_defaults(solver_progress=True)
-
     s = sub.add_parser("solve", help="solve a named problem with one planner")
     s.add_argument("problem", help="problem name or TOML path")
     s.add_argument("--planner", help="planner name (default: the problem's default planner)")
     s.add_argument("--out", help="write the result record (JSON)")
-    run_flags(s)
+    _run_flags(s)
     s.set_defaults(func=cmd_solve)
 
     s = sub.add_parser("compare", help="run every applicable planner and print one table")
     s.add_argument("problem")
-    run_flags(s)
+    s.add_argument("--planner", action="append", help="only this planner (repeatable; default: every planner)")
+    s.add_argument("--skip", action="append", metavar="PLANNER", help="leave this planner out (repeatable)")
+    s.add_argument("--out", metavar="DIR", help="write one record a planner: DIR/PROBLEM__PLANNER.json")
+    _run_flags(s)
     s.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("suite", help="solve every case of a problem suite (problems/suites/) and table them")
@@ -343,8 +355,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_report)
 
-    s = sub.add_parser("animate", help="solve planners of a problem; write an interactive 3D view (one HTML file)")
-    s.add_argument("problem", help="problem name or TOML path")
+    s = sub.add_parser("animate", help="solve planners of a problem (or read records); write a 3D view (one HTML file)")
+    s.add_argument("problem", nargs="?", help="problem name or TOML path")
+    s.add_argument("--record", action="append", metavar="RECORD", help="show this saved record (repeatable; no solve)")
     s.add_argument(
         "--planner", action="append", help="planner name (repeatable: side by side; default: the default planner)"
     )
@@ -352,6 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--wheels", action="store_true", help="RW mode: wheels hold the base (eq. 26)")
     s.add_argument("--quiet", action="store_true", help="no progress output")
     s.set_defaults(func=cmd_animate)
+
+    add_record_commands(sub)
 
     s = sub.add_parser("reference", help="regression reference data")
     rs = s.add_subparsers(dest="action", required=True)

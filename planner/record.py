@@ -99,6 +99,7 @@ def absolute_path(text: str) -> Path:
     return REPO_ROOT / path
 
 
+RECORD_FORMAT = 1  # a record's ``format``: what :func:`planner.saved.load_record` reads back
 RECORD_DT = 0.01  # [s] between a record's samples (the simulation's step when that is longer)
 # a phase shorter than this many samples moves unseen between them: its peak rates and the
 # attitude it leaves are not what the record and its validity check read
@@ -138,6 +139,7 @@ def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, ex
     step = max(1, int(round(record_dt / (sim.t[1] - sim.t[0]))))
     idx = np.unique(np.r_[np.arange(0, len(sim.t), step), len(sim.t) - 1])
     rec = {
+        "format": RECORD_FORMAT,
         "problem": problem,
         "planner": planner,
         "robot": relative_path(robot.urdf),
@@ -297,6 +299,11 @@ def write_text_atomic(path: str | Path, text: str, what: str = "--out") -> Path:
         A bad or unwritable place, a failed write (no partial file is left).
     """
     return _write_atomic(path, lambda fh: fh.write(text), what, binary=False)
+
+
+def write_bytes_atomic(path: str | Path, data: bytes, what: str = "--out") -> Path:
+    """Write ``data`` to ``path`` atomically, like :func:`write_text_atomic`."""
+    return _write_atomic(path, lambda fh: fh.write(data), what, binary=True)
 
 
 def save_figure(fig, path: str | Path, what: str = "figure", **savefig_kw) -> Path:

@@ -35,6 +35,10 @@ LAYERS = {
     "view": 8,
     "animate": 9,
     "report": 9,
+    "saved": 7,  # a saved record read back with its problem (beside solving)
+    "export": 2,  # a record's samples as CSV or NPZ (beside record)
+    "figures": 10,  # a command's figures (beside cli)
+    "record_commands": 10,  # plot, export, animate --record (beside cli)
     "cli": 10,
     "__main__": 11,
     "": 11,  # planner/__init__.py

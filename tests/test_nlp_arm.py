@@ -14,6 +14,7 @@ import pytest
 from conftest import crba_reduced, random_q
 from test_nlp import _check_derivatives, _check_point_function
 
+from planner import cli
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.momentum import free_floating_torque
@@ -28,6 +29,7 @@ from planner.planners.nlp.readback import duration_index, read_solution
 from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.warm_start import WarmStart, rns_plan
 from planner.problems import load_problem
+from planner.record import write_record
 from planner.solving import solve
 
 
@@ -588,3 +590,20 @@ def test_torque_rows_sit_between_the_points_and_on_the_reactionless_steps(ets7):
     got = _torque_rows(built, ph.name, x0, p)
     assert np.abs(ref).max() > 0.1, "the warm start should move in phase I"
     assert np.allclose(got, ref, rtol=0.05, atol=0.05 * np.abs(ref).max())
+
+
+def test_a_saved_nlp_record_is_plotted_exported_and_viewed(plans, tmp_path, monkeypatch, capsys):
+    """An NLP plan's record, as ``solve --out`` writes it, read back by ``plot``, ``export``
+    and ``animate --record`` without solving again (its extra metrics and NLP node samples
+    do not get in the way)."""
+    monkeypatch.setattr("planner.solving.run_planner", lambda *a, **k: pytest.fail("solved again"))
+    _, _, record, _ = plans["ptp-3phase"]
+    path = write_record(record, tmp_path / "nlp.json")
+    assert cli.main(["plot", str(path), "--out", str(tmp_path / "figs")]) == 0
+    assert any(p.name.startswith("ptp-3phase_nlp-3phase") for p in (tmp_path / "figs").iterdir())
+    csv = tmp_path / "nlp.csv"
+    assert cli.main(["export", str(path), "--format", "csv", "--out", str(csv)]) == 0
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert np.array_equal(data[:, 0], record["t"]) and np.array_equal(data[:, 1:8], record["q"])
+    assert cli.main(["animate", "--record", str(path), "--out", str(tmp_path / "v.html")]) == 0
+    assert "nlp-3phase" in (tmp_path / "v.html").read_text()

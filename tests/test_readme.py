@@ -1,5 +1,7 @@
 """The README's two commands stay true: the test command is the one .ci/run runs."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,3 +47,19 @@ def test_readme_says_where_solve_writes_its_record():
     text = (ROOT / "README.md").read_text()
     row = next(line for line in text.splitlines() if line.startswith("| `planner solve"))
     assert "only with `--out`" in row
+
+
+def test_readme_saved_record_commands_run_as_written(tmp_path):
+    """The saved-record example (compare --out, plot, export, animate --record), line by
+    line in a fresh directory whose .venv is this checkout's."""
+
+    text = (ROOT / "README.md").read_text()
+    blocks = [b.split("```", 1)[0] for b in text.split("```sh\n")[1:]]
+    block = next(b for b in blocks if "planner export" in b)
+    (tmp_path / ".venv").symlink_to(sys.prefix)
+    for line in block.strip().splitlines():
+        done = subprocess.run(line, shell=True, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{line}\n{done.stderr}"
+    assert (tmp_path / "joint-interp.csv").read_text().startswith("t [s],")
+    assert (tmp_path / "ptp.html").stat().st_size > 100_000
+    assert any(p.name.endswith("compare_deviation.png") for p in (tmp_path / "figs").iterdir())

@@ -42,7 +42,7 @@ from planner.analysis.sweep import (
     sweep_cerr,
 )
 from planner.errors import FieldError, PlannerError
-from planner.record import relative_path, solver_info
+from planner.record import RECORD_FORMAT, relative_path, solver_info
 
 
 # ------------------------------------------------------------------ parameters
@@ -122,6 +122,7 @@ def analysis_record(problem, planner: str, robot_path: str, robot, metrics: dict
         "max_reactionless_residual": None,
     }
     return {
+        "format": RECORD_FORMAT,
         "problem": problem.name,
         "planner": planner,
         "robot": robot_path,

@@ -64,6 +64,13 @@ def deviation_deg(quats: np.ndarray) -> np.ndarray:
     return np.rad2deg(rot_to_zyx(quat_to_rot(rel)))
 
 
+def rotation_angle_deg(quats: np.ndarray) -> np.ndarray:
+    """Base-attitude error as one angle (N,) [deg]: the geodesic angle of R(0)^T R(t), the
+    rotation that takes the start attitude to the current one (0 to 180 deg)."""
+    rel = quat_mul(quat_conj(quats[:1]), quats)
+    return np.rad2deg(2.0 * np.arctan2(np.linalg.norm(rel[:, :3], axis=1), np.abs(rel[:, 3])))
+
+
 def cumulative_product(q0: np.ndarray, steps: np.ndarray) -> np.ndarray:
     """Quaternions ``q0 * d_1 * ... * d_k`` for k = 0..K, as (K + 1, 4).
 
