@@ -298,7 +298,7 @@ def _run_flags(s) -> None:
     s.add_argument(
         "--warm-start",
         metavar="RECORD",
-        help="nlp-reactionless: start from this record's plan of the same motion, re-timed to the duration",
+        help="NLP planners: start from this record's plan of the same motion, re-timed to the problem's duration",
     )
     s.add_argument("--plot", metavar="DIR", help="write PNG figures to DIR")
     s.add_argument("--quiet", action="store_true", help="no progress output")

@@ -22,6 +22,7 @@ by ``kind``::
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import re
 from dataclasses import dataclass, field
@@ -37,6 +38,7 @@ from planner.model.robot import load_robot
 from planner.planners.nlp.settings import ArmSettings
 from planner.registry import check_kind, planner_names, problem_kinds, takers
 
+DICT_NAME = "<dict>"  # how errors name a problem built by from_dict
 # a problem name becomes part of file names (records, figures): one path component
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
@@ -282,9 +284,31 @@ def nlp_settings(raw: dict | None, where: str) -> ArmSettings | None:
     return nlp
 
 
+def from_dict(data: dict, directory: str | Path = ".") -> Problem:
+    """A problem from a dict of a problem file's tables, without writing TOML.
+
+    Parameters
+    ----------
+    data : dict
+        What :func:`load_problem` reads from a file: ``name``, ``kind``, ``robot``, ...,
+        ``params`` (degrees in ``*_deg`` keys, radians otherwise), optional ``limits``,
+        ``nlp``, ``joints``, ``frames``; checked the same way (unknown keys are errors).
+        It is not changed.
+    directory : str or Path
+        Where its relative paths (the robot's URDF, subproblem files) are taken from.
+
+    Errors name the keys as ``<dict>.params.KEY``.
+    """
+    return _build(copy.deepcopy(data), Path(directory) / DICT_NAME, ())
+
+
 def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
-    data = read_toml(path)
-    where = str(path)
+    return _build(read_toml(path), path, stack)
+
+
+def _build(data: dict, path: Path, stack: tuple[Path, ...]) -> Problem:
+    """The problem of a file's tables ``data`` (consumed) read from ``path``."""
+    where = DICT_NAME if path.name == DICT_NAME else str(path)
     params_raw = data.pop("params", None)
     if params_raw is None:
         raise PlannerError(f"{where}: missing table [params]")
@@ -296,7 +320,9 @@ def _load(path: Path, stack: tuple[Path, ...]) -> Problem:
             f"{where}.name: {header.name!r} is not a valid problem name (letters, digits, '.', '_', '-'; "
             "not starting with '.', '_' or '-'): it names output files"
         )
-    if path.parent.resolve() == PROBLEMS_DIR.resolve() and header.name != path.stem:  # names its outputs
+    if (
+        path.parent.resolve() == PROBLEMS_DIR.resolve() and path.name != DICT_NAME and header.name != path.stem
+    ):  # names its outputs
         raise PlannerError(
             f"{where}.name: '{header.name}' differs from the file's name '{path.stem}'; expected them equal"
         )

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.attitude import deviation_deg
+from planner.model.attitude import deviation_deg, rotation_angle_deg
 from planner.model.paths import PROBLEMS_DIR, PROBLEMS_NAME, REPO_ROOT
 from planner.model.rns import relative_residual
 
@@ -42,18 +42,22 @@ def reactionless_mask(t: np.ndarray, phases) -> np.ndarray:
 
 
 def metrics(sim, phases) -> dict:
-    """SPEC metrics of a simulation: deviations [deg], energies [J, J s], RW torque [N m], residual.
+    """SPEC metrics of a simulation: deviations [deg] (roll/pitch/yaw, and the rotation angle
+    from the start attitude), energies [J, J s], RW torque [N m], residual.
 
     ``T_sum``/``T_max`` are eq. (24)'s: the kinetic energy with the wheels holding the base
     (what a wheel-mode plan would need); ``T_sum_motion`` integrates the simulated
     system's own kinetic energy. ``rw_saturated_s``: time [s] a wheel limit cut the torque.
     """
     dev = deviation_deg(sim.quat)
+    rotation = rotation_angle_deg(sim.quat)
     mask = reactionless_mask(sim.t, phases)
     resid = relative_residual(sim.mwm[mask], sim.qdot[mask]) if mask.any() else None
     return {
         "max_dev_deg": np.abs(dev).max(axis=0).tolist(),
         "final_dev_deg": dev[-1].tolist(),
+        "max_rotation_deg": float(rotation.max()),
+        "final_rotation_deg": float(rotation[-1]),
         "T_sum": float(np.trapezoid(sim.energy, sim.t)),
         "T_max": float(sim.energy.max()),
         "T_sum_motion": float(np.trapezoid(sim.motion_energy, sim.t)),

@@ -40,8 +40,10 @@ APPLICABLE: dict[str, frozenset] = {
     "cerr-map": _SWEEP,
     "cerr-param-variation": _SWEEP,
     "energy-compare": frozenset(),
-    "nlp-3phase": _NLP | _RW,  # --wheels: the wheel torques as decision variables (planner.planners.nlp.wheels)
-    "nlp-deploy": _NLP | _RW,
+    "nlp-3phase": _NLP
+    | _RW
+    | {"warm_start"},  # --wheels: the wheel torques as decision variables (planner.planners.nlp.wheels)
+    "nlp-deploy": _NLP | _RW | {"warm_start"},
     # one objective (motion); no wheels to plan: the base stays at rest; --warm-start: a plan of
     # the same motion (planner.planners.nlp.retime)
     "nlp-reactionless": frozenset({"ipopt", "verbose", "warm_start"}),

@@ -242,3 +242,27 @@ def test_a_default_report_keeps_the_records_of_full_only_runs(tmp_path):
     prob = load_problem("ptp-reactionless")
     names = report_build._record_names(tmp_path, plan_sections([prob], full=False))
     assert "ptp-reactionless__nlp-reactionless.json" in names and "ptp-reactionless__joint-interp.json" in names
+
+
+def test_nlp_3phase_starts_from_a_users_record(tmp_path, capsys):
+    """``--warm-start RECORD`` for nlp-3phase (as for nlp-reactionless): the record's plan
+    re-timed to the problem's total time is the NLP's start (the record names it, not the
+    RNS plan); a record of another motion is refused in one line before any NLP is built."""
+    problem = _small_problem(tmp_path, "ptp-warm", 1)
+    source = tmp_path / "rns.json"
+    assert cli.main(["solve", problem, "--planner", "rns-3phase", "--quiet", "--out", str(source)]) == 0
+    out = tmp_path / "warm.json"
+    code = cli.main(
+        ["solve", problem, "--planner", "nlp-3phase", "--quiet", "--warm-start", str(source), "--out", str(out)]
+    )
+    capsys.readouterr()
+    assert code == 2  # one iteration: the best iterate's record, written for inspection
+    record = json.loads(out.read_text())
+    assert record["metrics"]["warm_start"] == "record rns.json re-timed 30 s -> 30 s"
+    phases = json.loads(source.read_text())["phases"]
+    assert [p["reactionless"] for p in record["phases"]] == [p["reactionless"] for p in phases]
+    other = json.loads(source.read_text())
+    other["q"] = [[x + 0.5 for x in row] for row in other["q"]]
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    code = cli.main(["solve", problem, "--planner", "nlp-3phase", "--warm-start", str(tmp_path / "other.json")])
+    one_line(code, capsys.readouterr().err, "other.json.q: starts 0.5 rad from the problem's q_i")

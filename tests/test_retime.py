@@ -97,6 +97,7 @@ def test_unreadable_records_are_refused(tmp_path, capsys):
 
 def test_other_planners_refuse_it(line_record):
     with pytest.raises(
-        PlannerError, match=r"planner 'joint-interp' does not take --warm-start \(it applies to: nlp-reactionless\)"
+        PlannerError,
+        match=r"planner 'joint-interp' does not take --warm-start \(it applies to: nlp-3phase, nlp-deploy, nlp-reactionless\)",
     ):
         solve(NAME, "joint-interp", Options(warm_start=str(line_record[0])))

@@ -3,15 +3,18 @@
 no record (or of another format) is one line naming the file and key."""
 
 import json
+import tomllib
 
 import numpy as np
 import pytest
 from conftest import no_solve, one_line
 from scipy.spatial.transform import Rotation
 
-from planner import cli
+from planner import cli, problems
+from planner.errors import PlannerError
 from planner.export import record_table
 from planner.saved import load_record
+from planner.solving import solve
 
 PROBLEM = "ptp-3phase"
 PLANNERS = ("rns-3phase", "joint-interp")
@@ -134,3 +137,44 @@ def test_a_truncated_record_is_one_line(saved, tmp_path, capsys):
     code = cli.main(["export", str(path), "--format", "csv", "--out", str(tmp_path / "o.csv")])
     one_line(code, capsys.readouterr().err, f"{path}: not a JSON record")
     assert not (tmp_path / "o.csv").exists()
+
+
+def test_the_rotation_angle_metrics_are_the_geodesic_angle(saved):
+    """max/final_rotation_deg: the angle of R(0)^T R(t) (scipy, not the package's code),
+    the max over the simulation grid, at least the largest of the recorded samples."""
+    record = load_record(saved["joint-interp"])
+    rots = Rotation.from_quat(np.array(record["base_quat"]))
+    angle = np.degrees((rots[0].inv() * rots).magnitude())
+    m = record["metrics"]
+    assert m["final_rotation_deg"] == pytest.approx(angle[-1], abs=1e-9)
+    assert angle.max() - 1e-9 <= m["max_rotation_deg"] <= angle.max() + 1e-2
+    assert m["max_rotation_deg"] >= max(abs(x) for x in m["max_dev_deg"]) - 1e-9
+
+
+@pytest.mark.parametrize("problem, wheels", [("ptp-3phase", True), ("ptp-orbiter", False)])
+def test_the_table_has_units_and_wheel_columns_only_with_wheels(capsys, problem, wheels):
+    """Every metric header carries its unit; T_sum, T_max and the RW torque (eq. 24's
+    energies with the wheels holding the base, the wheels' torque) only for a robot with
+    wheels; the rotation angle and the residual are explained under the table."""
+    assert cli.main(["solve", problem, "--planner", "joint-interp", "--quiet"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    head = [h.strip() for h in lines[0].split("  ") if h.strip()]
+    metric = head[2 : head.index("time [s]")]
+    assert all(h.endswith("]") for h in metric), metric
+    assert ("T_sum [J s]" in head and "max RW torque [N m]" in head) is wheels
+    assert "max rot [deg]" in head and "final rot [deg]" in head
+    assert lines[-2].startswith("rot: the base's rotation angle") and lines[-1].startswith("RL resid: ")
+
+
+def test_a_problem_from_a_dict_is_the_problem_of_its_file(tmp_path):
+    """problems.from_dict takes a file's tables as a dict (degrees as in TOML), checks them
+    the same way (an unknown key names <dict>.params) and leaves the dict as it was."""
+    tables = tomllib.loads(problems.load_problem(PROBLEM).path.read_text())
+    before = json.dumps(tables, sort_keys=True)
+    built = problems.from_dict(tables)
+    assert json.dumps(tables, sort_keys=True) == before
+    assert built.params == problems.load_problem(PROBLEM).params
+    a, b = solve(built, "joint-interp"), solve(PROBLEM, "joint-interp")
+    assert a["metrics"]["max_dev_deg"] == b["metrics"]["max_dev_deg"]
+    with pytest.raises(PlannerError, match=r"^<dict>\.params: unknown key 'bogus'"):
+        problems.from_dict({**tables, "params": {**tables["params"], "bogus": 1}})

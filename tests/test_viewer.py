@@ -20,11 +20,13 @@ from test_report import CHROMIUM, CHROMIUM_FLAGS
 from planner import cli
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
+from planner.model.robot import load_robot
 from planner.options import Options
 from planner.problems import load_problem
 from planner.solving import solve
 from planner.view import page as viewer_page
 from planner.view import scene as viewer
+from planner.view.geometry import MAX_MESH_TRIANGLES, decimated
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = "ptp-3phase"  # a 30 s plan
@@ -333,3 +335,64 @@ def test_animate_refuses_other_file_types(tmp_path, capsys):
     assert cli.main(["animate", PROBLEM, "--out", str(tmp_path / "X.json")]) == 2
     assert "expected an .html file name" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+# ---------------------------------------------------------------- meshes
+
+
+def _binary_stl(path: Path, size: float) -> None:
+    """A cube of edge ``size`` [m] with a corner at the origin, as a binary STL."""
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float) * size
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1)]
+    faces += [(2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    data = bytearray(80) + len(faces).to_bytes(4, "little")
+    for face in faces:
+        data += np.zeros(3, "<f4").tobytes() + corners[list(face)].astype("<f4").tobytes() + bytes(2)
+    path.write_bytes(bytes(data))
+
+
+def _with_mesh(robot_urdf: Path, tmp: Path, link: str) -> Path:
+    """The robot's URDF with a red STL cube (a relative mesh path) on ``link``."""
+    _binary_stl(tmp / "cube.stl", 0.5)
+    text = robot_urdf.read_text()
+    start = text.index(f'<link name="{link}"')
+    end = text.index(">", start) + 1
+    visual = (
+        '<visual><origin xyz="0 0 0.2"/><geometry><mesh filename="cube.stl"/></geometry>'
+        '<material name="red"><color rgba="1 0 0 1"/></material></visual>'
+    )
+    path = tmp / "meshed.urdf"
+    path.write_text(text[:end] + visual + text[end:])
+    return path
+
+
+def _red_pixels(img: np.ndarray) -> int:
+    return int(((img[..., 0] > 0.35) & (img[..., 1] < 0.12) & (img[..., 2] < 0.12)).sum())
+
+
+def test_a_urdf_with_an_stl_mesh_draws_the_mesh(records, robot, tmp_path):
+    """A mesh visual (an STL file beside the URDF, by relative path) is drawn in its own
+    colour where Pinocchio places it: the red pixels of the page with the mesh and without."""
+    meshed = load_robot(_with_mesh(robot.urdf, tmp_path, "link2"))
+    shapes = embedded_data(viewer.write_view(records[:1], meshed, tmp_path / "mesh.html"))["shapes"]
+    (mesh,) = [s for s in shapes if s["type"] == "mesh"]
+    vertices = np.frombuffer(base64.b64decode(mesh["positions"]), dtype="<f4").reshape(-1, 3)
+    assert mesh["link"] == "link2" and mesh["color"] == [1.0, 0.0, 0.0, 1.0]
+    assert np.allclose(np.sort(np.unique(vertices.round(6))), [0.0, 0.5])  # the file's cube, unscaled
+    viewer.write_view(records[:1], robot, tmp_path / "plain.html")
+    with_mesh = _red_pixels(screenshot(tmp_path / "mesh.html", tmp_path, "#t=0", "mesh.png"))
+    without = _red_pixels(screenshot(tmp_path / "plain.html", tmp_path, "#t=0", "plain.png"))
+    assert with_mesh > without + 500, (with_mesh, without)
+
+
+def test_a_fine_mesh_is_decimated_to_the_page_budget():
+    """Vertex clustering keeps a 57k-triangle unit sphere under the budget and on its surface."""
+    u, v = np.meshgrid(np.linspace(0, np.pi, 120), np.linspace(0, 2 * np.pi, 240), indexing="ij")
+    vertices = np.stack([np.sin(u) * np.cos(v), np.sin(u) * np.sin(v), np.cos(u)], -1).reshape(-1, 3)
+    grid = np.arange(vertices.shape[0]).reshape(120, 240)
+    tris = [grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:]], [grid[:-1, :-1], grid[1:, 1:], grid[:-1, 1:]]
+    triangles = np.concatenate([np.stack(t, -1).reshape(-1, 3) for t in tris])
+    merged, kept = decimated(vertices, triangles, MAX_MESH_TRIANGLES)
+    assert len(triangles) > 50_000 and 500 < len(kept) <= MAX_MESH_TRIANGLES
+    assert np.abs(np.linalg.norm(merged, axis=1) - 1.0).max() < 0.01
+    assert kept.max() < len(merged)

@@ -115,7 +115,9 @@ def analysis_record(problem, planner: str, robot_path: str, robot, metrics: dict
     """
     base = {
         "max_dev_deg": None,
+        "max_rotation_deg": None,
         "final_dev_deg": None,
+        "final_rotation_deg": None,
         "T_sum": None,
         "T_max": None,
         "max_rw_torque": None,

@@ -1,6 +1,6 @@
 """The paper's own numbers (Sone & Nenchev), per problem, planner and metric, with their source.
 
-Reports print these beside our results (their own column), and the README quotes them.
+Reports print these beside our results (their own column), and docs/paper.md quotes them.
 Each :class:`PaperValue` names the record field it compares with, so "ours" is read
 from the records and never typed in here.
 

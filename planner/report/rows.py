@@ -14,9 +14,9 @@ from planner.report.motion import HEAD as MOTION_HEAD
 from planner.report.motion import group_title, motion_groups, motion_rows
 from planner.report.paper import PaperValue, paper_values
 from planner.report.sections import Run, Section
-from planner.report.tables import cell, metric_cells
+from planner.report.tables import METRIC_COLUMNS, METRIC_HEADERS, cell, metric_cells
 
-_STANDARD = ("max_dev_deg", "final_dev_deg", "T_sum", "T_max", "max_rw_torque", "max_reactionless_residual")
+_STANDARD = tuple(key for key, _, _ in METRIC_COLUMNS)  # in their own columns, not "other metrics"
 _AXIS = ("roll", "pitch", "yaw")
 
 
@@ -95,12 +95,7 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     head = [
         "planner",
         "mode",
-        "max dev r/p/y [deg]",
-        "final dev r/p/y [deg]",
-        "T_sum [J s]",
-        "T_max [J]",
-        "max RW torque [N m]",
-        "RL residual",
+        *METRIC_HEADERS,
         "cost",
         "solve time [s]",
         "status",
@@ -114,7 +109,7 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     for run in section.runs:
         paper = "" if run.wheels else paper_column(section.problem, run.planner)
         if run.record is None:
-            rows.append([run.label] + ["-"] * 9 + [_status(run), "-", "-", "", "", paper])
+            rows.append([run.label] + ["-"] * (len(METRIC_HEADERS) + 3) + [_status(run), "-", "-", "", "", paper])
             continue
         v = run.record.get("validity")
         m, s = run.record.get("metrics", {}), run.record.get("solver", {})
@@ -180,7 +175,8 @@ def figure_caption(section: Section, fig: Path) -> str:
 
 
 def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
-    """The summary.md table: planners x (mode, max and final deviation, T_sum, T_max, RW torque, solve time) + paper."""
+    """The summary.md table: planners x (mode, max and final deviation and rotation angle, T_sum, T_max, RW
+    torque, solve time) + paper."""
     head, rows = main_rows(section)
     keep = [
         head.index(h)
@@ -190,7 +186,9 @@ def summary_rows(section: Section) -> tuple[list[str], list[list[str]]]:
             "planner",
             "mode",
             "max dev r/p/y",
+            "max rot",
             "final dev r/p/y",
+            "final rot",
             "T_sum",
             "T_max",
             "max RW torque",

@@ -7,14 +7,27 @@ import math
 from planner.model.validity import clearance_text, verdict
 
 # the metric columns of every plan table, the terminal's (planner solve / compare) and the
-# report's: the record's metric and its number format (a roll/pitch/yaw vector: .3g each)
+# report's: the record's metric, its number format (a roll/pitch/yaw vector: .3g each) and
+# its header with the unit
 METRIC_COLUMNS = (
-    ("max_dev_deg", ".3g"),
-    ("final_dev_deg", ".3g"),
-    ("T_sum", ".4g"),
-    ("T_max", ".4g"),
-    ("max_rw_torque", ".4g"),
-    ("max_reactionless_residual", ".2e"),
+    ("max_dev_deg", ".3g", "max dev r/p/y [deg]"),
+    ("max_rotation_deg", ".3g", "max rot [deg]"),
+    ("final_dev_deg", ".3g", "final dev r/p/y [deg]"),
+    ("final_rotation_deg", ".3g", "final rot [deg]"),
+    ("T_sum", ".4g", "T_sum [J s]"),
+    ("T_max", ".4g", "T_max [J]"),
+    ("max_rw_torque", ".4g", "max RW torque [N m]"),
+    ("max_reactionless_residual", ".2e", "RL resid [-]"),
+)
+METRIC_HEADERS = tuple(h for _, _, h in METRIC_COLUMNS)
+# what only a robot with reaction wheels has: eq. (24)'s energies with the wheels holding
+# the base, and the wheels' torque
+WHEEL_METRICS = ("T_sum", "T_max", "max_rw_torque")
+# the footnote of a table that shows these columns
+ROTATION_NOTE = "rot: the base's rotation angle from its start attitude (the geodesic angle of R(0)^T R(t))"
+RESIDUAL_NOTE = (
+    "RL resid: the largest |M~_wm qdot| / (|M~_wm| |qdot|) over the reactionless phases "
+    "(0: the arm turns the base not at all; '-': no reactionless phase)"
 )
 TERMINAL_SEP = "/"  # between a vector's entries: compact on a terminal, spaced in the report
 REPORT_SEP = " / "
@@ -30,9 +43,9 @@ def cell(v, spec: str = ".4g", sep: str = REPORT_SEP) -> str:
     return format(v, spec)
 
 
-def metric_cells(metrics: dict, sep: str = REPORT_SEP) -> list[str]:
-    """The :data:`METRIC_COLUMNS` cells of a record's ``metrics``."""
-    return [cell(metrics.get(key), spec, sep) for key, spec in METRIC_COLUMNS]
+def metric_cells(metrics: dict, sep: str = REPORT_SEP, keys=None) -> list[str]:
+    """The :data:`METRIC_COLUMNS` cells of a record's ``metrics`` (only ``keys``, if given)."""
+    return [cell(metrics.get(key), spec, sep) for key, spec, _ in METRIC_COLUMNS if keys is None or key in keys]
 
 
 def _print_analysis(record) -> None:
@@ -52,20 +65,11 @@ def print_table(records) -> None:
     records = [r for r in records if r.get("mode") != "analysis"]
     if not records:
         return
-    head = [
-        "planner",
-        "mode",
-        "max dev r/p/y [deg]",
-        "final dev r/p/y [deg]",
-        "T_sum",
-        "T_max",
-        "max RW tau",
-        "RL resid",
-        "time [s]",
-        "status",
-        "valid",
-        "clearance",
-    ]
+    # a robot without wheels has no wheel columns (the record lists its wheels)
+    wheels = any(r.get("wheel_names") for r in records)
+    keys = [key for key, _, _ in METRIC_COLUMNS if wheels or key not in WHEEL_METRICS]
+    headers = [h for key, _, h in METRIC_COLUMNS if key in keys]
+    head = ["planner", "mode", *headers, "time [s]", "status", "valid", "clearance"]
     rows = []
     for r in records:
         m, s = r["metrics"], r["solver"]
@@ -73,7 +77,7 @@ def print_table(records) -> None:
             [
                 r["planner"],
                 r.get("mode", "-"),
-                *metric_cells(m, TERMINAL_SEP),
+                *metric_cells(m, TERMINAL_SEP, keys),
                 cell(s.get("solve_time_s"), ".3f"),
                 s.get("status", "-"),
                 verdict(r.get("validity")),
@@ -84,3 +88,5 @@ def print_table(records) -> None:
     print("  ".join(h.ljust(w) for h, w in zip(head, widths)))
     for row in rows:
         print("  ".join(str(x).ljust(w) for x, w in zip(row, widths)))
+    print(ROTATION_NOTE)
+    print(RESIDUAL_NOTE)

@@ -1,7 +1,9 @@
 """Geometry and poses of a 3D view (:mod:`planner.view.scene`), computed with Pinocchio.
 
-The drawn shapes are the URDF's ``<visual>`` primitives (Pinocchio's VISUAL geometry
-model) plus one marker per reaction wheel. Per frame, forward kinematics and
+The drawn shapes are the URDF's ``<visual>`` primitives and meshes (Pinocchio's VISUAL
+geometry model; a mesh file as coal reads it: STL, OBJ, DAE, ..., relative paths from the
+URDF's directory, decimated by vertex clustering above :data:`MAX_MESH_TRIANGLES`) plus one
+marker per reaction wheel. Per frame, forward kinematics and
 ``updateGeometryPlacements`` place every shape in the world frame, whose origin is the
 system's centre of mass; poses are quantised to int16 for the page.
 """
@@ -19,7 +21,9 @@ FRAME_DT = 0.1  # [s] between frames whose poses are computed (the page interpol
 _INT16 = 32767
 _MIN_POS_UNIT = 1e-4  # [m] finest position quantum (0.1 mm)
 _WHEEL_MARKER = {"radius": 0.25, "length": 0.06}  # [m] drawn for wheels, which have no visual geometry
-_DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)  # Pinocchio's meshColor when the URDF gives no material
+_DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)
+MAX_MESH_TRIANGLES = 4000  # per mesh on the page: what keeps a view of a meshed arm to a few MB
+_CLUSTER_START = 64  # vertex-clustering grid cells along a mesh's largest extent, halved until it fits  # Pinocchio's meshColor when the URDF gives no material
 
 
 # ---------------------------------------------------------------- geometry
@@ -42,7 +46,9 @@ def visual_model(robot) -> pin.GeometryModel:
         When Pinocchio cannot read the visual geometry.
     """
     try:
-        return pin.buildGeomFromUrdf(robot.model, str(robot.urdf), pin.GeometryType.VISUAL)
+        return pin.buildGeomFromUrdf(
+            robot.model, str(robot.urdf), pin.GeometryType.VISUAL, package_dirs=[str(robot.urdf.parent)]
+        )
     except (RuntimeError, ValueError) as exc:
         raise PlannerError(f"{robot.urdf}: cannot read visual geometry: {str(exc).strip()[:200]}") from None
 
@@ -53,15 +59,16 @@ def shape_of(geometry) -> dict | None:
     Parameters
     ----------
     geometry : coal.CollisionGeometry
-        ``GeometryObject.geometry``; boxes, cylinders, spheres and capsules are drawn
-        (cylinders and capsules along their local z axis, as in URDF).
+        ``GeometryObject.geometry``; boxes, cylinders, spheres, capsules (along their
+        local z axis, as in URDF) and meshes are drawn.
 
     Returns
     -------
     dict or None
         ``{"type": "box", "size": [x, y, z]}``, ``{"type": "cylinder" | "capsule",
-        "radius": r, "length": l}``, ``{"type": "sphere", "radius": r}``; None for meshes
-        and any other kind.
+        "radius": r, "length": l}``, ``{"type": "sphere", "radius": r}``, ``{"type":
+        "mesh", "positions": ..., "indices": ..., "radius": r}`` (see :func:`_mesh`);
+        None for any other kind.
     """
     kind = type(geometry).__name__
     if kind == "Box":
@@ -74,7 +81,51 @@ def shape_of(geometry) -> dict | None:
         }
     if kind == "Sphere":
         return {"type": "sphere", "radius": round(float(geometry.radius), 6)}
+    if kind.startswith("BVHModel") and geometry.num_tris > 0:
+        return _mesh(geometry)
     return None
+
+
+def _mesh(geometry) -> dict:
+    """A coal mesh as the page draws it: float32 vertices and uint32 triangles (base64),
+    and the radius of its bounding sphere about the link frame."""
+    vertices = np.array(geometry.vertices(), dtype=float).reshape(-1, 3)
+    triangles = np.array(
+        [[geometry.tri_indices(k)[i] for i in range(3)] for k in range(geometry.num_tris)], dtype=np.int64
+    )
+    vertices, triangles = decimated(vertices, triangles, MAX_MESH_TRIANGLES)
+    return {
+        "type": "mesh",
+        "positions": base64.b64encode(vertices.astype("<f4").tobytes()).decode(),
+        "indices": base64.b64encode(triangles.astype("<u4").tobytes()).decode(),
+        "radius": round(float(np.linalg.norm(vertices, axis=1).max()), 6),
+    }
+
+
+def decimated(vertices: np.ndarray, triangles: np.ndarray, most: int) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``most`` triangles: vertices merged on a grid (their cell's mean), the grid
+    coarsened until the triangles that do not collapse are few enough; unchanged if they are.
+
+    Parameters
+    ----------
+    vertices : (V, 3) [m]
+    triangles : (T, 3) vertex indices
+    """
+    if len(triangles) <= most:
+        return vertices, triangles
+    lo, extent = vertices.min(axis=0), float(np.ptp(vertices, axis=0).max()) or 1.0
+    cells = _CLUSTER_START
+    while True:
+        keys = np.floor((vertices - lo) / (extent / cells)).astype(np.int64)
+        _, cluster, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        cluster = cluster.ravel()
+        tris = cluster[triangles]
+        tris = tris[(tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])]
+        if len(tris) <= most or cells <= 2:
+            merged = np.zeros((len(counts), 3))
+            np.add.at(merged, cluster, vertices)
+            return merged / counts[:, None], np.unique(np.sort(tris, axis=1), axis=0)
+        cells //= 2
 
 
 def scene_shapes(robot, geom: pin.GeometryModel) -> tuple[list[dict], list[int], list[str]]:
@@ -96,7 +147,7 @@ def scene_shapes(robot, geom: pin.GeometryModel) -> tuple[list[dict], list[int],
     drawn : list of int
         Geometry-object index of each drawn primitive (same order as the first shapes).
     skipped : list of str
-        Geometry objects that are not primitives (meshes): not drawn, named on the page.
+        Geometry objects with nothing to draw (an empty mesh): named on the page.
     """
     shapes, drawn, skipped = [], [], []
     for gi, go in enumerate(geom.geometryObjects):

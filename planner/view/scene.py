@@ -137,7 +137,7 @@ def view_data(records: list[dict], robot, title: str, *, limits=None, dt: float 
     geom = visual_model(robot)
     shapes, drawn, skipped = scene_shapes(robot, geom)
     if not drawn:
-        raise PlannerError(f"{robot.urdf}: no box, cylinder, sphere or capsule <visual> geometry to draw")
+        raise PlannerError(f"{robot.urdf}: no box, cylinder, sphere, capsule or mesh <visual> geometry to draw")
     collision = CollisionModel(robot, getattr(limits, "exclude_pairs", ()))
     return {
         "title": title,

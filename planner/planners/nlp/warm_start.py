@@ -26,9 +26,9 @@ from planner.model.collision import CollisionModel
 from planner.model.simulate import Trajectory
 from planner.planners.controllers import joint_interpolation, quintic_np, shifted
 from planner.planners.maneuvers import make_plan
-from planner.planners.nlp import reactionless
+from planner.planners.nlp import reactionless, retime
 from planner.planners.nlp.reactionless import NullSpace
-from planner.record import Phase
+from planner.record import Phase, read_record
 
 PROJECTED = "projected joint interpolation"
 CHECK_SAMPLES = 601  # configurations at which a warm start's clearance is measured (coal)
@@ -101,11 +101,39 @@ def min_clearance(ws: WarmStart, cmodel: CollisionModel) -> float:
     return float(cmodel.clearance(ws.traj.sample(t)[0])[0].min())
 
 
+def from_record(path: str, problem, robot, rns: WarmStart, cmodel: CollisionModel) -> WarmStart:
+    """A start of the user's own (``--warm-start RECORD``): the record's joint path re-timed
+    to the RNS plan's total time (:func:`planner.planners.nlp.retime.retimed_plan`), on
+    the record's phases when they have the RNS plan's structure (the same reactionless
+    flags in the same order; their durations scaled to the total), else the RNS plan's."""
+    p = problem.params
+    t0, t1 = rns.phases[0].t0, rns.phases[-1].t1
+    traj, label = retime.retimed_plan(path, robot.arm_joints, p.q_i, p.q_f, t1 - t0)
+    traj = shifted(traj, t0)
+    phases = rns.phases
+    try:
+        saved = [Phase(**ph) for ph in read_record(path).get("phases") or []]
+    except TypeError:  # not the record's phases as written: the RNS plan's are used
+        saved = []
+    flags = [ph.reactionless for ph in saved]
+    if flags == [ph.reactionless for ph in rns.phases] and saved[-1].t1 > saved[0].t0:
+        scale = (t1 - t0) / (saved[-1].t1 - saved[0].t0)
+        phases = tuple(
+            dataclasses.replace(ph, t0=t0 + scale * (s.t0 - saved[0].t0), t1=t0 + scale * (s.t1 - saved[0].t0))
+            for ph, s in zip(rns.phases, saved)
+        )
+    ws = WarmStart(label, phases, traj)
+    return dataclasses.replace(ws, min_clearance_m=min_clearance(ws, cmodel))
+
+
 def choose(problem, robot, options, planner_name: str, driven: np.ndarray, cmodel: CollisionModel, clearance_m: float):
-    """The RNS plan if it is collision-free by ``clearance_m``, else the projected
-    interpolation with the RNS plan's phases; raises the RNS planner's error when it fails
-    (its phases are what the NLP is built on)."""
+    """The user's ``--warm-start`` record (:func:`from_record`); else the RNS plan if it is
+    collision-free by ``clearance_m``, else the projected interpolation with the RNS plan's
+    phases; raises the RNS planner's error when it fails (its phases are what the NLP is
+    built on)."""
     rns = rns_plan(problem, robot, options, planner_name)
+    if options.warm_start is not None:
+        return from_record(options.warm_start, problem, robot, rns, cmodel)
     clear = min_clearance(rns, cmodel)
     if clear >= clearance_m:
         return dataclasses.replace(rns, min_clearance_m=clear)

@@ -7,14 +7,20 @@ const DATA = JSON.parse(document.getElementById('view-data').textContent);
 const PLANS = DATA.plans;
 const T_END = Math.max(...PLANS.map((p) => p.t[p.t.length - 1]));
 const SPEEDS = [0.25, 1, 2, 5, 10];
+const GRID_SIZE = 8; // [m] the world grid's side, one line a metre
+const GRID_DEPTH = 2.5; // [m] the grid's plane below the system's centre of mass
 const BODY_COLORS = [0x4e79a7, 0xf28e2b, 0xe15759, 0x76b7b2, 0x59a14f, 0xedc948, 0xb07aa1, 0xff9da7, 0x9c755f];
 const state = { t: 0, playing: true, speed: 1, last: null, azimuth: 0.8, elevation: 0.45, distance: 9.0 };
 
-function decodeInt16(text) {
+function decodeBytes(text) {
   const bin = atob(text);
   const bytes = new Uint8Array(bin.length);
   for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-  return new Int16Array(bytes.buffer);
+  return bytes.buffer;
+}
+
+function decodeInt16(text) {
+  return new Int16Array(decodeBytes(text));
 }
 
 function element(tag, attrs, parent, text) {
@@ -37,6 +43,13 @@ function shapeGeometry(shape) {
       return new THREE.CapsuleGeometry(shape.radius, shape.length, 6, 20).rotateX(Math.PI / 2);
     case 'sphere':
       return new THREE.SphereGeometry(shape.radius, 24, 16);
+    case 'mesh': {
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(new Float32Array(decodeBytes(shape.positions)), 3));
+      g.setIndex(new THREE.BufferAttribute(new Uint32Array(decodeBytes(shape.indices)), 1));
+      g.computeVertexNormals();
+      return g;
+    }
     default:
       throw new Error('unknown shape type ' + shape.type);
   }
@@ -92,6 +105,11 @@ function buildScene() {
   axes.renderOrder = 2;
   axes.material.depthTest = false;
   scene.add(axes);
+  // a world-fixed grid below the robot: the base's rotation shows against it
+  const grid = new THREE.GridHelper(GRID_SIZE, GRID_SIZE, 0xc3ccd4, 0xdfe4e9);
+  grid.rotateX(Math.PI / 2);
+  grid.position.z = -GRID_DEPTH;
+  scene.add(grid);
   const objects = DATA.shapes.map((s) => {
     const obj = shapeObject(s);
     obj.matrixAutoUpdate = true;
@@ -242,7 +260,7 @@ let pending = false;
 
 function shapeRadius(shape) {
   if (shape.type === 'box') return 0.5 * Math.hypot(...shape.size);
-  if (shape.type === 'sphere') return shape.radius;
+  if (shape.type === 'sphere' || shape.type === 'mesh') return shape.radius;
   return Math.hypot(shape.radius, 0.5 * shape.length) + (shape.type === 'capsule' ? shape.radius : 0);
 }
 
@@ -395,7 +413,7 @@ function bindCamera() {
 }
 
 const sub = [`${DATA.robot}: ${PLANS.length} plan(s) on one time line`, 'origin: the system centre of mass'];
-if (DATA.skipped.length) sub.push(`not drawn (not a primitive): ${DATA.skipped.join(', ')}`);
+if (DATA.skipped.length) sub.push(`not drawn (no geometry to draw): ${DATA.skipped.join(', ')}`);
 document.getElementById('subtitle').textContent = sub.join('; ');
 (window.__earlyErrors || []).forEach((e) => window.__showError(e));
 frameScene();
