@@ -13,14 +13,19 @@ from planner.planners.nlp.pointtopoint import END_TOL_RAD
 from planner.report.paper import metric_value
 from planner.report.reference import RefValue
 
-# metrics whose value is noise, not a result: never regressed. max_reactionless_residual
-# and the NLP's switch_mismatch_rad and rl_integration_defect_rad are round-off or
+# metrics whose value is noise, not a result, or restates a regressed one: never regressed.
+# max_reactionless_residual and the NLP's switch_mismatch_rad and rl_integration_defect_rad are round-off or
 # integration error (1e-15..1e-5; the planners' own tests bound them); argmin_q can jump
 # between symmetric, equal minima of a sweep on round-off. nlp-reactionless's
 # landing_defect_rad and landing_steps are the Newton residual and step count of its
 # landing, which stops anywhere below pointtopoint.LANDING_TOL_RAD.
+# max_rotation_deg and final_rotation_deg are functions of the same base_quat samples as
+# max_dev_deg and final_dev_deg, which are regressed: a change of the plan shows there, and
+# the angle's own code is checked against scipy (tests/test_saved_records.py).
 _SKIP_METRICS = frozenset(
     {
+        "max_rotation_deg",
+        "final_rotation_deg",
         "max_reactionless_residual",
         "switch_mismatch_rad",
         "rl_integration_defect_rad",
