@@ -28,7 +28,7 @@ from planner.report.reference import load_entries
 from planner.report.render import section_notes
 from planner.report.rows import claim_rows, figure_caption, main_rows
 from planner.report.sections import Run, Section, plan_sections
-from planner.report.tables import cell
+from planner.report.tables import RESIDUAL_NOTE, ROTATION_NOTE, cell
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -168,6 +168,9 @@ def test_report_files(built, copied):
     html_text = (out / "index.html").read_text()
     for s in sections:
         assert f"id='{s.problem.name}'" in html_text
+    # each comparison table says what its rotation angle and residual columns are
+    for note in (ROTATION_NOTE, RESIDUAL_NOTE):
+        assert html_text.count(html.escape(note)) == len(sections)
     srcs = [img["src"] for img in images_of(html_text)]
     assert len(srcs) == sum(len(s.figures) for s in sections)
 
