@@ -13,6 +13,19 @@ from planner.registry import ANALYSES
 from planner.solving import check_planner, solve
 from planner.view.scene import write_view
 
+HTML_SUFFIXES = (".html", ".htm")
+
+
+def check_view_out(out) -> Path:
+    """``--out`` of a 3D view, refused before any work: not an .html name, or a place
+    ``solve --out`` would refuse (never onto a symlink, FIFO or device; not an input)."""
+    out = Path(out)
+    if out.suffix.lower() not in HTML_SUFFIXES:
+        raise PlannerError(f"--out {out}: expected an .html file name")
+    check_output_file(out)
+    refuse_protected(out, "--out")
+    return out
+
 
 def animate(problem, planners, out, *, wheels: bool = False, progress: bool = False) -> Path:
     """``planner animate``: solve planners of a problem and write their view to ``out``.
@@ -42,11 +55,7 @@ def animate(problem, planners, out, *, wheels: bool = False, progress: bool = Fa
         Unknown problem or planner, a planner given twice, a record without a trajectory,
         a bad output path, a failed solve.
     """
-    out = Path(out)
-    if out.suffix.lower() not in (".html", ".htm"):
-        raise PlannerError(f"--out {out}: expected an .html file name")
-    check_output_file(out)  # as solve --out: before solving, never onto a symlink, FIFO or device
-    refuse_protected(out, "--out")
+    out = check_view_out(out)
     prob = problem if hasattr(problem, "planners") else load_problem(problem)
     names = list(planners or [prob.default_planner])
     twice = sorted({n for n in names if names.count(n) > 1})

@@ -16,6 +16,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.attitude import deviation_deg, rotation_angle_deg
+from planner.model.validity import ANALYSIS_MODE
 from planner.record import write_bytes_atomic, write_text_atomic
 
 EXPORT_FORMATS = ("csv", "npz")
@@ -25,7 +26,7 @@ DEVIATION_AXES = ("roll", "pitch", "yaw")
 
 def record_table(record: dict) -> tuple[list[str], np.ndarray]:
     """Column names (each with its unit) and the (N, columns) samples of a trajectory record."""
-    if record.get("mode") == "analysis":
+    if record.get("mode") == ANALYSIS_MODE:
         raise PlannerError(f"{record['problem']} / {record['planner']}: an analysis record has no samples to export")
     joints = list(record["joint_names"])
     wheels = list(record.get("wheel_names") or [])

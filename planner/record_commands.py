@@ -10,15 +10,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from planner.animate import check_view_out
 from planner.errors import PlannerError
 from planner.export import EXPORT_FORMATS, export_record
 from planner.figures import check_plot_dir, write_figures
+from planner.model.validity import ANALYSIS_MODE
 from planner.record import check_output_file, refuse_protected
 from planner.report.plots import plot_compare, plot_record
-from planner.saved import ANALYSIS_MODE, load_record, record_problem
+from planner.saved import load_record, record_problem
 from planner.view.scene import write_view
-
-HTML_SUFFIXES = (".html", ".htm")
 
 
 def _loaded(paths, problem=None) -> tuple[list[dict], object]:
@@ -68,11 +68,7 @@ def cmd_export(args) -> int:
 
 def animate_records(paths, out, problem=None) -> Path:
     """The 3D view of saved trajectory records (one robot, one problem) in ``out`` (.html)."""
-    out = Path(out)
-    if out.suffix.lower() not in HTML_SUFFIXES:
-        raise PlannerError(f"--out {out}: expected an .html file name")
-    check_output_file(out)
-    refuse_protected(out, "--out")
+    out = check_view_out(out)
     records, prob = _loaded(paths, problem)
     for path, rec in zip(paths, records):
         if rec.get("mode") == ANALYSIS_MODE:

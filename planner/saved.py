@@ -16,12 +16,12 @@ import numpy as np
 
 from planner.analysis.energy import record_robot
 from planner.errors import PlannerError
+from planner.model.validity import ANALYSIS_MODE
 from planner.problems import list_problems, load_problem
 from planner.record import RECORD_FORMAT, absolute_path
 
 __all__ = ["load_record", "record_problem", "record_robot"]
 
-ANALYSIS_MODE = "analysis"
 # what every record carries, and what a trajectory record carries besides
 COMMON_KEYS = {"problem": str, "planner": str, "metrics": dict, "solver": dict}
 TRAJECTORY_KEYS = {"robot": str, "joint_names": list, "t": list, "q": list, "qdot": list, "base_quat": list}
