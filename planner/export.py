@@ -37,7 +37,8 @@ def record_table(record: dict) -> tuple[list[str], np.ndarray]:
     blocks += [np.asarray(record["q"], dtype=float), np.asarray(record["qdot"], dtype=float)]
     names += [f"base quat {a}" for a in QUATERNION_AXES]
     names += [f"base {a} [deg]" for a in DEVIATION_AXES] + ["base rotation angle [deg]"]
-    blocks += [quat, deviation_deg(quat), rotation_angle_deg(quat)[:, None]]
+    drift = record.get("drift_quat")  # a drifting base: deviations from its drift
+    blocks += [quat, deviation_deg(quat, drift), rotation_angle_deg(quat, drift)[:, None]]
     if wheels and record.get("wheel_rate"):
         names += [f"wheel rate {w} [rad/s]" for w in wheels]
         blocks.append(np.asarray(record["wheel_rate"], dtype=float))

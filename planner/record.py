@@ -43,14 +43,15 @@ def reactionless_mask(t: np.ndarray, phases) -> np.ndarray:
 
 def metrics(sim, phases) -> dict:
     """SPEC metrics of a simulation: deviations [deg] (roll/pitch/yaw, and the rotation angle
-    from the start attitude), energies [J, J s], RW torque [N m], residual.
+    from the start attitude, or from the drift when the system carries momentum), energies
+    [J, J s], RW torque [N m], residual.
 
     ``T_sum``/``T_max`` are eq. (24)'s: the kinetic energy with the wheels holding the base
     (what a wheel-mode plan would need); ``T_sum_motion`` integrates the simulated
     system's own kinetic energy. ``rw_saturated_s``: time [s] a wheel limit cut the torque.
     """
-    dev = deviation_deg(sim.quat)
-    rotation = rotation_angle_deg(sim.quat)
+    dev = deviation_deg(sim.quat, sim.drift_quat)
+    rotation = rotation_angle_deg(sim.quat, sim.drift_quat)
     mask = reactionless_mask(sim.t, phases)
     resid = relative_residual(sim.mwm[mask], sim.qdot[mask]) if mask.any() else None
     return {
@@ -155,10 +156,13 @@ def make_record(problem: str, planner: str, robot, sim, phases, solver: dict, ex
         "qdot": sim.qdot[idx].tolist(),
         "base_quat": sim.quat[idx].tolist(),
         "wheel_rate": sim.wheel_rate[idx].tolist(),
+        "initial_momentum": sim.momentum.tolist(),
         "phases": [asdict(p) for p in phases],
         "metrics": metrics(sim, phases),
         "solver": solver,
     }
+    if np.any(sim.momentum != 0):  # the reference the deviations are measured from
+        rec["drift_quat"] = sim.drift_quat[idx].tolist()
     if sim.wheels:  # what an independent re-integration with the wheels' momentum needs
         rec["wheel_joint_names"] = list(robot.wheel_joints)
         rec["wheel_q"] = sim.wheel_angle[idx].tolist()

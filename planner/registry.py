@@ -49,6 +49,9 @@ APPLICABLE: dict[str, frozenset] = {
     "nlp-reactionless": frozenset({"ipopt", "verbose", "warm_start"}),
 }
 
+# the planners that simulate a start with angular momentum ([params] momentum, free-floating
+# mode): the closed-form ones; the NLP's dynamics are those of zero momentum
+DRIFTING = frozenset(maneuvers.PLANNERS)
 # the planners whose RW mode is eq. (26), the wheels holding the base (energy-compare's premise)
 HOLDS_BASE = maneuvers.HOLDS_BASE
 # the analyses: their records are maps and tables, with no trajectory to simulate or show

@@ -10,6 +10,7 @@ its robot by path (``problems/robots/NAME.urdf`` for a named robot); its problem
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -87,6 +88,10 @@ def _samples(path: Path, record: dict, key: str, columns: int) -> np.ndarray:
     return values
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def _check_samples(path: Path, record: dict) -> None:
     n = len(record["joint_names"])
     try:
@@ -98,6 +103,11 @@ def _check_samples(path: Path, record: dict) -> None:
     _samples(path, record, "q", n)
     _samples(path, record, "qdot", n)
     _samples(path, record, "base_quat", QUATERNION)
+    if "drift_quat" in record:
+        _samples(path, record, "drift_quat", QUATERNION)
+    momentum = record.get("initial_momentum", [0.0, 0.0, 0.0])
+    if not (isinstance(momentum, list) and len(momentum) == 3 and all(_is_number(v) for v in momentum)):
+        raise PlannerError(f"{path}.initial_momentum: expected three numbers [N m s], got {momentum!r}")
     for key in ("wheel_rate", "wheel_qdot", "rw_torque"):
         if record.get(key):
             _samples(path, record, key, len(record.get("wheel_names") or record.get("wheel_joint_names") or []))

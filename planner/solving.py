@@ -16,7 +16,7 @@ from planner.options import Options
 from planner.planners.running import check_finite, run_planner
 from planner.problems import load_problem
 from planner.record import check_sampled
-from planner.registry import check_applicable, check_kind, get_planner
+from planner.registry import DRIFTING, check_applicable, check_kind, get_planner
 
 
 def check_steps(problem, options: Options) -> None:
@@ -40,6 +40,25 @@ def check_wheels(problem, robot, options: Options) -> None:
         raise PlannerError(f"--wheels: RW mode needs reaction wheels; {problem.name}'s robot {robot.name} has none")
 
 
+def check_momentum(problem, name: str, options: Options) -> None:
+    """Refuse an initial angular momentum (``[params] momentum``) where it is not modelled:
+    a planner outside :data:`planner.registry.DRIFTING`, or RW mode (``--wheels``)."""
+    momentum = getattr(problem.params, "momentum", None)
+    if momentum is None or not any(momentum):
+        return
+    key = f"{problem.path}.params.momentum"
+    if name not in DRIFTING:
+        raise PlannerError(
+            f"{key}: planner '{name}' plans at zero angular momentum; expected momentum = [0, 0, 0] or one of "
+            f"{', '.join(sorted(DRIFTING))}"
+        )
+    if options.wheels:
+        raise PlannerError(
+            f"{key}: --wheels: RW mode's wheels (eq. 26) hold a base that carries no momentum; expected "
+            "free-floating mode (no --wheels) or momentum = [0, 0, 0]"
+        )
+
+
 def check_planner(problem, name: str, options: Options):
     """The planner ``name`` (a function) if it applies to ``problem`` and takes every given
     option; PlannerError naming the valid ones otherwise."""
@@ -50,6 +69,7 @@ def check_planner(problem, name: str, options: Options):
         )
     check_kind(name, problem.kind, str(problem.path))
     check_applicable(name, options)
+    check_momentum(problem, name, options)
     return fn
 
 

@@ -13,6 +13,8 @@
 - ``simulate``: RKMK4 on SO(3) of the free-floating base under a joint-rate law
 - ``zero_momentum``: base and wheel rates at zero angular momentum, the wheel momenta that
   hold the base (eq. 26) and their tracking within the wheels' torque and speed limits
+- ``drift``: the base attitude of a system that carries angular momentum (the rate fed
+  back from the attitude) and its drift, the reference of the deviation then
 - ``guards``: numerical guards (the smallest denominator of a guarded division)
 - ``collision``, ``validity``: link capsules and the base box; the physical validity of a
   record's samples (clearance, joint position/rate/acceleration/torque, wheel limits)

@@ -58,16 +58,24 @@ def rot_to_zyx(r: np.ndarray) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
-def deviation_deg(quats: np.ndarray) -> np.ndarray:
-    """Base-attitude deviation (N, 3) [deg]: roll, pitch, yaw (ZYX) of R(0)^T R(t)."""
-    rel = quat_mul(quat_conj(quats[:1]), quats)
-    return np.rad2deg(rot_to_zyx(quat_to_rot(rel)))
+def relative_attitude(quats: np.ndarray, reference=None) -> np.ndarray:
+    """Quaternions (N, 4) of R_ref(t)^T R(t): the attitude relative to ``reference`` (N, 4),
+    a drifting base's motion under its momentum alone, or to the start attitude (None)."""
+    quats = np.asarray(quats, dtype=float)
+    ref = quats[:1] if reference is None else np.asarray(reference, dtype=float)
+    return quat_mul(quat_conj(ref), quats)
 
 
-def rotation_angle_deg(quats: np.ndarray) -> np.ndarray:
-    """Base-attitude error as one angle (N,) [deg]: the geodesic angle of R(0)^T R(t), the
-    rotation that takes the start attitude to the current one (0 to 180 deg)."""
-    rel = quat_mul(quat_conj(quats[:1]), quats)
+def deviation_deg(quats: np.ndarray, reference=None) -> np.ndarray:
+    """Base-attitude deviation (N, 3) [deg]: roll, pitch, yaw (ZYX) of R_ref^T R(t), where
+    R_ref is the start attitude R(0) or ``reference`` (N, 4) (:func:`relative_attitude`)."""
+    return np.rad2deg(rot_to_zyx(quat_to_rot(relative_attitude(quats, reference))))
+
+
+def rotation_angle_deg(quats: np.ndarray, reference=None) -> np.ndarray:
+    """Base-attitude error as one angle (N,) [deg]: the geodesic angle of R_ref^T R(t)
+    (0 to 180 deg), R_ref the start attitude or ``reference`` as in :func:`deviation_deg`."""
+    rel = relative_attitude(quats, reference)
     return np.rad2deg(2.0 * np.arctan2(np.linalg.norm(rel[:, :3], axis=1), np.abs(rel[:, 3])))
 
 

@@ -4,8 +4,8 @@ The base attitude never feeds back into the joint motion, so a run has two stage
 1. the joint trajectory, given as samples with a C1 interpolant or integrated from a
    joint-velocity law ``qdot = f(t, q)`` (RK4, compiled by CasADi ``mapaccum``);
 2. the base attitude on SO(3) by a 4th-order Runge-Kutta-Munthe-Kaas scheme, with
-   the base rate from angular-momentum conservation (eq. 2, zero momentum, solved in
-   :mod:`planner.model.zero_momentum`):
+   the base rate from angular-momentum conservation (eq. 2; zero momentum solved in
+   :mod:`planner.model.zero_momentum`, a given one in :mod:`planner.model.drift`):
    free-floating mode (wheels locked) ``omega_b = -M~_w^-1 M~_wm qdot``; RW mode, the
    wheel torque of eq. (26), held over each control step, drives the wheel momenta and
    ``[omega_b, phidot]`` solve the coupled momentum equations.
@@ -29,6 +29,7 @@ import pinocchio as pin
 
 from planner.errors import PlannerError
 from planner.model.attitude import cumulative_product, dexpinv_body, quat_exp
+from planner.model.drift import body_momentum, feedback_step, inertial_momentum, rate_map_columns
 from planner.model.momentum import held_base_inertia, reduced_blocks
 from planner.model.zero_momentum import base_rates, saturated_momenta, wheel_momentum_demand, wheel_rate_map
 
@@ -124,12 +125,12 @@ CHUNK_STEPS = 20_000
 
 def _accumulate(step: ca.Function, x0: np.ndarray, ts: np.ndarray) -> np.ndarray:
     """(len(ts), n) states x_{k+1} = step(x_k, ts[k]) from ``x0``, in calls of at most
-    :data:`CHUNK_STEPS` steps."""
+    :data:`CHUNK_STEPS` steps; ``ts`` (N,) or (N, m), one row of parameters per step."""
     out, x = [], x0
     accumulator = functools.cache(step.mapaccum)  # one per chunk length: at most two
     for a in range(0, len(ts), CHUNK_STEPS):
         part = ts[a : a + CHUNK_STEPS]
-        xs = np.array(accumulator(len(part))(x, part.reshape(1, -1))).T
+        xs = np.array(accumulator(len(part))(x, part.reshape(len(part), -1).T)).T
         out.append(xs)
         x = xs[-1]
     return np.vstack(out)
@@ -195,6 +196,9 @@ class Simulation:
         kinetic energy if the wheels held the base still
     motion_energy : (N+1,) the simulated system's own kinetic energy (base, arm and
         wheels at their simulated rates, zero linear momentum) [J]
+    momentum : (3,) the system's angular momentum in the start attitude's base frame [N m s]
+    drift_quat : (N+1, 4) the base attitude the momentum alone gives (the arm's coupling
+        removed, :mod:`planner.model.drift`); the start attitude throughout at zero momentum
     """
 
     t: np.ndarray
@@ -211,6 +215,8 @@ class Simulation:
     wheel_angle: np.ndarray
     saturated: np.ndarray
     motion_energy: np.ndarray
+    momentum: np.ndarray
+    drift_quat: np.ndarray
 
 
 def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentum):
@@ -251,6 +257,43 @@ def _wheel_motion(robot, nodes, mids, t: np.ndarray, wheel_limits, wheel_momentu
     return w, phid, wm, torque, saturated
 
 
+def _attitude(w: np.ndarray, wm: np.ndarray, h: float, quat0: np.ndarray) -> np.ndarray:
+    """RKMK4 on SO(3), R_{k+1} = R_k exp(Omega_k), for base rates known at the nodes ``w``
+    (N + 1, 3) and midpoints ``wm`` (N, 3): the quaternions (N + 1, 4)."""
+    k1 = w[:-1]
+    k2 = dexpinv_body(0.5 * h * k1, wm)
+    k3 = dexpinv_body(0.5 * h * k2, wm)
+    k4 = dexpinv_body(h * k3, w[1:])
+    return cumulative_product(quat0, quat_exp(h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)))
+
+
+def _momentum_attitude(robot, inertias, rates, h: float, quat0: np.ndarray, momentum: np.ndarray):
+    """Free-floating mode with angular momentum: the attitude (N + 1, 4), its drift (N + 1, 4)
+    and the base rates at the nodes (N + 1, 3), by :func:`planner.model.drift.feedback_step`.
+    ``inertias``: reduced inertias at the nodes and midpoints; ``rates``: the arm-alone
+    base rates there (zero momentum)."""
+    P, Pm = (np.linalg.inv(reduced_blocks(A, robot.n, robot.nr)["Mw"]) for A in inertias)
+    w, wm = rates
+    inertial = inertial_momentum(quat0, momentum)
+    step = feedback_step(h, inertial)
+    quat = np.vstack([quat0, _accumulate(step, quat0, rate_map_columns(P, w, Pm, wm))])
+    drift = np.vstack([quat0, _accumulate(step, quat0, rate_map_columns(P, 0 * w, Pm, 0 * wm))])
+    return quat, drift, np.einsum("kij,kj->ki", P, body_momentum(quat, inertial)) + w
+
+
+def _initial_momentum(momentum, wheels: bool, wheel_momentum) -> np.ndarray:
+    """The ``momentum`` argument of :func:`simulate` as (3,), refused where it does not apply."""
+    value = np.zeros(3) if momentum is None else np.asarray(momentum, dtype=float)
+    if value.shape != (3,) or not np.all(np.isfinite(value)):
+        raise PlannerError(f"simulate: momentum must be three finite numbers [N m s], got {momentum!r}")
+    if np.any(value != 0) and (wheels or wheel_momentum is not None):
+        raise PlannerError(
+            "simulate: an initial angular momentum applies to free-floating mode; in RW mode eq. (26)'s wheels "
+            "hold a base that carries none"
+        )
+    return value
+
+
 def simulate(
     robot,
     traj: Trajectory,
@@ -259,6 +302,7 @@ def simulate(
     quat0=(0.0, 0.0, 0.0, 1.0),
     wheel_limits=None,
     wheel_momentum: Callable[[np.ndarray], np.ndarray] | None = None,
+    momentum=None,
 ) -> Simulation:
     """Simulate the base attitude (and wheels) along a joint trajectory.
 
@@ -277,15 +321,19 @@ def simulate(
     wheel_momentum : RW mode with a planned wheel motion instead of eq. (26): ``ts (K,) ->
         (K, nr)`` generalized wheel momenta dT/dphidot [N m s] (an NLP plan's); each step's
         torque is its difference quotient, not limited (the validity check judges it)
+    momentum : (3,) the system's angular momentum at the start, in the base frame of
+        ``quat0`` [N m s] (free-floating mode; default zero): the base then drifts, and the
+        attitude feeds back into its rate (:mod:`planner.model.drift`)
     """
     if wheels and robot.nr == 0:
         raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
+    momentum = _initial_momentum(momentum, wheels, wheel_momentum)
+    quat0 = np.asarray(quat0, dtype=float)
     nsteps = step_count(traj.t1 - traj.t0, dt)
     h = (traj.t1 - traj.t0) / nsteps
     t = traj.t0 + h * np.arange(nsteps + 1)
-    tm = t[:-1] + h / 2
     q, qd = traj.sample(t)
-    qm, qdm = traj.sample(tm)
+    qm, qdm = traj.sample(t[:-1] + h / 2)
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
         raise PlannerError("joint trajectory is not finite")
     n, nr = robot.n, robot.nr
@@ -299,18 +347,13 @@ def simulate(
         w, phid = base_rates(A, qd, n, nr)
         wm, _ = base_rates(Am, qdm, n, nr)
         torque, saturated = np.zeros((nsteps, nr)), np.zeros(nsteps, dtype=bool)
-    # RKMK4 on SO(3): R_{k+1} = R_k exp(Omega_k)
-    k1 = w[:-1]
-    k2 = dexpinv_body(0.5 * h * k1, wm)
-    k3 = dexpinv_body(0.5 * h * k2, wm)
-    k4 = dexpinv_body(h * k3, w[1:])
-    big_omega = h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    quat = cumulative_product(np.asarray(quat0, dtype=float), quat_exp(big_omega))
+    if np.any(momentum != 0):
+        quat, drift, w = _momentum_attitude(robot, (A, Am), (w, wm), h, quat0, momentum)
+    else:
+        quat, drift = _attitude(w, wm, h, quat0), np.tile(quat0, (len(t), 1))
     b = reduced_blocks(A, n, nr)
     lam = held_base_inertia(A, n, nr)
-    energy = 0.5 * np.einsum("ki,kij,kj->k", qd, lam, qd)
     state = np.concatenate([w, qd, phid], axis=1)
-    angle = np.concatenate([np.zeros((1, nr)), np.cumsum(0.5 * h * (phid[:-1] + phid[1:]), axis=0)])
     return Simulation(
         t=t,
         q=q,
@@ -321,11 +364,13 @@ def simulate(
         wheel_torque=torque,
         coupling=np.einsum("kij,kj->ki", b["Mwm"], qd),
         mwm=b["Mwm"],
-        energy=energy,
+        energy=0.5 * np.einsum("ki,kij,kj->k", qd, lam, qd),
         wheels=wheels,
-        wheel_angle=angle,
+        wheel_angle=np.concatenate([np.zeros((1, nr)), np.cumsum(0.5 * h * (phid[:-1] + phid[1:]), axis=0)]),
         saturated=saturated,
         motion_energy=0.5 * np.einsum("ki,kij,kj->k", state, A, state),
+        momentum=momentum,
+        drift_quat=drift,
     )
 
 

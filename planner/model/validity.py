@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel, configurations
+from planner.model.drift import body_momentum, inertial_momentum
 
 ANALYSIS_MODE = "analysis"
 WINDOW = 16  # samples per clearance window; windows whose lower bound clears are not evaluated densely
@@ -67,12 +68,13 @@ def accelerations(t: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     return np.gradient(qdot[first], ts, axis=0, edge_order=2)[inverse]
 
 
-def inverse_dynamics(robot, q, qdot, qddot, phidot=None, phiddot=None) -> np.ndarray:
+def inverse_dynamics(robot, q, qdot, qddot, phidot=None, phiddot=None, momentum=None) -> np.ndarray:
     """Joint torques (N, n + nr) [N m] of the free-floating robot along a motion.
 
-    No external wrench acts on the base and the momentum is zero: the base twist is
-    -M_bb^-1 (M_bm [qdot, phidot]) and the base acceleration makes the base rows of
-    RNEA vanish. Pinocchio's free-flyer velocity in the base frame; gravity zero.
+    No external wrench acts on the base and the linear momentum is zero: the base twist is
+    M_bb^-1 ([0, L_b] - M_bm [qdot, phidot]) with the angular momentum ``momentum`` L_b
+    (N, 3) in the base frame [N m s] (default zero), and the base acceleration makes the
+    base rows of RNEA vanish. Pinocchio's free-flyer velocity in the base frame; gravity zero.
     """
     model = robot.model.copy()
     model.gravity = pin.Motion.Zero()
@@ -92,7 +94,10 @@ def inverse_dynamics(robot, q, qdot, qddot, phidot=None, phiddot=None) -> np.nda
     M_bb, M_bj = M[:, :6, :6], M[:, :6][:, :, idx]
     v = np.zeros((N, model.nv))
     v[:, idx] = joint_v
-    v[:, :6] = -np.linalg.solve(M_bb, (M_bj @ joint_v[:, :, None]))[..., 0]
+    spatial = np.zeros((N, 6))
+    if momentum is not None:
+        spatial[:, 3:] = momentum
+    v[:, :6] = np.linalg.solve(M_bb, spatial[..., None] - M_bj @ joint_v[:, :, None])[..., 0]
     a = np.zeros((N, model.nv))
     a[:, idx] = joint_a
     rows = np.empty((N, model.nv))
@@ -203,7 +208,17 @@ def record_dynamics(record: dict, robot):
     phidot = np.asarray(record["wheel_rate"], dtype=float) if wheels else None
     qddot = accelerations(t, qdot)
     phiddot = accelerations(t, phidot) if wheels else None
-    return qddot, phiddot, inverse_dynamics(robot, q, qdot, qddot, phidot, phiddot)
+    return qddot, phiddot, inverse_dynamics(robot, q, qdot, qddot, phidot, phiddot, record_momentum(record))
+
+
+def record_momentum(record: dict) -> np.ndarray | None:
+    """The angular momentum (N, 3) [N m s] in the base frame at a record's samples, from its
+    ``initial_momentum`` (start attitude's base frame; absent: zero) and ``base_quat``; None at zero."""
+    initial = np.asarray(record.get("initial_momentum") or np.zeros(3), dtype=float)
+    if not np.any(initial):
+        return None
+    quat = np.asarray(record["base_quat"], dtype=float)
+    return body_momentum(quat, inertial_momentum(quat[0], initial))
 
 
 def _non_finite(quantities: dict, t: np.ndarray) -> list[str]:

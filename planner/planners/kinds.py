@@ -65,7 +65,20 @@ def final_joint_error(q: np.ndarray, q_f) -> float:
 
 
 @dataclass(frozen=True)
-class InspectionParams:
+class InitialMomentum:
+    """``momentum``: the system's angular momentum at the start [N m s], in the start attitude's
+    base frame (a capture or a tumble leaves some; default none). Free-floating mode only:
+    the base drifts, and its deviation is measured from that drift (:mod:`planner.model.drift`)."""
+
+    momentum: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), kw_only=True)
+
+    def __post_init__(self):
+        if not all(math.isfinite(v) for v in self.momentum):
+            raise FieldError("momentum", f"expected three finite numbers [N m s], got {list(self.momentum)}")
+
+
+@dataclass(frozen=True)
+class InspectionParams(InitialMomentum):
     """Kind ``inspection`` (paper 4.1).
 
     q0 : initial configuration (n,) [rad] (``q0_deg``)
@@ -89,6 +102,7 @@ class InspectionParams:
     dls: DLSSettings = field(default_factory=DLSSettings)
 
     def __post_init__(self):
+        super().__post_init__()
         finite_q(self.q0, "q0")
         if not math.hypot(*self.axis) > AXIS_MIN_NORM:
             raise FieldError("axis", f"expected a non-zero rotation axis, got {list(self.axis)}")
@@ -110,10 +124,11 @@ class InspectionParams:
         }
 
 
-class _EndpointMotion:
+class _EndpointMotion(InitialMomentum):
     """Shared by the kinds that move from ``q_i`` to ``q_f`` over consecutive ``durations``."""
 
     def __post_init__(self):
+        super().__post_init__()
         finite_q(self.q_i, "q_i")
         finite_q(self.q_f, "q_f")
 
@@ -155,7 +170,7 @@ class PTPParams(_EndpointMotion):
 
 
 @dataclass(frozen=True)
-class DeployFullParams:
+class DeployFullParams(InitialMomentum):
     """Kind ``deploy-full`` (paper 4.3.1).
 
     q0 : stowed configuration [rad]; fold_target : fold angle to unfold toward [rad]
@@ -169,6 +184,7 @@ class DeployFullParams:
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
 
     def __post_init__(self):
+        super().__post_init__()
         finite_q(self.q0, "q0")
         if self.report_time > self.duration:
             raise FieldError("report_time", f"{self.report_time} s is after the end of the motion ({self.duration} s)")
@@ -200,6 +216,6 @@ class DeployPartialParams(_EndpointMotion):
     def extras(self, robot, sim) -> dict:
         """Pitch deviation (max |pitch| [deg], the paper's figure of merit) and final joint error [rad]."""
         return {
-            "max_pitch_dev_deg": float(np.abs(deviation_deg(sim.quat)[:, 1]).max()),
+            "max_pitch_dev_deg": float(np.abs(deviation_deg(sim.quat, sim.drift_quat)[:, 1]).max()),
             "final_joint_error_rad": final_joint_error(sim.q, self.q_f),
         }

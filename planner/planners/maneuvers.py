@@ -235,7 +235,8 @@ def _planner(name: str) -> Callable:
         plan = _call(problem, params, robot, options, name)
         limits = problem.resolved_limits(robot) if options.wheels else None
         wheel_limits = (limits.wheel_effort, limits.wheel_velocity) if limits else None
-        sim = simulate(robot, plan.traj, dt=options.dt, wheels=options.wheels, wheel_limits=wheel_limits)
+        momentum = getattr(params, "momentum", None)  # kinds without one start at rest
+        sim = simulate(robot, plan.traj, options.dt, options.wheels, wheel_limits=wheel_limits, momentum=momentum)
         extra = {**params.extras(robot, sim), **plan.extra}
         return make_record(problem.name, name, robot, sim, plan.phases, solver_info(), extra)
 

@@ -114,7 +114,7 @@ def plot_coupling(record: dict, robot, outdir: Path) -> Path:
 
 def _deviation_axes(ax, record: dict) -> None:
     t = np.asarray(record["t"], dtype=float)
-    dev = deviation_deg(np.asarray(record["base_quat"], dtype=float))
+    dev = deviation_deg(np.asarray(record["base_quat"], dtype=float), record.get("drift_quat"))
     for k, name in enumerate(_AXES):
         ax.plot(t, dev[:, k], label=name)
     _shade_phases(ax, record)
@@ -203,7 +203,7 @@ def plot_compare(records: list[dict], problem, outdir) -> list[Path]:
     fig, axs = plt.subplots(
         len(records), 1, figsize=(8, 0.9 + 2.6 * len(records)), sharex=True, squeeze=False, layout="constrained"
     )
-    lim = max(float(np.abs(deviation_deg(np.asarray(r["base_quat"]))).max()) for r in records)
+    lim = max(float(np.abs(deviation_deg(np.asarray(r["base_quat"]), r.get("drift_quat"))).max()) for r in records)
     for ax, rec in zip(axs[:, 0], records):
         _deviation_axes(ax, rec)
         ax.set_ylim(-1.1 * lim - 1e-9, 1.1 * lim + 1e-9)  # common scale: the planners compare at a glance

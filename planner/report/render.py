@@ -21,7 +21,7 @@ from planner.report.rows import (
     summary_rows,
 )
 from planner.report.sections import Section
-from planner.report.tables import RESIDUAL_NOTE, ROTATION_NOTE
+from planner.report.tables import table_notes
 from planner.report.views import summary_links, view_html
 
 
@@ -95,7 +95,8 @@ def write_html(sections: list[Section], out: Path, header: list[str], full: bool
         )
         parts += [f"<p class='note'>{inline_html(n)}</p>" for n in section_notes(s, full)]
         parts.append(_html_table(*main_rows(s), "compare"))
-        parts += [f"<p class='note'>{html.escape(n)}</p>" for n in (ROTATION_NOTE, RESIDUAL_NOTE)]
+        notes = table_notes([run.record for run in s.runs if run.record])
+        parts += [f"<p class='note'>{html.escape(n)}</p>" for n in notes]
         head, rows = claim_rows(s)
         if rows:
             parts.append("<h3>The paper's numbers beside ours</h3>" + _html_table(head, rows, "paper"))

@@ -14,7 +14,7 @@ from planner.report.motion import HEAD as MOTION_HEAD
 from planner.report.motion import group_title, motion_groups, motion_rows
 from planner.report.paper import PaperValue, paper_values
 from planner.report.sections import Run, Section
-from planner.report.tables import METRIC_COLUMNS, METRIC_HEADERS, cell, metric_cells
+from planner.report.tables import METRIC_COLUMNS, cell, metric_cells, metric_headers, metric_keys
 
 _STANDARD = tuple(key for key, _, _ in METRIC_COLUMNS)  # in their own columns, not "other metrics"
 _AXIS = ("roll", "pitch", "yaw")
@@ -92,10 +92,11 @@ def row_tables(rec: dict) -> list[tuple[str, list[str], list[list[str]]]]:
 
 def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     """Head and rows of a problem's comparison table (strings)."""
+    keys = metric_keys([run.record for run in section.runs if run.record])
     head = [
         "planner",
         "mode",
-        *METRIC_HEADERS,
+        *metric_headers(keys),
         "cost",
         "solve time [s]",
         "status",
@@ -109,7 +110,7 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
     for run in section.runs:
         paper = "" if run.wheels else paper_column(section.problem, run.planner)
         if run.record is None:
-            rows.append([run.label] + ["-"] * (len(METRIC_HEADERS) + 3) + [_status(run), "-", "-", "", "", paper])
+            rows.append([run.label] + ["-"] * (len(keys) + 3) + [_status(run), "-", "-", "", "", paper])
             continue
         v = run.record.get("validity")
         m, s = run.record.get("metrics", {}), run.record.get("solver", {})
@@ -117,7 +118,7 @@ def main_rows(section: Section) -> tuple[list[str], list[list[str]]]:
             [
                 run.label,
                 str(run.record.get("mode", "-")),
-                *metric_cells(m),
+                *metric_cells(m, keys=keys),
                 cell(s.get("cost")),
                 cell(s.get("solve_time_s"), ".3f") + (" (cached)" if run.cached else ""),
                 _status(run),

@@ -19,7 +19,6 @@ METRIC_COLUMNS = (
     ("max_rw_torque", ".4g", "max RW torque [N m]"),
     ("max_reactionless_residual", ".2e", "RL resid [-]"),
 )
-METRIC_HEADERS = tuple(h for _, _, h in METRIC_COLUMNS)
 # what only a robot with reaction wheels has: eq. (24)'s energies with the wheels holding
 # the base, and the wheels' torque
 WHEEL_METRICS = ("T_sum", "T_max", "max_rw_torque")
@@ -28,6 +27,10 @@ ROTATION_NOTE = "rot: the base's rotation angle from its start attitude (the geo
 RESIDUAL_NOTE = (
     "RL resid: the largest |M~_wm qdot| / (|M~_wm| |qdot|) over the reactionless phases "
     "(0: the arm turns the base not at all; '-': no reactionless phase)"
+)
+DRIFT_NOTE = (
+    "dev, rot (drifting base): measured from the drift, the base's motion under the system's initial "
+    "momentum with the arm's coupling removed (what a reactionless arm leaves)"
 )
 TERMINAL_SEP = "/"  # between a vector's entries: compact on a terminal, spaced in the report
 REPORT_SEP = " / "
@@ -48,6 +51,25 @@ def metric_cells(metrics: dict, sep: str = REPORT_SEP, keys=None) -> list[str]:
     return [cell(metrics.get(key), spec, sep) for key, spec, _ in METRIC_COLUMNS if keys is None or key in keys]
 
 
+def metric_keys(records) -> list[str]:
+    """The :data:`METRIC_COLUMNS` keys a table of ``records`` shows: the wheel columns only if a
+    record's robot has wheels (a record lists them; no record at all: every column)."""
+    wheels = not records or any(r.get("wheel_names") for r in records)
+    return [key for key, _, _ in METRIC_COLUMNS if wheels or key not in WHEEL_METRICS]
+
+
+def metric_headers(keys) -> list[str]:
+    """The headers (with units) of the metric columns ``keys``."""
+    return [h for key, _, h in METRIC_COLUMNS if key in keys]
+
+
+def table_notes(records) -> list[str]:
+    """The footnotes of a plan table of ``records``: the rotation angle, the residual and, if a
+    record's base drifts (it carries ``drift_quat``), what its deviations are measured from."""
+    notes = [ROTATION_NOTE, RESIDUAL_NOTE]
+    return notes + [DRIFT_NOTE] if any("drift_quat" in r for r in records) else notes
+
+
 def _print_analysis(record) -> None:
     """Scalar figures of an analysis record (sweeps and energy tables carry no trajectory)."""
     print(f"{record['problem']} / {record['planner']}")
@@ -65,11 +87,8 @@ def print_table(records) -> None:
     records = [r for r in records if r.get("mode") != "analysis"]
     if not records:
         return
-    # a robot without wheels has no wheel columns (the record lists its wheels)
-    wheels = any(r.get("wheel_names") for r in records)
-    keys = [key for key, _, _ in METRIC_COLUMNS if wheels or key not in WHEEL_METRICS]
-    headers = [h for key, _, h in METRIC_COLUMNS if key in keys]
-    head = ["planner", "mode", *headers, "time [s]", "status", "valid", "clearance"]
+    keys = metric_keys(records)
+    head = ["planner", "mode", *metric_headers(keys), "time [s]", "status", "valid", "clearance"]
     rows = []
     for r in records:
         m, s = r["metrics"], r["solver"]
@@ -88,5 +107,5 @@ def print_table(records) -> None:
     print("  ".join(h.ljust(w) for h, w in zip(head, widths)))
     for row in rows:
         print("  ".join(str(x).ljust(w) for x, w in zip(row, widths)))
-    print(ROTATION_NOTE)
-    print(RESIDUAL_NOTE)
+    for note in table_notes(records):
+        print(note)

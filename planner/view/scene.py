@@ -107,7 +107,7 @@ def plan_view(record: dict, robot, geom, drawn, collision, dt: float = FRAME_DT)
         **quantise_poses(poses),
         "clearance": [round(float(d), 5) if np.isfinite(d) else None for d in dist],
         "pair": [int(p) for p in pair],
-        "dev": np.round(deviation_deg(quat)[idx], 5).tolist(),
+        "dev": np.round(deviation_deg(quat, record.get("drift_quat"))[idx], 5).tolist(),
         "phases": [
             {
                 "name": str(p["name"]),
