@@ -15,7 +15,10 @@ import numpy as np
 
 from planner.errors import PlannerError
 
-DEFAULT_CLEARANCE_M = 0.02  # SPEC "Physical validity": default collision margin [m]
+# the collision margin a problem's [limits] does not set: this fraction of the arm's length
+# stretched out (robot.arm_length), e.g. 2.0 cm for the ETS-VII arm's 2.85 m, 1.4 cm for a
+# 2 m arm: a margin scaled to the robot rather than one distance for every arm
+CLEARANCE_FRACTION = 0.007
 LIMIT_SLACK = 1e-9  # a tightened limit equal to the URDF's up to round-off is accepted
 
 
@@ -27,7 +30,8 @@ class LimitsTable:
     velocity, acceleration, effort : per arm joint [rad/s, rad/s^2, N m]: one number for
         every joint or one per joint
     wheel_effort, wheel_velocity : per wheel [N m, rad/s], one number or one per wheel
-    clearance_m : smallest allowed distance between checked collision pairs [m]
+    clearance_m : smallest allowed distance between checked collision pairs [m]; default
+        :data:`CLEARANCE_FRACTION` of the arm's length
     exclude_pairs : link pairs left out of the collision check, e.g. [["link4", "link7"]]
     """
 
@@ -38,7 +42,7 @@ class LimitsTable:
     effort: float | tuple[float, ...] | None = None
     wheel_effort: float | tuple[float, ...] | None = None
     wheel_velocity: float | tuple[float, ...] | None = None
-    clearance_m: float = DEFAULT_CLEARANCE_M
+    clearance_m: float | None = None
     exclude_pairs: tuple[tuple[str, str], ...] = ()
 
 
@@ -57,7 +61,7 @@ class Limits:
     effort: np.ndarray
     wheel_effort: np.ndarray
     wheel_velocity: np.ndarray
-    clearance_m: float = DEFAULT_CLEARANCE_M
+    clearance_m: float
     exclude_pairs: tuple[tuple[str, str], ...] = ()
 
 
@@ -92,6 +96,12 @@ def _tightened(
     return arr
 
 
+def default_clearance(robot) -> float:
+    """The collision margin [m] of a problem whose ``[limits]`` sets none: :data:`CLEARANCE_FRACTION`
+    of the arm's length stretched out."""
+    return CLEARANCE_FRACTION * robot.arm_length
+
+
 def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits:
     """The robot's URDF limits tightened by a problem's ``[limits]`` table.
 
@@ -122,8 +132,9 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
             )
         if pair[0] == pair[1]:
             raise PlannerError(f"{where}.exclude_pairs[{i}]: '{pair[0]}' paired with itself; expected two links")
-    if not t.clearance_m >= 0:  # NaN too
-        raise PlannerError(f"{where}.clearance_m: expected a margin >= 0 m, got {t.clearance_m:g}")
+    clearance_m = default_clearance(robot) if t.clearance_m is None else t.clearance_m
+    if not clearance_m >= 0:  # NaN too
+        raise PlannerError(f"{where}.clearance_m: expected a margin >= 0 m, got {clearance_m:g}")
     return Limits(
         lower=lower,
         upper=upper,
@@ -132,6 +143,6 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
         effort=_tightened(robot.effort_limit, t.effort, arm, "effort", where),
         wheel_effort=_tightened(robot.wheel_effort_limit, t.wheel_effort, wheels, "wheel_effort", where),
         wheel_velocity=_tightened(robot.wheel_velocity_limit, t.wheel_velocity, wheels, "wheel_velocity", where),
-        clearance_m=t.clearance_m,
+        clearance_m=clearance_m,
         exclude_pairs=tuple(tuple(p) for p in t.exclude_pairs),
     )

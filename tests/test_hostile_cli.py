@@ -479,8 +479,8 @@ def test_exclude_pairs_name_two_links(tmp_path, pair, needle):
     path = _copy(
         PROBLEMS_DIR / "ptp-3phase.toml",
         tmp_path / "p.toml",
-        "[params]",
-        f"[limits]\nexclude_pairs = [{pair}]\n\n[params]",
+        "[limits]\n",
+        f"[limits]\nexclude_pairs = [{pair}]\n",
     )
     problem = load_problem(path)
     with pytest.raises(PlannerError, match=rf"^{path}\.limits\.exclude_pairs\[0\]: ") as info:
@@ -545,6 +545,7 @@ def test_solve_refuses_a_planner_of_another_kind_given_in_code(monkeypatch):
 def test_a_table_key_that_is_no_table_is_one_line(tmp_path, capsys, monkeypatch, line):
     """`limits = 5` where a [limits] table belongs was an AttributeError traceback."""
     text = (PROBLEMS_DIR / "inspection.toml").read_text()
+    text = re.sub(r"\n\[limits\]\n.*?\n\n", "\n", text, flags=re.S)  # the file's own table: the key is the only one
     path = tmp_path / "p.toml"
     path.write_text(text.replace("\ndescription", f"\n{line}\ndescription", 1))
     no_solve(monkeypatch)

@@ -140,13 +140,14 @@ def test_verbose_is_refused_for_a_planner_without_ipopt(capsys):
     one_line(code, capsys.readouterr().err, "does not take --verbose", "nlp-3phase")
 
 
-def _small_problem(tmp_path, name: str, max_iter: int, extra: str = "") -> str:
-    """ptp-3phase on a coarse mesh with an iteration limit: a copy under ``tmp_path``."""
+def _small_problem(tmp_path, name: str, max_iter: int, limits: str = "") -> str:
+    """ptp-3phase on a coarse mesh with an iteration limit, ``limits`` added to its [limits]: a
+    copy under ``tmp_path``."""
     head = load_problem("ptp-3phase").path.read_text().split("\n[nlp]")[0]
     path = tmp_path / f"{name}.toml"
     path.write_text(
-        head.replace('name = "ptp-3phase"', f'name = "{name}"')
-        + f"\n[nlp]\nintervals = [4, 8, 4]\n[nlp.ipopt]\nmax_iter = {max_iter}\n{extra}"
+        head.replace('name = "ptp-3phase"', f'name = "{name}"').replace("[limits]\n", f"[limits]\n{limits}")
+        + f"\n[nlp]\nintervals = [4, 8, 4]\n[nlp.ipopt]\nmax_iter = {max_iter}\n"
     )
     return str(path)
 
@@ -155,7 +156,7 @@ def test_a_failed_solve_writes_its_best_iterate_with_out(tmp_path, capsys):
     """A rate limit too low to reach q_f in time: exit 2, one error line with IPOPT's status,
     the most violated row group and what to change, after progress lines; with --out the
     best iterate's record, solver.success false, with its validity block."""
-    problem = _small_problem(tmp_path, "ptp-infeasible", 30, "[limits]\nvelocity = 0.02\n")
+    problem = _small_problem(tmp_path, "ptp-infeasible", 30, limits="velocity = 0.02\n")
     out = tmp_path / "rec.json"
     code = cli.main(["solve", problem, "--planner", "nlp-3phase", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()

@@ -6,6 +6,7 @@ map, not from the mass matrix the checker uses); limits with records built by ha
 """
 
 import math
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
@@ -280,6 +281,33 @@ def test_limits_table_tightens_and_refuses_loosening(ets7):
         limits.resolve(ets7, limits.LimitsTable(velocity=2.0), "p.toml.limits")
     with pytest.raises(PlannerError, match="p.toml.limits.effort: expected one number or 7"):
         limits.resolve(ets7, limits.LimitsTable(effort=(1.0, 2.0)), "p.toml.limits")
+
+
+def _urdf_arm_length(robot) -> float:
+    """The arm's stretched-out length from the URDF's text: the joint origins' offsets from the
+    first arm joint's child link out to the end effector's link, summed."""
+    root = ET.parse(robot.urdf).getroot()
+    by_child = {j.find("child").get("link"): j for j in root.iter("joint")}
+    first = next(j for j in root.iter("joint") if j.get("name") == robot.arm_joints[0]).find("child").get("link")
+    link, total = robot.end_effector, 0.0
+    while link != first:
+        joint = by_child[link]
+        origin = joint.find("origin")
+        total += float(np.linalg.norm([float(x) for x in origin.get("xyz", "0 0 0").split()]))
+        link = joint.find("parent").get("link")
+    return total
+
+
+@pytest.mark.parametrize("robot_name", ["ets7", "orbiter"])
+def test_default_collision_margin_scales_with_the_arm(request, robot_name):
+    """Without ``[limits] clearance_m`` the margin is 0.7 % of the arm's length (checked against
+    the URDF's joint offsets); a given margin wins; the table shows the margin beside the clearance."""
+    robot = request.getfixturevalue(robot_name)
+    assert robot.arm_length == pytest.approx(_urdf_arm_length(robot), rel=1e-9)
+    assert limits.resolve(robot, None).clearance_m == pytest.approx(0.007 * _urdf_arm_length(robot), rel=1e-9)
+    assert limits.resolve(robot, limits.LimitsTable(clearance_m=0.05)).clearance_m == 0.05
+    block = {"min_clearance_m": 0.0251, "clearance_pair": ["link5", "link7"], "clearance_margin_m": 0.02}
+    assert validity.clearance_text(block) == "0.025 m link5-link7 (margin 0.02)"
 
 
 def _ptp_variant(tmp_path, q_i_deg, extra=""):

@@ -141,7 +141,9 @@ def test_tighter_wheel_limits_from_the_problem_saturate_sooner(tmp_path):
     src = load_problem("ptp-3phase").path.read_text()
     path = tmp_path / "ptp-weak-wheels.toml"
     path.write_text(
-        src.replace('name = "ptp-3phase"', 'name = "ptp-weak-wheels"') + "\n[limits]\nwheel_effort = 0.05\n"
+        src.replace('name = "ptp-3phase"', 'name = "ptp-weak-wheels"').replace(
+            "[limits]\n", "[limits]\nwheel_effort = 0.05\n"
+        )
     )
     weak = solve(load_problem(path), "rns-3phase", Options(wheels=True))
     strong = solve("ptp-3phase", "rns-3phase", Options(wheels=True))

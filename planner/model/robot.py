@@ -198,6 +198,16 @@ class Robot:
             raise PlannerError(f"{what}: frame '{name}' not in the robot; frames (links): {', '.join(self.frames)}")
         return name
 
+    @cached_property
+    def arm_length(self) -> float:
+        """The arm's length stretched out [m]: from joint origin to joint origin along the arm,
+        then to the end effector's frame (fixed distances: the same in every configuration)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, pin.neutral(self.model))
+        points = [data.oMi[j].translation for j in self.arm_ids]
+        points.append(data.oMf[self.model.getFrameId(self.end_effector)].translation)
+        return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
+
     @property
     def mass(self) -> float:
         """Total mass [kg]."""

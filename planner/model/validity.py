@@ -185,10 +185,13 @@ def verdict(block: dict | None) -> str:
 
 
 def clearance_text(block: dict | None) -> str:
-    """Smallest clearance and its pair, e.g. ``0.025 m link5-link7`` (``-`` without one)."""
+    """Smallest clearance, its pair and the margin it is checked against, e.g. ``0.025 m
+    link5-link7 (margin 0.02)`` (``-`` without one)."""
     if not block or block.get("min_clearance_m") is None:
         return "-"
-    return f"{block['min_clearance_m']:.3f} m {'-'.join(block.get('clearance_pair') or [])}".strip()
+    text = f"{block['min_clearance_m']:.3f} m {'-'.join(block.get('clearance_pair') or [])}".strip()
+    margin = block.get("clearance_margin_m")
+    return text if margin is None else f"{text} (margin {margin:.3g})"
 
 
 def not_applicable() -> dict:

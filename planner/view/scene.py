@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.limits import DEFAULT_CLEARANCE_M
+from planner.limits import default_clearance
 from planner.model.attitude import deviation_deg
 from planner.model.collision import CollisionModel
 from planner.model.validity import verdict
@@ -145,7 +145,7 @@ def view_data(records: list[dict], robot, title: str, *, limits=None, dt: float 
         "shapes": shapes,
         "skipped": skipped,
         "pairs": [[p.a, p.b] for p in collision.pairs],
-        "clearance_limit": float(getattr(limits, "clearance_m", DEFAULT_CLEARANCE_M)),
+        "clearance_limit": float(limits.clearance_m if limits is not None else default_clearance(robot)),
         "wheels": list(robot.wheel_joints),
         "plans": [plan_view(r, robot, geom, drawn, collision, dt) for r in records],
     }
