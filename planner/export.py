@@ -3,7 +3,8 @@
 ``planner export RECORD --format csv|npz --out FILE``. The columns: time, joint angles and
 rates, the base quaternion (x, y, z, w), the base-attitude deviation as roll/pitch/yaw
 (ZYX of R(0)^T R(t)) and as one rotation angle, the wheels' rates and, in RW mode, their
-torques.
+torques. A drifting base (a record with ``drift_quat``) adds the drift's quaternion, and its
+deviation columns are from the drift (R_d(t)^T R(t)), which their names say.
 """
 
 from __future__ import annotations
@@ -36,9 +37,14 @@ def record_table(record: dict) -> tuple[list[str], np.ndarray]:
     names += [f"q {j} [rad]" for j in joints] + [f"qdot {j} [rad/s]" for j in joints]
     blocks += [np.asarray(record["q"], dtype=float), np.asarray(record["qdot"], dtype=float)]
     names += [f"base quat {a}" for a in QUATERNION_AXES]
-    names += [f"base {a} [deg]" for a in DEVIATION_AXES] + ["base rotation angle [deg]"]
+    blocks.append(quat)
     drift = record.get("drift_quat")  # a drifting base: deviations from its drift
-    blocks += [quat, deviation_deg(quat, drift), rotation_angle_deg(quat, drift)[:, None]]
+    if drift is not None:
+        names += [f"drift quat {a}" for a in QUATERNION_AXES]
+        blocks.append(np.asarray(drift, dtype=float))
+    ref = "" if drift is None else " from the drift"
+    names += [f"base {a}{ref} [deg]" for a in DEVIATION_AXES] + [f"base rotation angle{ref} [deg]"]
+    blocks += [deviation_deg(quat, drift), rotation_angle_deg(quat, drift)[:, None]]
     if wheels and record.get("wheel_rate"):
         names += [f"wheel rate {w} [rad/s]" for w in wheels]
         blocks.append(np.asarray(record["wheel_rate"], dtype=float))

@@ -62,6 +62,8 @@ def cmd_export(args) -> int:
     if Path(args.out).resolve() == Path(args.record).resolve():
         raise PlannerError(f"--out {args.out}: is the record being exported; expected another path")
     record = load_record(args.record)
+    if record.get("mode") == ANALYSIS_MODE:
+        raise PlannerError(f"{args.record}: an analysis record ({record['planner']}) has no samples to export")
     print(f"wrote {export_record(record, args.out, args.format)}")
     return 0
 

@@ -25,14 +25,17 @@ class _Raiser:
     """A SIGTERM / SIGINT handler that raises Terminated / KeyboardInterrupt and remembers
     the signal: CasADi's IPOPT checks for signals between iterations and turns the raised
     exception into its own (the solve ends with NonIpopt_Exception_Thrown), so the caller
-    asks afterwards (:func:`raise_if_signalled`)."""
+    asks afterwards (:func:`raise_if_signalled`). ``raising=False``: it only remembers
+    (:func:`deferred`)."""
 
-    def __init__(self):
+    def __init__(self, raising: bool = True):
         self.received = None
+        self.raising = raising
 
     def __call__(self, signum, frame):
         self.received = signum
-        raise _exception(signum)
+        if self.raising:
+            raise _exception(signum)
 
 
 def _exception(signum) -> type[BaseException]:
@@ -59,6 +62,27 @@ def raise_if_signalled() -> None:
     received = _received()
     if received is not None:
         raise _exception(received)
+
+
+@contextlib.contextmanager
+def deferred():
+    """Within the block SIGTERM and SIGINT are only remembered (:func:`signalled` says so);
+    on leaving it, one that arrived is delivered again to the handler before (it raises as
+    it would have). For code in which a raised exception would be lost: a Python stream that
+    C++ writes to drops it and prints its text on C's stdout (IPOPT's log during a watched
+    solve, :mod:`planner.planners.nlp.monitor`). In the main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    recorder = _Raiser(raising=False)
+    previous = {s: signal.signal(s, recorder) for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        if recorder.received is not None:
+            signal.raise_signal(recorder.received)
 
 
 @contextlib.contextmanager

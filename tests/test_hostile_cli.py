@@ -356,7 +356,7 @@ def test_a_warm_start_with_a_huge_integer_is_one_line(capsys, tmp_path):
     record = tmp_path / "rec.json"
     record.write_text('{"t": [' + longer + "]}")
     code = main(["solve", "ptp-reactionless", "--planner", "nlp-reactionless", "--warm-start", str(record)])
-    _one_line(capsys, code, f"--warm-start {record}", "not a result record")
+    _one_line(capsys, code, f"--warm-start {record}", "not a JSON record")
 
 
 def test_a_symlinked_records_directory_is_refused(capsys, tmp_path, monkeypatch):

@@ -37,6 +37,7 @@ LAYERS = {
     "report": 9,
     "saved": 7,  # a saved record read back with its problem (beside solving)
     "export": 2,  # a record's samples as CSV or NPZ (beside record)
+    "record_file": 2,  # a record file read back and checked (beside record; --warm-start reads it too)
     "figures": 10,  # a command's figures (beside cli)
     "record_commands": 10,  # plot, export, animate --record (beside cli)
     "cli": 10,

@@ -14,6 +14,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 from scipy.spatial.transform import Rotation
 
 from planner import cli
+from planner.analysis import energy_compare
 from planner.errors import PlannerError
 from planner.model.simulate import pinocchio_momentum, simulate
 from planner.model.validity import inverse_dynamics, record_momentum
@@ -160,7 +161,9 @@ def test_saved_capture_record_reads_and_exports(tmp_path, capsys, records):
     assert cli.main(["export", str(path), "--format", "csv", "--out", str(tmp_path / "c.csv")]) == 0
     names = (tmp_path / "c.csv").read_text().splitlines()[0].split(",")
     data = np.loadtxt(tmp_path / "c.csv", delimiter=",", skiprows=1)
-    col = names.index("base rotation angle [deg]")
+    col = names.index("base rotation angle from the drift [deg]")
+    drift = data[:, [names.index(f"drift quat {a}") for a in "xyzw"]]
+    assert np.array_equal(drift, np.asarray(rec["drift_quat"]))
     assert data[:, col].max() == pytest.approx(rec["metrics"]["max_rotation_deg"], abs=1e-6)
     bad = dict(rec, initial_momentum=[1.0, "x", 2.0])
     path.write_text(json.dumps(bad))
@@ -191,3 +194,22 @@ def test_momentum_refused_where_not_modelled(tmp_path, capsys, monkeypatch):
     for bad, needle in (("[1.0, 2.0]", "momentum"), ('["a", 0, 0]', "momentum"), ("[nan, 0, 0]", "finite")):
         code = cli.main(["solve", str(_with_momentum(tmp_path, bad))])
         one_line(code, capsys.readouterr().err, "params.momentum", needle)
+    # a tumble too fast for the simulation step is refused, not integrated into noise
+    code = cli.main(["solve", str(_with_momentum(tmp_path, "[1e7, 0, 0]")), "--planner", "joint-interp"])
+    one_line(code, capsys.readouterr().err, "drifting.toml.params.momentum: the base turns", "in one 0.001 s")
+
+
+def no_condition(*args, **kwargs):
+    raise AssertionError("a condition ran although a subproblem carries momentum")
+
+
+def test_energy_compare_refuses_a_drifting_subproblem_before_any_run(tmp_path, capsys, monkeypatch):
+    """energy-compare runs RW mode: a subproblem with momentum is refused up front, naming its key."""
+    drifting = _with_momentum(tmp_path, "[30.0, -20.0, 50.0]")
+    text = load_problem("energy-compare").path.read_text()
+    assert 'ptp_problem = "ptp-3phase"' in text
+    path = tmp_path / "ec.toml"
+    path.write_text(text.replace('ptp_problem = "ptp-3phase"', f'ptp_problem = "{drifting}"'))
+    monkeypatch.setattr(energy_compare, "compare_condition", no_condition)
+    code = cli.main(["solve", str(path)])
+    one_line(code, capsys.readouterr().err, "drifting.toml.params.momentum", "energy-compare", "RW mode")

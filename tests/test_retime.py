@@ -12,6 +12,7 @@ from planner.options import Options
 from planner.planners.nlp.retime import START_TOL_RAD, retimed_plan
 from planner.problems import load_problem
 from planner.record import write_record
+from planner.record_file import load_record
 from planner.solving import solve
 
 NAME = "ptp-reactionless"
@@ -30,7 +31,9 @@ def test_retimed_path_is_the_records_path_at_the_new_speed(line_record):
     path, rec = line_record
     problem = load_problem(NAME)
     robot = problem.load_robot()
-    traj, label = retimed_plan(str(path), robot.arm_joints, problem.params.q_i, problem.params.q_f, 60.0)
+    traj, label = retimed_plan(
+        load_record(path), str(path), robot.arm_joints, problem.params.q_i, problem.params.q_f, 60.0
+    )
     assert (traj.t0, traj.t1) == pytest.approx((0.0, 60.0))
     assert label.endswith("120 s -> 60 s")  # it ends on q_f
     t, q, qdot = (np.asarray(rec[k]) for k in ("t", "q", "qdot"))
@@ -45,7 +48,8 @@ def test_a_record_that_ends_away_from_q_f_says_how_far(tmp_path, line_record):
     warm start's name (the result record's ``warm_start``) says where it ends."""
     problem = load_problem(NAME)
     edited = _edited(tmp_path, line_record, lambda rec: rec["q"][-1].__setitem__(3, rec["q"][-1][3] + 0.25))
-    _, label = retimed_plan(edited, problem.load_robot().arm_joints, problem.params.q_i, problem.params.q_f, 60.0)
+    joints = problem.load_robot().arm_joints
+    _, label = retimed_plan(load_record(edited), edited, joints, problem.params.q_i, problem.params.q_f, 60.0)
     assert label.endswith("120 s -> 60 s, ending 0.25 rad from q_f"), label
 
 
@@ -75,9 +79,10 @@ def _shift_start(rec):
             lambda rec: rec.update(joint_names=rec["joint_names"][::-1]),
             "edited.json.joint_names: expected the robot's arm joints",
         ),
-        (lambda rec: rec.pop("qdot"), "edited.json: no 'qdot'"),
-        (lambda rec: rec["q"][5].__setitem__(1, None), "edited.json.q[5, 1]: expected a finite number"),
-        (lambda rec: rec.update(t=rec["t"][::-1]), "expected t (N,) increasing"),
+        (lambda rec: rec.pop("qdot"), "edited.json: missing key 'qdot'"),
+        (lambda rec: rec["q"][5].__setitem__(1, None), "edited.json.q: expected numbers, with no null"),
+        (lambda rec: rec.update(t=rec["t"][::-1]), "edited.json.t: expected at least two non-decreasing times"),
+        (lambda rec: rec["t"].__setitem__(7, rec["t"][6]), "edited.json.t[7]: "),
         (_shift_start, "edited.json.q: starts 1e-05 rad from the problem's q_i"),
     ],
 )
@@ -89,10 +94,12 @@ def test_records_it_cannot_use_are_refused(tmp_path, capsys, line_record, edit, 
 def test_unreadable_records_are_refused(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    assert "bad.json: not a JSON result record" in _cli_error(capsys, "--warm-start", str(bad))
+    assert "bad.json: not a JSON record" in _cli_error(capsys, "--warm-start", str(bad))
     bad.write_text("[1, 2]")
-    assert "expected a JSON object (a result record), got list" in _cli_error(capsys, "--warm-start", str(bad))
-    assert "cannot read the record" in _cli_error(capsys, "--warm-start", str(tmp_path / "missing.json"))
+    assert "expected a JSON object (a record of planner solve --out), got list" in _cli_error(
+        capsys, "--warm-start", str(bad)
+    )
+    assert "missing.json: record file not found" in _cli_error(capsys, "--warm-start", str(tmp_path / "missing.json"))
 
 
 def test_other_planners_refuse_it(line_record):

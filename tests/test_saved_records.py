@@ -3,6 +3,7 @@
 no record (or of another format) is one line naming the file and key."""
 
 import json
+import os
 import tomllib
 
 import numpy as np
@@ -121,6 +122,14 @@ def test_a_record_from_before_the_format_key_is_read(saved, tmp_path, monkeypatc
         (lambda r: r.update(base_quat=[[None] * 4] * len(r["t"])), "old.json.base_quat: expected numbers"),
         (lambda r: r.update(robot="problems/robots/nope.urdf"), "old.json.robot: problems/robots/nope.urdf: URDF"),
         (lambda r: r.update(problem="no-such-problem"), "old.json.problem: 'no-such-problem' is no named problem"),
+        (lambda r: r["q"][3].__setitem__(0, 10**400), "old.json.q: expected numbers"),
+        (lambda r: r.update(initial_momentum=[10**400, 0, 0]), "old.json.initial_momentum: expected three numbers"),
+        (lambda r: r.update(phases="x"), "old.json.phases: expected a list of phases, got str"),
+        (lambda r: r["phases"][0].pop("t0"), "old.json.phases[0]: expected {name, t0 [s], t1 [s], reactionless"),
+        (lambda r: r.update(validity="x"), "old.json.validity: expected an object, got str"),
+        (lambda r: r.update(base_quat=[[0, 0, 0, 0]] * len(r["t"])), "old.json.base_quat[0]: |q| = 0; expected unit"),
+        (lambda r: r.update(format=True), "old.json.format: True; this version reads record format 1"),
+        (lambda r: r.update(t=[0.0] * len(r["t"])), "old.json.t: expected at least two non-decreasing times"),
     ],
 )
 def test_a_file_that_is_no_record_is_one_line(saved, tmp_path, capsys, monkeypatch, change, needle):
@@ -131,11 +140,30 @@ def test_a_file_that_is_no_record_is_one_line(saved, tmp_path, capsys, monkeypat
     assert not (tmp_path / "figs").exists() or not any((tmp_path / "figs").iterdir())
 
 
+def test_a_record_too_long_to_view_is_one_line(saved, tmp_path, capsys, monkeypatch):
+    """Times stretched a billion-fold would ask the view for 3e11 frames (terabytes)."""
+    no_solve(monkeypatch)
+    path = _variant(saved, tmp_path, lambda r: r.update(t=[1e9 * x for x in r["t"]]))
+    code = cli.main(["animate", "--record", path, "--out", str(tmp_path / "v.html")])
+    one_line(code, capsys.readouterr().err, "frames; the view shows at most 20000")
+    assert not (tmp_path / "v.html").exists()
+
+
 def test_a_truncated_record_is_one_line(saved, tmp_path, capsys):
     path = tmp_path / "cut.json"
     path.write_text(saved["rns-3phase"].read_text()[:5000])
     code = cli.main(["export", str(path), "--format", "csv", "--out", str(tmp_path / "o.csv")])
     one_line(code, capsys.readouterr().err, f"{path}: not a JSON record")
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_a_fifo_or_directory_record_is_refused_not_read(tmp_path, capsys):
+    """A FIFO would block the read for ever (as for --warm-start, the same reader)."""
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    for path in (fifo, tmp_path):
+        code = cli.main(["export", str(path), "--format", "csv", "--out", str(tmp_path / "o.csv")])
+        one_line(code, capsys.readouterr().err, f"{path}: not a regular file")
     assert not (tmp_path / "o.csv").exists()
 
 

@@ -385,6 +385,22 @@ def test_a_urdf_with_an_stl_mesh_draws_the_mesh(records, robot, tmp_path):
     assert with_mesh > without + 500, (with_mesh, without)
 
 
+def test_the_bases_material_colour_is_drawn(records, robot, tmp_path):
+    """A ``<material>`` colour on the base's visual is the base shape's colour on the page
+    (the default grey is left to the page's own material)."""
+    text = robot.urdf.read_text()
+    plain = '<visual><geometry><box size="2.5 2.5 2.0"/></geometry></visual>'
+    assert text.count(plain) == 1
+    gold = plain.replace("</geometry>", '</geometry><material name="gold"><color rgba="0.8 0.6 0.1 1"/></material>')
+    path = tmp_path / "gold.urdf"
+    path.write_text(text.replace(plain, gold))
+    data = embedded_data(viewer.write_view(records[:1], load_robot(path), tmp_path / "gold.html"))
+    base = [sh for sh in data["shapes"] if sh["link"] == "base_link" and sh["type"] == "box"]
+    assert [sh["color"] for sh in base] == [[0.8, 0.6, 0.1, 1.0]]
+    grey = embedded_data(viewer.write_view(records[:1], robot, tmp_path / "grey.html"))
+    assert [sh["color"] for sh in grey["shapes"] if sh["link"] == "base_link" and sh["type"] == "box"] == [None]
+
+
 def test_a_fine_mesh_is_decimated_to_the_page_budget():
     """Vertex clustering keeps a 57k-triangle unit sphere under the budget and on its surface."""
     u, v = np.meshgrid(np.linspace(0, np.pi, 120), np.linspace(0, 2 * np.pi, 240), indexing="ij")

@@ -105,7 +105,13 @@ def _run_variant(base, planner: str, overrides: dict, options):
 
 
 def _check_planners(problem, key: str, planners, base) -> None:
-    """Every planner of ``params.<key>`` applies to ``base`` and has an RW mode."""
+    """Every planner of ``params.<key>`` applies to ``base`` and has an RW mode; ``base``
+    starts without angular momentum (RW mode holds a base that carries none)."""
+    if any(getattr(base.params, "momentum", ())):
+        raise PlannerError(
+            f"{base.path}.params.momentum: problem '{base.name}' starts with angular momentum; every energy-compare "
+            f"run ({problem.path}) is in RW mode, whose wheels hold a base that carries none; expected [0, 0, 0]"
+        )
     for i, name in enumerate(planners):
         where = f"{problem.path}.params.{key}[{i}]"
         if name not in base.planners:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from planner.errors import FieldError, PlannerError
 from planner.model.attitude import quat_to_rot
 
 # the step's parameters per interval: the rate map (P row-major, 9; c, 3) at the start,
@@ -29,6 +30,8 @@ from planner.model.attitude import quat_to_rot
 STAGE_WIDTH = 12
 STEP_PARAMETERS = 3 * STAGE_WIDTH
 SMALL_ANGLE = 1e-6  # [rad] below it exp's sin(a/2)/a takes its series (as attitude.quat_exp)
+# [rad] the most a drifting base may turn in one step: RKMK4's local error is of its fifth power
+MAX_STEP_ROTATION = 0.01
 
 
 def _quat_mul(a, b):
@@ -125,3 +128,28 @@ def body_momentum(quat: np.ndarray, momentum) -> np.ndarray:
 def inertial_momentum(quat0, momentum_base) -> np.ndarray:
     """The angular momentum (3,) in the inertial frame from its value in the start attitude's base frame."""
     return quat_to_rot(np.asarray(quat0, dtype=float)) @ np.asarray(momentum_base, dtype=float)
+
+
+def check_resolved(omega: np.ndarray, h: float) -> None:
+    """FieldError (key ``momentum``) where the base turns more than :data:`MAX_STEP_ROTATION`
+    in one step: the fed-back RKMK4 step would not resolve the tumble."""
+    turn = float(np.linalg.norm(omega, axis=1).max()) * h
+    if not turn <= MAX_STEP_ROTATION:
+        raise FieldError(
+            "momentum",
+            f"the base turns {turn:.3g} rad in one {h:g} s simulation step (at most {MAX_STEP_ROTATION:g}), "
+            "too fast for the integration to resolve; expected a smaller momentum (or a smaller dt)",
+        )
+
+
+def initial_momentum(momentum, wheels: bool, wheel_momentum) -> np.ndarray:
+    """The ``momentum`` argument of :func:`planner.model.simulate.simulate` as (3,), refused where it does not apply."""
+    value = np.zeros(3) if momentum is None else np.asarray(momentum, dtype=float)
+    if value.shape != (3,) or not np.all(np.isfinite(value)):
+        raise PlannerError(f"simulate: momentum must be three finite numbers [N m s], got {momentum!r}")
+    if np.any(value != 0) and (wheels or wheel_momentum is not None):
+        raise PlannerError(
+            "simulate: an initial angular momentum applies to free-floating mode; in RW mode eq. (26)'s wheels "
+            "hold a base that carries none"
+        )
+    return value

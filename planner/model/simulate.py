@@ -29,7 +29,14 @@ import pinocchio as pin
 
 from planner.errors import PlannerError
 from planner.model.attitude import cumulative_product, dexpinv_body, quat_exp
-from planner.model.drift import body_momentum, feedback_step, inertial_momentum, rate_map_columns
+from planner.model.drift import (
+    body_momentum,
+    check_resolved,
+    feedback_step,
+    inertial_momentum,
+    initial_momentum,
+    rate_map_columns,
+)
 from planner.model.momentum import held_base_inertia, reduced_blocks
 from planner.model.zero_momentum import base_rates, saturated_momenta, wheel_momentum_demand, wheel_rate_map
 
@@ -281,19 +288,6 @@ def _momentum_attitude(robot, inertias, rates, h: float, quat0: np.ndarray, mome
     return quat, drift, np.einsum("kij,kj->ki", P, body_momentum(quat, inertial)) + w
 
 
-def _initial_momentum(momentum, wheels: bool, wheel_momentum) -> np.ndarray:
-    """The ``momentum`` argument of :func:`simulate` as (3,), refused where it does not apply."""
-    value = np.zeros(3) if momentum is None else np.asarray(momentum, dtype=float)
-    if value.shape != (3,) or not np.all(np.isfinite(value)):
-        raise PlannerError(f"simulate: momentum must be three finite numbers [N m s], got {momentum!r}")
-    if np.any(value != 0) and (wheels or wheel_momentum is not None):
-        raise PlannerError(
-            "simulate: an initial angular momentum applies to free-floating mode; in RW mode eq. (26)'s wheels "
-            "hold a base that carries none"
-        )
-    return value
-
-
 def simulate(
     robot,
     traj: Trajectory,
@@ -327,7 +321,7 @@ def simulate(
     """
     if wheels and robot.nr == 0:
         raise PlannerError(f"{robot.urdf.name}: RW mode needs reaction wheels; the robot has none")
-    momentum = _initial_momentum(momentum, wheels, wheel_momentum)
+    momentum = initial_momentum(momentum, wheels, wheel_momentum)
     quat0 = np.asarray(quat0, dtype=float)
     nsteps = step_count(traj.t1 - traj.t0, dt)
     h = (traj.t1 - traj.t0) / nsteps
@@ -349,6 +343,7 @@ def simulate(
         torque, saturated = np.zeros((nsteps, nr)), np.zeros(nsteps, dtype=bool)
     if np.any(momentum != 0):
         quat, drift, w = _momentum_attitude(robot, (A, Am), (w, wm), h, quat0, momentum)
+        check_resolved(w, h)
     else:
         quat, drift = _attitude(w, wm, h, quat0), np.tile(quat0, (len(t), 1))
     b = reduced_blocks(A, n, nr)

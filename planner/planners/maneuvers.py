@@ -236,7 +236,10 @@ def _planner(name: str) -> Callable:
         limits = problem.resolved_limits(robot) if options.wheels else None
         wheel_limits = (limits.wheel_effort, limits.wheel_velocity) if limits else None
         momentum = getattr(params, "momentum", None)  # kinds without one start at rest
-        sim = simulate(robot, plan.traj, options.dt, options.wheels, wheel_limits=wheel_limits, momentum=momentum)
+        try:
+            sim = simulate(robot, plan.traj, options.dt, options.wheels, wheel_limits=wheel_limits, momentum=momentum)
+        except FieldError as exc:
+            raise PlannerError(f"{problem.path}.params.{exc.key}: {exc.message}") from None
         extra = {**params.extras(robot, sim), **plan.extra}
         return make_record(problem.name, name, robot, sim, plan.phases, solver_info(), extra)
 

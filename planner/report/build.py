@@ -107,7 +107,7 @@ def run_report(out: Path, full: bool = False, progress: bool = True, *, problems
             else f"grids above {FULL_POINTS_LIMIT:.0e} points reduced to {REDUCED_GRID} per joint; `planner report --full` for the paper's grids."
         ),
         *left_out(loaded, full),
-        "Deviation: ZYX Euler angles of R(0)^T R(t), roll/pitch/yaw. T_sum, T_max: eqs. (24)-(25). solve time: wall time of the planner call.",
+        "Deviation: ZYX Euler angles of R(0)^T R(t), roll/pitch/yaw (of R_d(t)^T R(t), R_d the drift, where the system carries momentum). T_sum, T_max: eqs. (24)-(25). solve time: wall time of the planner call.",
     ]
     write_html(sections, out, header, full)
     write_summary(sections, out, header, full)

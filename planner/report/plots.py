@@ -211,7 +211,8 @@ def plot_compare(records: list[dict], problem, outdir) -> list[Path]:
     # one legend for every panel, below them all: the three angles and what the shading means
     lines = [h for h in axs[0, 0].get_lines() if h.get_label() in _AXES]
     fig.legend(handles=lines + _phase_handles(records), loc="outside lower center", ncol=5, fontsize=9)
-    fig.suptitle(f"{problem.name}: base-attitude deviation, ZYX angles of R(0)^T R(t), common scale", fontsize=10)
+    reference = "R_d(t)^T R(t) (R_d: the drift)" if any("drift_quat" in r for r in records) else "R(0)^T R(t)"
+    fig.suptitle(f"{problem.name}: base-attitude deviation, ZYX angles of {reference}, common scale", fontsize=10)
     paths = [_save(fig, outdir / f"{problem.name}_compare_deviation.png")]
     fig, axs = plt.subplots(len(records), 2, figsize=(11, 4.5 * len(records)), squeeze=False, layout="constrained")
     for row, rec in zip(axs, records):

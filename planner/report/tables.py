@@ -29,8 +29,9 @@ RESIDUAL_NOTE = (
     "(0: the arm turns the base not at all; '-': no reactionless phase)"
 )
 DRIFT_NOTE = (
-    "dev, rot (drifting base): measured from the drift, the base's motion under the system's initial "
-    "momentum with the arm's coupling removed (what a reactionless arm leaves)"
+    "dev, rot: from the drift where the system carries momentum (ZYX angles and geodesic angle of "
+    "R_d(t)^T R(t), R_d the base's motion under that momentum with the arm's coupling removed: what a "
+    "reactionless arm leaves), else from the start attitude"
 )
 TERMINAL_SEP = "/"  # between a vector's entries: compact on a terminal, spaced in the report
 REPORT_SEP = " / "
@@ -64,10 +65,10 @@ def metric_headers(keys) -> list[str]:
 
 
 def table_notes(records) -> list[str]:
-    """The footnotes of a plan table of ``records``: the rotation angle, the residual and, if a
-    record's base drifts (it carries ``drift_quat``), what its deviations are measured from."""
-    notes = [ROTATION_NOTE, RESIDUAL_NOTE]
-    return notes + [DRIFT_NOTE] if any("drift_quat" in r for r in records) else notes
+    """The footnotes of a plan table of ``records``: what the rotation angle is measured from
+    (the drift, if a record's base drifts: it carries ``drift_quat``) and the residual."""
+    drifting = any("drift_quat" in r for r in records)
+    return [DRIFT_NOTE if drifting else ROTATION_NOTE, RESIDUAL_NOTE]
 
 
 def _print_analysis(record) -> None:

@@ -18,12 +18,13 @@ import pinocchio as pin
 from planner.errors import PlannerError
 
 FRAME_DT = 0.1  # [s] between frames whose poses are computed (the page interpolates between them)
+MAX_FRAMES = 20_000  # the most frames a page holds: 2000 s at FRAME_DT
 _INT16 = 32767
 _MIN_POS_UNIT = 1e-4  # [m] finest position quantum (0.1 mm)
 _WHEEL_MARKER = {"radius": 0.25, "length": 0.06}  # [m] drawn for wheels, which have no visual geometry
-_DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)
+_DEFAULT_COLOR = (0.9, 0.9, 0.9, 1.0)  # Pinocchio's meshColor when the URDF gives no material
 MAX_MESH_TRIANGLES = 4000  # per mesh on the page: what keeps a view of a meshed arm to a few MB
-_CLUSTER_START = 64  # vertex-clustering grid cells along a mesh's largest extent, halved until it fits  # Pinocchio's meshColor when the URDF gives no material
+_CLUSTER_START = 64  # vertex-clustering grid cells along a mesh's largest extent, halved until it fits
 
 
 # ---------------------------------------------------------------- geometry
@@ -191,6 +192,12 @@ def frame_indices(t: np.ndarray, dt: float = FRAME_DT) -> np.ndarray:
     """
     if dt <= 0:
         raise PlannerError(f"frame spacing must be positive, got {dt:g} s")
+    frames = (t[-1] - t[0]) / dt
+    if not frames <= MAX_FRAMES:
+        raise PlannerError(
+            f"{t[-1] - t[0]:.4g} s of samples at {dt:g} s a frame is {frames:.3g} frames; the view shows at most "
+            f"{MAX_FRAMES} (a plan of up to {MAX_FRAMES * dt:g} s)"
+        )
     targets = np.arange(t[0], t[-1], dt)
     idx = np.clip(np.searchsorted(t, targets), 0, len(t) - 1)
     left = np.clip(idx - 1, 0, len(t) - 1)

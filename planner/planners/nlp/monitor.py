@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from planner.terminate import Terminated, signalled
+from planner.terminate import deferred, signalled
 
 PROGRESS_EVERY_S = 5.0  # [s] between progress lines when stderr is no terminal
 TTY_REFRESH_S = 0.1  # [s] between rewrites of the progress line on a terminal
@@ -129,16 +129,12 @@ class _Sink:
     pending: str = ""
 
     def write(self, text: str) -> int:
+        # no Ctrl-C or SIGTERM raises here (the watched solve defers them): CasADi's writer
+        # would drop the exception and print the text on C's stdout
         self.pending += text
         *lines, self.pending = self.pending.split("\n")
-        try:
-            for line in lines:
-                self.monitor.line(line)
-        except (KeyboardInterrupt, Terminated):
-            # CasADi's writer would drop the exception and print the text on C's stdout; the
-            # signal is remembered (the iteration callback stops IPOPT, the solve re-raises)
-            if not signalled():
-                raise
+        for line in lines:
+            self.monitor.line(line)
         return len(text)
 
     def flush(self) -> None:
@@ -263,7 +259,9 @@ class Monitor:
             yield
             return
         sink = _Sink(self)
-        with contextlib.redirect_stdout(sink):
+        # a signal is remembered, not raised, while IPOPT writes: the iteration callback then
+        # stops IPOPT, and on leaving the signal raises as it would have
+        with deferred(), contextlib.redirect_stdout(sink):
             try:
                 yield
             finally:

@@ -54,6 +54,7 @@ from planner.planners.nlp.fullarm import (
 from planner.planners.nlp.settings import ArmSettings, ipopt_options, mesh_intervals
 from planner.planners.nlp.warm_start import WarmStart, min_clearance
 from planner.record import Phase
+from planner.record_file import load_record
 
 LINE = "joint interpolation"
 LANDED = "the landed plan, limits tightened"
@@ -231,7 +232,8 @@ def _warm_start(params, robot, options, settings: ArmSettings) -> tuple[WarmStar
     phases = (Phase(PHASE_NAME, 0.0, T, True),)
     if options.warm_start is None:
         return WarmStart(LINE, phases, joint_interpolation(params.q_i, params.q_f, 0.0, T)), settings, {}
-    traj, label = retime.retimed_plan(options.warm_start, robot.arm_joints, params.q_i, params.q_f, T)
+    record = load_record(options.warm_start, "--warm-start")
+    traj, label = retime.retimed_plan(record, options.warm_start, robot.arm_joints, params.q_i, params.q_f, T)
     return WarmStart(label, phases, traj), dataclasses.replace(settings, coupling_homotopy=()), dict(RETIMED_IPOPT)
 
 

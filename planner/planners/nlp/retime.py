@@ -11,60 +11,25 @@ shorter) re-solves each from the previous plan instead of from joint interpolati
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.simulate import Trajectory
-from planner.record import read_record
 
 # [rad] the record must start this close to the problem's q_i: a plan of the same motion
 START_TOL_RAD = 1e-6
 
 
-def _array(rec: dict, key: str, where: str, ndim: int) -> np.ndarray:
-    try:
-        a = np.asarray(rec[key], dtype=float)
-    except KeyError:
-        raise PlannerError(f"{where}: no '{key}'; expected a result record (planner solve --out)") from None
-    except (TypeError, ValueError, OverflowError):
-        raise PlannerError(f"{where}.{key}: expected an array of numbers (each within +-1.8e308)") from None
-    if a.ndim != ndim:
-        raise PlannerError(f"{where}.{key}: expected a {ndim}-D array of numbers, got shape {a.shape}")
-    bad = np.argwhere(~np.isfinite(a))
-    if len(bad):
-        raise PlannerError(
-            f"{where}.{key}[{', '.join(map(str, bad[0]))}]: expected a finite number (null, NaN or inf found)"
-        )
-    return a
-
-
-def _read(path: str) -> dict:
-    if Path(path).exists() and not Path(path).is_file():  # a FIFO would block the read for ever
-        raise PlannerError(f"--warm-start {path}: not a regular file; expected a JSON result record")
-    try:
-        rec = read_record(path)
-    except OSError as exc:
-        raise PlannerError(f"--warm-start {path}: cannot read the record: {exc.strerror or exc}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise PlannerError(f"--warm-start {path}: not a JSON result record ({exc})") from None
-    except RecursionError:
-        raise PlannerError(f"--warm-start {path}: not a result record (JSON nested too deep)") from None
-    except ValueError as exc:  # an integer of more than 4300 digits (Python's int() limit)
-        raise PlannerError(f"--warm-start {path}: not a result record ({str(exc).splitlines()[0]})") from None
-    if not isinstance(rec, dict):
-        raise PlannerError(f"--warm-start {path}: expected a JSON object (a result record), got {type(rec).__name__}")
-    return rec
-
-
-def retimed_plan(path: str, joint_names: list[str], q_i, q_f, duration: float) -> tuple[Trajectory, str]:
-    """The joint path of the record at ``path``, re-timed to last ``duration``.
+def retimed_plan(rec: dict, path: str, joint_names: list[str], q_i, q_f, duration: float) -> tuple[Trajectory, str]:
+    """The joint path of a record, re-timed to last ``duration``.
 
     Parameters
     ----------
-    path : a result record (JSON) with ``joint_names``, ``t`` (N,) [s], ``q``, ``qdot`` (N, n)
+    rec : a result record (:func:`planner.record_file.load_record`: ``joint_names``, ``t``
+        (N,) [s], ``q``, ``qdot`` (N, n), checked), whose times must moreover increase
+    path : the record's file, named in errors and in the warm start's name
     joint_names : the robot's arm joints, which the record's must equal
     q_i : (n,) the problem's start [rad]; the record must start within :data:`START_TOL_RAD`
     q_f : (n,) the problem's end [rad]; a record that ends elsewhere (a solve that did not
@@ -76,20 +41,15 @@ def retimed_plan(path: str, joint_names: list[str], q_i, q_f, duration: float) -
     (trajectory on [0, duration], the warm start's name for the record, which the result
     record keeps as its ``warm_start``)
     """
-    rec = _read(path)
     where = str(path)
     if rec.get("joint_names") != list(joint_names):
         raise PlannerError(
             f"{where}.joint_names: expected the robot's arm joints {list(joint_names)}, got {rec.get('joint_names')!r}"
         )
-    t = _array(rec, "t", where, 1)
-    q, qdot = _array(rec, "q", where, 2), _array(rec, "qdot", where, 2)
-    n = len(joint_names)
-    if len(t) < 2 or np.any(np.diff(t) <= 0) or q.shape != (len(t), n) or qdot.shape != q.shape:
-        raise PlannerError(
-            f"{where}: expected t (N,) increasing with N >= 2 and q, qdot (N, {n}); "
-            f"got t {t.shape}, q {q.shape}, qdot {qdot.shape}"
-        )
+    t, q, qdot = (np.asarray(rec[key], dtype=float) for key in ("t", "q", "qdot"))
+    if np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise PlannerError(f"{where}.t[{k + 1}]: {t[k + 1]:g} s after {t[k]:g} s; expected increasing times")
     off = float(np.abs(q[0] - np.asarray(q_i, dtype=float)).max())
     if off > START_TOL_RAD:
         raise PlannerError(

@@ -28,7 +28,8 @@ from planner.planners.controllers import joint_interpolation, quintic_np, shifte
 from planner.planners.maneuvers import make_plan
 from planner.planners.nlp import reactionless, retime
 from planner.planners.nlp.reactionless import NullSpace
-from planner.record import Phase, read_record
+from planner.record import Phase
+from planner.record_file import load_record
 
 PROJECTED = "projected joint interpolation"
 CHECK_SAMPLES = 601  # configurations at which a warm start's clearance is measured (coal)
@@ -108,11 +109,12 @@ def from_record(path: str, problem, robot, rns: WarmStart, cmodel: CollisionMode
     flags in the same order; their durations scaled to the total), else the RNS plan's."""
     p = problem.params
     t0, t1 = rns.phases[0].t0, rns.phases[-1].t1
-    traj, label = retime.retimed_plan(path, robot.arm_joints, p.q_i, p.q_f, t1 - t0)
+    record = load_record(path, "--warm-start")
+    traj, label = retime.retimed_plan(record, path, robot.arm_joints, p.q_i, p.q_f, t1 - t0)
     traj = shifted(traj, t0)
     phases = rns.phases
     try:
-        saved = [Phase(**ph) for ph in read_record(path).get("phases") or []]
+        saved = [Phase(**ph) for ph in record.get("phases") or []]
     except TypeError:  # not the record's phases as written: the RNS plan's are used
         saved = []
     flags = [ph.reactionless for ph in saved]
