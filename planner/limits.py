@@ -132,7 +132,8 @@ def resolve(robot, table: LimitsTable | None, where: str = "[limits]") -> Limits
             )
         if pair[0] == pair[1]:
             raise PlannerError(f"{where}.exclude_pairs[{i}]: '{pair[0]}' paired with itself; expected two links")
-    clearance_m = default_clearance(robot) if t.clearance_m is None else t.clearance_m
+    # + 0.0: a margin of -0.0 is 0 (and prints as 0)
+    clearance_m = (default_clearance(robot) if t.clearance_m is None else t.clearance_m) + 0.0
     if not clearance_m >= 0:  # NaN too
         raise PlannerError(f"{where}.clearance_m: expected a margin >= 0 m, got {clearance_m:g}")
     return Limits(

@@ -36,6 +36,10 @@ def _loaded(paths, problem=None) -> tuple[list[dict], object]:
                 "expected records of one problem"
             )
         record_problem(rec, Path(path), problem)  # the same robot
+    joints = list(prob.load_robot().arm_joints)
+    for path, rec in zip(paths, records):
+        if rec.get("mode") != ANALYSIS_MODE and rec["joint_names"] != joints:
+            raise PlannerError(f"{path}.joint_names: {rec['joint_names']}; expected the robot's arm joints {joints}")
     return records, prob
 
 

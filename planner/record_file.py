@@ -143,6 +143,8 @@ def _check_phases(path: Path, record: dict) -> None:
 
 def _check_samples(path: Path, record: dict) -> None:
     n = len(record["joint_names"])
+    if not all(isinstance(name, str) for name in record["joint_names"]):
+        raise PlannerError(f"{path}.joint_names: expected the arm's joint names (strings)")
     try:
         t = np.asarray(record["t"], dtype=float)
     except (TypeError, ValueError, OverflowError):

@@ -130,6 +130,8 @@ def test_a_record_from_before_the_format_key_is_read(saved, tmp_path, monkeypatc
         (lambda r: r.update(base_quat=[[0, 0, 0, 0]] * len(r["t"])), "old.json.base_quat[0]: |q| = 0; expected unit"),
         (lambda r: r.update(format=True), "old.json.format: True; this version reads record format 1"),
         (lambda r: r.update(t=[0.0] * len(r["t"])), "old.json.t: expected at least two non-decreasing times"),
+        (lambda r: r.update(joint_names=list(range(7))), "old.json.joint_names: expected the arm's joint names"),
+        (lambda r: r["joint_names"].reverse(), "old.json.joint_names: ['joint7'"),
     ],
 )
 def test_a_file_that_is_no_record_is_one_line(saved, tmp_path, capsys, monkeypatch, change, needle):
