@@ -13,6 +13,7 @@ from planner.ipopt_options import check_pairs
 from planner.model.simulate import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 from planner.options import Options
+from planner.planners.kinds import carries_momentum
 from planner.planners.running import check_finite, run_planner
 from planner.problems import load_problem
 from planner.record import check_sampled
@@ -43,8 +44,7 @@ def check_wheels(problem, robot, options: Options) -> None:
 def check_momentum(problem, name: str, options: Options) -> None:
     """Refuse an initial angular momentum (``[params] momentum``) where it is not modelled:
     a planner outside :data:`planner.registry.DRIFTING`, or RW mode (``--wheels``)."""
-    momentum = getattr(problem.params, "momentum", None)
-    if momentum is None or not any(momentum):
+    if not carries_momentum(problem.params):
         return
     key = f"{problem.path}.params.momentum"
     if name not in DRIFTING:

@@ -75,14 +75,26 @@ def deferred():
         yield
         return
     recorder = _Raiser(raising=False)
-    previous = {s: signal.signal(s, recorder) for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    try:
+        with _handled_by(lambda: recorder):
+            yield
+    finally:
+        if recorder.received is not None:
+            signal.raise_signal(recorder.received)
+
+
+@contextlib.contextmanager
+def _handled_by(handler_of):
+    """Within the block SIGTERM and SIGINT go to ``handler_of()`` (one call per signal), except a
+    signal ignored at start (SIGINT of ``cmd &`` in a script), which stays ignored; the
+    handlers before are restored on leaving."""
+    taken = [s for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
+    previous = {signum: signal.signal(signum, handler_of()) for signum in taken}
     try:
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        if recorder.received is not None:
-            signal.raise_signal(recorder.received)
 
 
 @contextlib.contextmanager
@@ -93,11 +105,5 @@ def sigterm_raises():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    # a signal ignored at start (SIGINT of `cmd &` in a script) stays ignored
-    taken = [s for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
-    previous = {signum: signal.signal(signum, _Raiser()) for signum in taken}
-    try:
+    with _handled_by(_Raiser):
         yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)

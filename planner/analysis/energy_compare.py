@@ -26,6 +26,7 @@ from planner.model.guards import DIV_GUARD
 from planner.model.simulate import step_count
 from planner.model.validity import check, check_configuration
 from planner.options import Options
+from planner.planners.kinds import carries_momentum
 from planner.planners.maneuvers import HOLDS_BASE, validate_params
 from planner.planners.maneuvers import PLANNERS as MANEUVERS
 from planner.planners.running import run_planner
@@ -107,7 +108,7 @@ def _run_variant(base, planner: str, overrides: dict, options):
 def _check_planners(problem, key: str, planners, base) -> None:
     """Every planner of ``params.<key>`` applies to ``base`` and has an RW mode; ``base``
     starts without angular momentum (RW mode holds a base that carries none)."""
-    if any(getattr(base.params, "momentum", ())):
+    if carries_momentum(base.params):
         raise PlannerError(
             f"{base.path}.params.momentum: problem '{base.name}' starts with angular momentum; every energy-compare "
             f"run ({problem.path}) is in RW mode, whose wheels hold a base that carries none; expected [0, 0, 0]"

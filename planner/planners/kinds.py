@@ -77,6 +77,11 @@ class InitialMomentum:
             raise FieldError("momentum", f"expected three finite numbers [N m s], got {list(self.momentum)}")
 
 
+def carries_momentum(params) -> bool:
+    """Whether a problem's params start with angular momentum (kinds without ``momentum`` start at rest)."""
+    return any(getattr(params, "momentum", ()))
+
+
 @dataclass(frozen=True)
 class InspectionParams(InitialMomentum):
     """Kind ``inspection`` (paper 4.1).
