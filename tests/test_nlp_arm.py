@@ -2,10 +2,12 @@
 ptp-3phase and nlp-deploy on deploy-partial checked independently.
 
 The two plans (warm start, IPOPT, exact integration of the reactionless phases,
-re-simulation) take about two and a half minutes on 2 cores once compiled (about as
-much again to compile on an empty cache). Each test checks its invariant with code the planner does not use: Pinocchio's
-CRBA for the reactionless residual, coal (the validity block) for the clearance, dense
-sampling for the capsule distances, finite differences for derivatives.
+re-simulation) are their reference entries' runs, so their optimal costs are regressed
+here, by the solves the other checks need anyway (and, with ``-m slow``, ptp-3phase's in
+RW mode). Each test checks its invariant with
+code the planner does not use: Pinocchio's CRBA for the reactionless residual, coal (the
+validity block) for the clearance, dense sampling for the capsule distances, finite
+differences for derivatives.
 """
 
 import casadi as ca
@@ -30,7 +32,11 @@ from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.warm_start import WarmStart, rns_plan
 from planner.problems import load_problem
 from planner.record import write_record
+from planner.report import reference as ref
+from planner.report.reference_update import solve_entry
 from planner.solving import solve
+
+ENTRIES = ref.load_entries()
 
 
 def _collision_model(problem, robot) -> CollisionModel:
@@ -47,14 +53,25 @@ CASES = {"ptp-3phase": ("nlp-3phase", "rns-3phase"), "deploy-partial": ("nlp-dep
 MISMATCH_RAD = {"ptp-3phase": 1e-5, "deploy-partial": 3e-3}
 
 
+def _entry(problem: str, planner: str, variant: str = ""):
+    """The reference entry of a run (results/reference/)."""
+    return next(e for e in ENTRIES if (e.problem, e.planner, e.variant) == (problem, planner, variant))
+
+
 @pytest.fixture(scope="module")
 def plans():
-    """Each NLP planner's plan through the registry, and its RNS planner's."""
+    """Each NLP planner's plan, solved as its reference entry's run, and its RNS planner's."""
     out = {}
     for name, (planner, rns) in CASES.items():
         problem = load_problem(name)
-        out[name] = (problem, problem.load_robot(), solve(problem, planner), solve(problem, rns))
+        out[name] = (problem, problem.load_robot(), solve_entry(_entry(name, planner)), solve(problem, rns))
     return out
+
+
+@pytest.fixture(scope="module")
+def wheel_plan():
+    """nlp-3phase --wheels on ptp-3phase, solved as its reference entry's run."""
+    return solve_entry(_entry("ptp-3phase", "nlp-3phase", "wheels"))
 
 
 # ------------------------------------------------------------ building blocks
@@ -435,6 +452,19 @@ def test_plan_is_valid(plans, name):
     assert rec["metrics"]["warm_start"] == ("rns-3phase" if name == "ptp-3phase" else "projected joint interpolation")
 
 
+@pytest.mark.parametrize("name", list(CASES))
+def test_plans_reproduce_their_reference_optima(plans, name):
+    """The optimal costs CI regresses: these plans are their reference entries' runs
+    (``slow`` there, so tests/test_reference.py does not solve them a second time), and
+    each reproduces every value of its entry (cost, deviations, validity ratios, ...)."""
+    ref.assert_matches(_entry(name, CASES[name][0]), plans[name][2])
+
+
+@pytest.mark.slow  # the RW-mode solve of the wheel test
+def test_wheel_plan_reproduces_its_reference_optimum(wheel_plan):
+    ref.assert_matches(_entry("ptp-3phase", "nlp-3phase", "wheels"), wheel_plan)
+
+
 def test_settings_validation(ets7):
     with pytest.raises(PlannerError, match="intervals"):
         ArmSettings(intervals=(1, 4))
@@ -522,13 +552,13 @@ def test_a_joint_starting_on_its_limit_keeps_the_margin_between_points():
 
 
 @pytest.mark.slow  # one NLP solve with the wheels, about 2-3 min on 2 cores
-def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plans):
+def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plans, wheel_plan):
     """nlp-3phase --wheels on ptp-3phase: RW mode, valid with both wheel ratios <= 1 (the
     validity block, from the record's wheel rates and torques), no wheel torque in the
     reactionless phases, and a peak deviation below the free-floating NLP plan's and below
     JS-C's with the URDF's (saturating) wheels."""
     problem, robot, free, _ = plans["ptp-3phase"]
-    rec = solve(problem, "nlp-3phase", Options(wheels=True))
+    rec = wheel_plan
     js = solve(problem, "joint-interp", Options(wheels=True))
     assert rec["mode"] == "rw" and rec["solver"]["return_status"] == "Solve_Succeeded"
     block = rec["validity"]

@@ -2,7 +2,9 @@
 
 Entries whose solve took longer than ``planner.report.reference_update.SLOW_S`` at update time are
 marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` rewrites
-the data (the only writer).
+the data (the only writer). The slow NLP entries of ptp-3phase and deploy-partial are
+compared in CI all the same, by tests/test_nlp_arm.py, against the plans it solves for its
+own checks.
 """
 
 import dataclasses

@@ -3,15 +3,13 @@
 IPOPT asks for the constraint Jacobian and then for the Hessian of the Lagrangian at the
 same iterate, and both need every point function's values and Jacobians there
 (:meth:`planner.planners.nlp.problem.NLPProblem.assemble`). Evaluated twice, the
-Jacobians of the torque and clearance functions are most of the Hessian's time (the
-torque Jacobian is about 0.2 ms a point, 225 points on a ptp-random case), so the
-derivative functions call them through :class:`Memo`, which keeps the last input and its
-outputs. The NLP's own f and g keep the plain maps: CasADi may differentiate those.
+Jacobians of the torque and clearance functions would be most of the Hessian's time, so
+the derivative functions call them through :class:`Memo`, which keeps the last input and
+its outputs. The NLP's own f and g keep the plain maps: CasADi may differentiate those.
 
-The maps run in one thread: threaded maps (CasADi's ``map(n, "thread", 2)``) took one
-solve on the idle 2-core box from 30.0 s to 26.6 s of IPOPT (ptp-random-05), but the
-suite runs two solves at a time, and there the change with them was no faster than the
-code before it (ptp-random-01 to -10 and -12 within -7 % to +9 % of their earlier times).
+The maps run in one thread: threaded maps (CasADi's ``map(n, "thread", 2)``) gain on an
+idle machine but not when two solves share it, as the suite and the report run them
+(benchmarks/README.md).
 """
 
 from __future__ import annotations
