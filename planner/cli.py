@@ -27,6 +27,7 @@ from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
 from planner.model.validity import check_joint_limits
 from planner.options import FLAGS, Options, given_options
+from planner.planners.nlp.failure import invalid_advice
 from planner.planners.nlp.settings import ARM_OBJECTIVES
 from planner.problems import list_problems, load_problem
 from planner.record import check_output_file, refuse_protected, write_record
@@ -163,9 +164,10 @@ def _validity_status(records, strict: bool) -> int:
     invalid = [r for r in records if r.get("validity", {}).get("valid") is False]
     for r in invalid:
         lines = r["validity"]["violations"]
+        advice = invalid_advice(r)
         print(
             f"planner: warning: {r['planner']} on {r['problem']} is not physically valid "
-            f"({len(lines)} violation(s)): {'; '.join(lines)}",
+            f"({len(lines)} violation(s)): {'; '.join(lines)}{f' ({advice})' if advice else ''}",
             file=sys.stderr,
         )
     return 3 if strict and invalid else 0

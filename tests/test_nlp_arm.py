@@ -24,7 +24,7 @@ from planner.model.rns import relative_residual
 from planner.model.validity import inverse_dynamics
 from planner.options import Options
 from planner.planners.nlp import angle_limits, capsules, clearance, conventional, reactionless, torque
-from planner.planners.nlp.failure import advice, worst_violation
+from planner.planners.nlp.failure import SWITCH_MISMATCH_RAD, advice, worst_violation
 from planner.planners.nlp.fullarm import driven_joints, make_builder
 from planner.planners.nlp.problem import NLPProblem
 from planner.planners.nlp.readback import duration_index, read_solution
@@ -500,6 +500,26 @@ def test_failure_advice_follows_the_status_then_the_row_group():
     assert "effort" in advice("Restoration_Failed", "phase II: torque limit")
     assert "min_singular_value" in advice("Infeasible_Problem_Detected", "phase I: singularity guard")
     assert "intervals" in advice("Restoration_Failed", "phase I: RK4 step")
+
+
+def test_an_invalid_plan_whose_phases_landed_off_the_rk4_states_says_so(capsys):
+    """The warning of an invalid NLP plan names a switch mismatch beyond round-off (its
+    reactionless phase integrated exactly landed off the NLP's RK4 state, and the blend
+    carried the difference) and what to raise; not below the threshold, not for a plan
+    without reactionless phases' mismatch (a conventional planner's)."""
+    violation = "position joint4: -5.5744 rad at t = 7.450 s beyond the lower limit -5.4978 rad"
+
+    def record(metrics):
+        return {"planner": "nlp-deploy", "problem": "deploy-partial", "metrics": metrics,
+                "validity": {"valid": False, "violations": [violation]}}  # fmt: skip
+
+    for mismatch, says in ((0.2146, True), (2 * SWITCH_MISMATCH_RAD, True), (SWITCH_MISMATCH_RAD / 2, False)):
+        assert cli._validity_status([record({"switch_mismatch_rad": mismatch})], strict=True) == 3
+        err = capsys.readouterr().err
+        assert violation in err and ("substeps" in err) == says, err
+        assert (f"land {mismatch:.3g} rad" in err) == says
+    cli._validity_status([record({"max_dev_deg": [1.0, 2.0, 3.0]})], strict=False)
+    assert "substeps" not in capsys.readouterr().err
 
 
 def test_angle_bounds_leave_the_between_point_overshoot():

@@ -27,6 +27,23 @@ STATUS_ADVICE = {
     "Maximum_CpuTime_Exceeded": "raise or drop --ipopt max_cpu_time",
 }
 DYNAMICS_ADVICE = "raise [nlp.ipopt] max_iter, or refine the mesh ([nlp] intervals)"
+# [rad] a switch mismatch beyond this is no longer round-off of the RK4 steps: the
+# conventional phases' blends then move the executed plan visibly off the NLP's optimum
+SWITCH_MISMATCH_RAD = 0.01
+
+
+def invalid_advice(record: dict) -> str:
+    """What to change about an NLP plan that is not physically valid, read off its record's
+    metrics ('' when nothing NLP-specific explains it): a reactionless phase whose exact
+    integration lands more than :data:`SWITCH_MISMATCH_RAD` from the NLP's RK4 states
+    leaves the difference to the conventional phases' blends, which the NLP never saw."""
+    mismatch = record.get("metrics", {}).get("switch_mismatch_rad")
+    if not isinstance(mismatch, (int, float)) or not mismatch > SWITCH_MISMATCH_RAD:
+        return ""
+    return (
+        f"its reactionless phases, integrated exactly, land {mismatch:.3g} rad from the NLP's RK4 states and "
+        "the conventional phases' blends carry the difference: raise [nlp] substeps (or intervals)"
+    )
 
 
 def violations(nlp: dict, bounds: dict, x: np.ndarray) -> np.ndarray:

@@ -5,8 +5,9 @@ at the record's step (:func:`planner.planners.nlp.reactionless.integrate`), forw
 phase's start node, or backward from the end node when it is the last phase (so that
 the plan ends exactly at q_f). A conventional phase is its quintic interpolant plus a
 quintic blend that takes it from where its reactionless neighbours' integrations landed
-(``switch_mismatch_rad`` in the record: the NLP's RK4 error, 1e-6 rad or less) with zero
-rate and acceleration at both ends.
+(``switch_mismatch_rad`` in the record: the NLP's RK4 error, round-off where the RK4 steps
+resolve the phase; :func:`planner.planners.nlp.failure.invalid_advice` names it when it is
+not) with zero rate and acceleration at both ends.
 """
 
 from __future__ import annotations
