@@ -36,8 +36,6 @@ from planner.report import reference as ref
 from planner.report.reference_update import solve_entry
 from planner.solving import solve
 
-ENTRIES = ref.load_entries()
-
 
 def _collision_model(problem, robot) -> CollisionModel:
     """The problem's collision model (its [limits] exclude_pairs), as the planner builds it."""
@@ -54,8 +52,8 @@ MISMATCH_RAD = {"ptp-3phase": 1e-5, "deploy-partial": 3e-3}
 
 
 def _entry(problem: str, planner: str, variant: str = ""):
-    """The reference entry of a run (results/reference/)."""
-    return next(e for e in ENTRIES if (e.problem, e.planner, e.variant) == (problem, planner, variant))
+    """The reference entry of a run (its file under results/reference/)."""
+    return ref.read_entry(ref.REFERENCE_DIR / ref.file_name(problem, planner, variant))
 
 
 @pytest.fixture(scope="module")
@@ -510,8 +508,8 @@ def test_an_invalid_plan_whose_phases_landed_off_the_rk4_states_says_so(capsys):
     violation = "position joint4: -5.5744 rad at t = 7.450 s beyond the lower limit -5.4978 rad"
 
     def record(metrics):
-        return {"planner": "nlp-deploy", "problem": "deploy-partial", "metrics": metrics,
-                "validity": {"valid": False, "violations": [violation]}}  # fmt: skip
+        validity = {"valid": False, "violations": [violation]}
+        return {"planner": "nlp-deploy", "problem": "deploy-partial", "metrics": metrics, "validity": validity}
 
     for mismatch, says in ((0.2146, True), (2 * SWITCH_MISMATCH_RAD, True), (SWITCH_MISMATCH_RAD / 2, False)):
         assert cli._validity_status([record({"switch_mismatch_rad": mismatch})], strict=True) == 3
