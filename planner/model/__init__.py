@@ -11,6 +11,8 @@
 - ``attitude``: quaternions and the roll/pitch/yaw deviation
 - ``rns``: the reaction null space (the projector of eq. 4) and its residual
 - ``simulate``: RKMK4 on SO(3) of the free-floating base under a joint-rate law
+- ``stepper``: fixed-step RK4 of qdot = f(q, p, u) in one compiled call (the record's
+  reactionless phases at its 1 ms step)
 - ``zero_momentum``: base and wheel rates at zero angular momentum, the wheel momenta that
   hold the base (eq. 26) and their tracking within the wheels' torque and speed limits
 - ``drift``: the base attitude of a system that carries angular momentum (the rate fed

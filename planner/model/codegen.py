@@ -56,7 +56,7 @@ int {name}_batch(const casadi_real* x, casadi_real* y, long long npts, long long
 """
 
 
-def _unloadable(lib: Path, exc: Exception) -> CacheError:
+def unloadable(lib: Path, exc: Exception) -> CacheError:
     """The one line for a trusted cache entry that still cannot be used (no library, or
     without the expected symbol)."""
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -179,7 +179,7 @@ class BatchFunction:
         try:
             fn = getattr(ctypes.CDLL(str(lib)), f"{name}_batch")
         except (OSError, AttributeError) as exc:
-            raise _unloadable(lib, exc) from None
+            raise unloadable(lib, exc) from None
         fn.restype = ctypes.c_int
         fn.argtypes = [
             ctypes.c_void_p,
@@ -260,7 +260,7 @@ def compiled_functions(
     try:
         return [ca.external(n, str(lib)) for n in index.read_text().split()]
     except (OSError, RuntimeError) as exc:
-        raise _unloadable(lib, exc) from None
+        raise unloadable(lib, exc) from None
 
 
 def _compile_functions(funs: list[ca.Function], lib: Path, flags: tuple[str, ...], index: Path) -> None:

@@ -18,7 +18,7 @@ from planner.report.reference import RefValue
 # integration error (1e-15..1e-5; the planners' own tests bound them); argmin_q can jump
 # between symmetric, equal minima of a sweep on round-off. nlp-reactionless's
 # landing_defect_rad and landing_steps are the Newton residual and step count of its
-# landing, which stops anywhere below pointtopoint.LANDING_TOL_RAD.
+# landing, which stops anywhere below endpoint.LANDING_TOL_RAD.
 # max_rotation_deg and final_rotation_deg are functions of the same base_quat samples as
 # max_dev_deg and final_dev_deg, which are regressed: a change of the plan shows there, and
 # the angle's own code is checked against scipy (tests/test_saved_records.py).

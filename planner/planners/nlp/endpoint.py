@@ -23,11 +23,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planner.planners.nlp.reactionless import RK4_STAGES, NullSpace, _control_weights, integrate, rk4_step
+from planner.model.stepper import RK4_STAGES, rk4_step
+from planner.planners.nlp.reactionless import NullSpace, _control_weights, integrate
 
 SEGMENT_INTERVALS = 10  # mesh intervals per shooting segment
 MAX_NEWTON_STEPS = 10  # per integration step size
 COARSE_DT = 0.01  # [s] integration step of the first Newton steps (then the record's)
+LANDING_TOL_RAD = 1e-9  # [rad] the shooting defects the landing's Newton steps aim for
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,6 @@ RETIMED_IPOPT = {
     "warm_start_bound_push": 1e-6,
     "warm_start_mult_bound_push": 1e-6,
 }
-LANDING_TOL_RAD = 1e-9  # [rad] the shooting defects the landing's Newton steps aim for
 END_TOL_RAD = 1e-4  # [rad] a plan ends within this of q_f (the study's 'reached', issue 16's acceptance)
 PHASE_NAME = "reactionless q_i -> q_f"
 # [nlp] keys of the 3-phase NLPs that have no meaning for one reactionless phase: refused
@@ -246,7 +245,7 @@ def _landed(builder, built, res, dt: float, substeps: int):
     Q_nodes = res.x[v.slices["Q"]].reshape(-1, m)[::substeps]
     # one phase: its duration is the total, fixed, even when durations are free
     t_nodes = built.phases[0].nominal * np.arange(v.intervals + 1) / v.intervals
-    landing = endpoint.land(builder.ns, t_nodes, U, Q_nodes, dt, substeps, LANDING_TOL_RAD)
+    landing = endpoint.land(builder.ns, t_nodes, U, Q_nodes, dt, substeps, endpoint.LANDING_TOL_RAD)
     x = res.x.copy()
     x[v.slices["U"]] = landing.U.ravel()
     return dataclasses.replace(res, x=x), landing

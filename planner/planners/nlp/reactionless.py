@@ -24,10 +24,8 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.simulate import Trajectory, step_count
+from planner.model.stepper import RK4_STAGES, RK4_WEIGHTS, RK4Stepper
 from planner.planners.nlp.problem import NLPProblem, PointFunctions, compile_point
-
-RK4_STAGES = (0.0, 0.5, 0.5, 1.0)  # stage times as fractions of a step
-RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)  # times h / 6
 
 
 def embed(q_hold: np.ndarray, driven: np.ndarray, qa):
@@ -96,6 +94,19 @@ class NullSpace:
         _, mwm = self.robot.f_momentum(embed(self.q_hold, self.driven, qa))
         return ca.Function("pu", [qa, ua], [project(mwm[:, [int(i) for i in self.driven]], ua)])
 
+    @cached_property
+    def stepper(self) -> RK4Stepper:
+        """Compiled RK4 steps of qdot = P(q) u (:mod:`planner.model.stepper`), the held
+        angles a parameter: one library per robot and driven set."""
+        m, n = len(self.driven), self.robot.n
+        qa, hold, ua = ca.SX.sym("q", m), ca.SX.sym("hold", n), ca.SX.sym("u", m)
+        full = [hold[i] for i in range(n)]
+        for j, i in enumerate(self.driven):
+            full[int(i)] = qa[j]
+        _, mwm = self.robot.f_momentum(ca.vertcat(*full))
+        rate = project(mwm[:, [int(i) for i in self.driven]], ua)
+        return RK4Stepper(ca.Function("null_space_rate", [qa, hold, ua], [rate]))
+
     def velocity(self, qa: np.ndarray, u: np.ndarray) -> np.ndarray:
         """P(q) u (N, m) at driven angles qa (N, m)."""
         qa, u = np.atleast_2d(qa), np.atleast_2d(u)
@@ -108,20 +119,6 @@ class NullSpace:
         mwm = self.mwm(qa) / MOMENTUM_SCALE
         mu = np.einsum("nij,nj->ni", mwm, np.atleast_2d(u))
         return np.linalg.solve(mwm @ np.swapaxes(mwm, 1, 2), mu[..., None])[..., 0]
-
-
-def rk4_step(f, q, h, stage_args):
-    """One RK4 step of length h from q for qdot = f(q, a), numpy or CasADi alike.
-
-    ``stage_args`` are the four stages' a (the control or the time at the step fractions
-    :data:`RK4_STAGES`). The record's integration and the landing's segments both step
-    with it, so that they integrate the same dynamics the same way.
-    """
-    k, ks = None, []
-    for c, a in zip(RK4_STAGES, stage_args):
-        k = f(q if k is None else q + c * h * k, a)
-        ks.append(k)
-    return q + h / 6.0 * sum(w * k for w, k in zip(RK4_WEIGHTS, ks))
 
 
 def control_at(U: np.ndarray, t_nodes: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -147,19 +144,14 @@ def integrate(ns: NullSpace, t_nodes: np.ndarray, U: np.ndarray, q_known: np.nda
     steps = step_count(t1 - t0, dt)
     t = np.linspace(t0, t1, steps + 1)
     order = t[::-1] if backward else t
-    q = np.empty((steps + 1, len(q_known)))
-    q[0] = q_known
-
-    def f(x, tk):
-        return ns.velocity(x[None], control_at(U, t_nodes, np.array([tk])))[0]
-
-    for k in range(steps):
-        ta, h = order[k], order[k + 1] - order[k]
-        q[k + 1] = rk4_step(f, q[k], h, [ta + c * h for c in RK4_STAGES])
+    h = np.diff(order)
+    stage_t = order[:-1, None] + np.asarray(RK4_STAGES)[None, :] * h[:, None]
+    u = control_at(U, t_nodes, stage_t.ravel()).reshape(steps, len(RK4_STAGES), len(q_known))
+    q = ns.stepper(np.asarray(q_known, dtype=float), ns.q_hold, u, h)
+    if q is None:
+        raise PlannerError("the reactionless integration diverged (M~_wm singular along the plan)")
     if backward:
         q = q[::-1]
-    if not np.all(np.isfinite(q)):
-        raise PlannerError("the reactionless integration diverged (M~_wm singular along the plan)")
     return t, q, ns.velocity(q, control_at(U, t_nodes, t))
 
 

@@ -1,0 +1,141 @@
+"""Fixed-step RK4 integration of qdot = f(q, p, u) in one compiled call.
+
+A reactionless phase of a record is integrated at the record's step (1 ms): tens of
+thousands of RK4 steps, each four evaluations of the null-space rate. Called one point at
+a time from Python, every evaluation pays the interpreter and the call (about 0.2 ms, most
+of the integration's time). Here the rate function is turned into C by CasADi's code
+generator and a C loop takes every step, so one call integrates the whole phase. The
+arithmetic is the classic RK4 step as :func:`rk4_step` writes it; a control is given per
+stage, so the caller decides how the control varies inside a step.
+
+Where no C compiler is found the same steps are taken in Python with the CasADi function.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from planner.model.codegen import compile_library, find_compiler, unloadable
+
+RK4_STAGES = (0.0, 0.5, 0.5, 1.0)  # stage times as fractions of a step
+RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)  # times h / 6
+
+_DRIVER = r"""
+#include <stdlib.h>
+#include <math.h>
+/* q (steps + 1, m), row-major; u (steps, 4, m); h (steps,). 0: done, 1: the rate function
+   failed, 2: a state is not finite (the step where it happened is not completed). */
+int {name}_rk4(const casadi_real* p, const casadi_real* u, const casadi_real* h,
+               casadi_real* q, long long steps, long long m) {{
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  {name}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 3 ? sz_arg : 3));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  casadi_real* k = malloc(sizeof(casadi_real) * 5 * m);  /* k1..k4 and the stage state */
+  const casadi_real c[4] = {{0.0, 0.5, 0.5, 1.0}};
+  int status = 0;
+  long long s, i, j;
+  for (s = 0; s < steps && !status; ++s) {{
+    const casadi_real* x = q + s * m;
+    casadi_real* xn = q + (s + 1) * m;
+    casadi_real* xs = k + 4 * m;
+    for (j = 0; j < 4 && !status; ++j) {{
+      for (i = 0; i < m; ++i) xs[i] = j ? x[i] + (c[j] * h[s]) * k[(j - 1) * m + i] : x[i];
+      arg[0] = xs; arg[1] = p; arg[2] = u + (s * 4 + j) * m; res[0] = k + j * m;
+      if ({name}(arg, res, iw, w, 0)) status = 1;
+    }}
+    if (status) break;
+    for (i = 0; i < m; ++i) {{
+      xn[i] = x[i] + h[s] / 6.0 * (((k[i] + 2.0 * k[m + i]) + 2.0 * k[2 * m + i]) + k[3 * m + i]);
+      if (!isfinite(xn[i])) status = 2;
+    }}
+  }}
+  free(arg); free(res); free(iw); free(w); free(k);
+  return status;
+}}
+"""
+
+
+def rk4_step(f, q, h, stage_args):
+    """One RK4 step of length h from q for qdot = f(q, a), numpy or CasADi alike.
+
+    ``stage_args`` are the four stages' a (the control or the time at the step fractions
+    :data:`RK4_STAGES`).
+    """
+    k, ks = None, []
+    for c, a in zip(RK4_STAGES, stage_args):
+        k = f(q if k is None else q + c * h * k, a)
+        ks.append(k)
+    return q + h / 6.0 * sum(w * k for w, k in zip(RK4_WEIGHTS, ks))
+
+
+class RK4Stepper:
+    """RK4 steps of qdot = f(q, p, u) for a CasADi function ``f`` (q (m,), p (np,), u (m,)) -> (m,).
+
+    Calling ``stepper(q0, p, u, h)`` with the start q0 (m,), the parameters p (np,), the
+    control at every stage u (steps, 4, m) and the step lengths h (steps,) (negative to
+    integrate backward) returns the states (steps + 1, m), or None if a state is not
+    finite. ``compile=False`` (or no C compiler) takes the steps in Python.
+    """
+
+    def __init__(self, f: ca.Function, compile: bool = True):
+        self.f = f
+        self.m = f.size1_in(0)
+        self._lib = self._build() if compile and find_compiler() else None
+
+    @property
+    def compiled(self) -> bool:
+        """True if the steps run in compiled C."""
+        return self._lib is not None
+
+    def _build(self):
+        name = self.f.name()
+
+        def source() -> str:
+            with tempfile.TemporaryDirectory() as tmp:
+                cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
+                cg.add(self.f)
+                cg.generate(tmp + "/")
+                return Path(tmp, f"{name}.c").read_text() + _DRIVER.format(name=name)
+
+        lib = compile_library(source(), f"{name}_rk4", ("-O2",))
+        try:
+            fn = getattr(ctypes.CDLL(str(lib)), f"{name}_rk4")
+        except (OSError, AttributeError) as exc:
+            raise unloadable(lib, exc) from None
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong] * 2
+        return fn
+
+    def __call__(self, q0: np.ndarray, p: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        u = np.ascontiguousarray(u, dtype=float)
+        h = np.ascontiguousarray(h, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        steps = len(h)
+        if u.shape != (steps, 4, self.m):
+            raise ValueError(f"expected stage controls of shape {(steps, 4, self.m)}, got {u.shape}")
+        q = np.empty((steps + 1, self.m))
+        q[0] = q0
+        if self._lib is None:
+            return self._python(q, p, u, h)
+        status = self._lib(p.ctypes.data, u.ctypes.data, h.ctypes.data, q.ctypes.data, steps, self.m)
+        if status == 1:
+            raise RuntimeError(f"{self.f.name()}: evaluation failed")
+        return None if status else q
+
+    def _python(self, q, p, u, h):
+        def f(x, a):
+            return np.asarray(self.f(x, p, a)).ravel()
+
+        for s in range(len(h)):
+            q[s + 1] = rk4_step(f, q[s], h[s], u[s])
+            if not np.all(np.isfinite(q[s + 1])):
+                return None
+        return q

@@ -1,0 +1,79 @@
+"""The compiled RK4 stepper (planner.model.stepper) against its Python steps and the
+exact solution of a linear ODE, backward steps, a diverging state, and the record's
+reactionless integration it now takes."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planner.model.stepper import RK4_STAGES, RK4Stepper, rk4_step
+from planner.planners.nlp import reactionless
+
+
+def _linear() -> ca.Function:
+    """qdot = -p * q + u: q(t) = exp(-p t) q0 for u = 0."""
+    q, p, u = ca.SX.sym("q", 2), ca.SX.sym("p", 1), ca.SX.sym("u", 2)
+    return ca.Function("linear_rate", [q, p, u], [-p * q + u])
+
+
+def _steps(n: int, T: float, m: int = 2):
+    return np.full(n, T / n), np.zeros((n, 4, m))
+
+
+def test_compiled_steps_equal_the_python_steps_and_converge_at_fourth_order():
+    compiled, python = RK4Stepper(_linear()), RK4Stepper(_linear(), compile=False)
+    assert compiled.compiled and not python.compiled
+    rng = np.random.default_rng(3)
+    h, u = np.full(50, 0.04), rng.normal(size=(50, 4, 2))
+    a, b = compiled([1.0, -2.0], [0.7], u, h), python([1.0, -2.0], [0.7], u, h)
+    assert np.abs(a - b).max() <= 1e-14 * np.abs(b).max()
+    errors = []
+    for n in (40, 80):
+        h, u = _steps(n, 2.0)
+        q = compiled([1.0, -2.0], [3.0], u, h)
+        errors.append(np.abs(q[-1] - np.exp(-6.0) * np.array([1.0, -2.0])).max())
+    assert 12.0 < errors[0] / errors[1] < 20.0  # 2^4 = 16
+
+
+def test_backward_steps_return_to_the_start():
+    stepper = RK4Stepper(_linear())
+    h, u = _steps(400, 1.0)
+    forward = stepper([0.3, 0.4], [1.5], u, h)
+    back = stepper(forward[-1], [1.5], u, -h)
+    assert np.abs(back[-1] - [0.3, 0.4]).max() < 1e-10
+
+
+def test_a_state_that_is_not_finite_is_reported_not_returned():
+    q, p, u = ca.SX.sym("q", 1), ca.SX.sym("p", 1), ca.SX.sym("u", 1)
+    blowup = ca.Function("blowup_rate", [q, p, u], [p * q**2])  # q0 = 1: infinite at t = 1
+    for compile_ in (True, False):
+        stepper = RK4Stepper(blowup, compile=compile_)
+        assert stepper([1.0], [1.0], np.zeros((100, 4, 1)), np.full(100, 0.05)) is None
+        assert stepper([1.0], [1.0], np.zeros((10, 4, 1)), np.full(10, 0.05)) is not None
+    with pytest.raises(ValueError, match="stage controls"):
+        stepper([1.0], [1.0], np.zeros((10, 3, 1)), np.full(10, 0.05))
+
+
+def test_the_records_integration_is_the_null_space_rates_rk4(ets7):
+    """reactionless.integrate (compiled steps) equals RK4 steps of the point-by-point
+    null-space rate with the control interpolated at every stage time."""
+    n = ets7.n
+    ns = reactionless.NullSpace(ets7, np.arange(n), np.zeros(n))
+    rng = np.random.default_rng(5)
+    t_nodes = np.linspace(0.0, 2.0, 5)
+    U = 0.2 * rng.normal(size=(5, n))
+    q0 = rng.uniform(-1.0, 1.0, n)
+    t, q, _ = reactionless.integrate(ns, t_nodes, U, q0, 0.05, backward=False)
+    ref = [q0]
+    for k in range(len(t) - 1):
+        h = t[k + 1] - t[k]
+        times = [t[k] + c * h for c in RK4_STAGES]
+        ref.append(
+            rk4_step(
+                lambda x, tk: ns.velocity(x[None], reactionless.control_at(U, t_nodes, np.array([tk])))[0],
+                ref[-1],
+                h,
+                times,
+            )
+        )
+    assert np.abs(q - np.array(ref)).max() <= 1e-13
