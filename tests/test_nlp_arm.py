@@ -48,7 +48,8 @@ def peak(rec) -> float:
 
 
 CASES = {"ptp-3phase": ("nlp-3phase", "rns-3phase"), "deploy-partial": ("nlp-deploy", "rns-deploy-partial")}
-MISMATCH_RAD = {"ptp-3phase": 1e-5, "deploy-partial": 3e-3}
+MISMATCH_RAD = 1e-6  # [rad] the record's reactionless phases land on the NLP's switch nodes
+CORRECTION_RAD_S = 1e-3  # [rad/s] by a change of their controls this small
 
 
 def _entry(problem: str, planner: str, variant: str = ""):
@@ -417,10 +418,11 @@ def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
     q, qd, t = np.asarray(rec["q"]), np.asarray(rec["qdot"]), np.asarray(rec["t"])
     assert np.allclose(q[0], problem.params.q_i, atol=1e-9) and np.allclose(q[-1], problem.params.q_f, atol=1e-9)
     assert np.allclose(qd[0], 0.0, atol=1e-9) and np.allclose(qd[-1], 0.0, atol=1e-9)
-    # where the record's integration of a reactionless phase lands against the NLP's RK4
-    # (the conventional phase blends it away): ptp-3phase 2e-7 rad, deploy-partial 9e-4
-    # rad (a 15 s reactionless phase at 0.31 s steps), measured 2026-12-17
-    assert rec["metrics"]["switch_mismatch_rad"] < MISMATCH_RAD[name]
+    # the record's integration of a reactionless phase, its control landed, ends on the
+    # NLP's switch node (readback): deploy-partial's phase, 15 s at 0.31 s RK4 steps, missed
+    # it by 9.3e-4 rad unlanded and by 1.8e-9 rad landed, its control changed by 9.6e-5 rad/s
+    assert rec["metrics"]["switch_mismatch_rad"] < MISMATCH_RAD
+    assert 0.0 <= rec["metrics"]["rl_control_correction_rad_s"] < CORRECTION_RAD_S
     wrist = 0.0
     for p in (p for p in rec["phases"] if p["reactionless"]):
         idx = np.flatnonzero((t >= p["t0"]) & (t <= p["t1"]))[::5]

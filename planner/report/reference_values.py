@@ -14,8 +14,9 @@ from planner.report.paper import metric_value
 from planner.report.reference import RefValue
 
 # metrics whose value is noise, not a result, or restates a regressed one: never regressed.
-# max_reactionless_residual and the NLP's switch_mismatch_rad and rl_integration_defect_rad are round-off or
-# integration error (1e-15..1e-5; the planners' own tests bound them); argmin_q can jump
+# max_reactionless_residual and the NLP's switch_mismatch_rad, rl_integration_defect_rad and
+# rl_control_correction_rad_s (its reactionless controls' landing) are round-off or
+# integration error (1e-15..1e-4; the planners' own tests bound them); argmin_q can jump
 # between symmetric, equal minima of a sweep on round-off. nlp-reactionless's
 # landing_defect_rad and landing_steps are the Newton residual and step count of its
 # landing, which stops anywhere below endpoint.LANDING_TOL_RAD.
@@ -29,6 +30,7 @@ _SKIP_METRICS = frozenset(
         "max_reactionless_residual",
         "switch_mismatch_rad",
         "rl_integration_defect_rad",
+        "rl_control_correction_rad_s",
         "argmin_q",
         "landing_defect_rad",
         "landing_steps",

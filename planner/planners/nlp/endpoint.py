@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from planner.errors import PlannerError
 from planner.model.stepper import RK4_STAGES, rk4_step
 from planner.planners.nlp.reactionless import NullSpace, _control_weights, integrate
 
@@ -104,7 +105,10 @@ def _newton(shoot: _Shooting, S: list, U: np.ndarray, q_end, dt: float, tol: flo
         S_new = [S[0]] + [s + step[k * m : (k + 1) * m] for k, s in enumerate(S[1:])]
         U_new = U.copy()
         U_new[1:-1] += step[nS:].reshape(-1, m)
-        r_new = shoot.residual(S_new, U_new, q_end, dt)
+        try:
+            r_new = shoot.residual(S_new, U_new, q_end, dt)
+        except PlannerError:  # the trial control's integration diverges: the step is not taken
+            break
         steps += 1
         if np.abs(r_new).max() >= np.abs(r).max():
             break
@@ -117,10 +121,11 @@ def land(ns: NullSpace, t_nodes: np.ndarray, U: np.ndarray, Q_nodes: np.ndarray,
     the NLP's node states Q_nodes (K, m) (the first and last are the fixed ends), the
     record's step dt [s], the NLP's RK4 steps per interval, the defect tolerance [rad].
 
-    Returns a :class:`Landing`; a Newton step that does not reduce the defects is not
-    taken (the caller reports the error that remains). With node times off the dt grid,
-    an RK4 step straddles a kink of the piecewise-linear control, and the one integration
-    from the start (``error_rad``) can differ from the joined segments' by more than ``tol``.
+    Returns a :class:`Landing`; a Newton step that does not reduce the defects (or whose
+    integration diverges) is not taken (the caller reports the error that remains). With
+    node times off the dt grid, an RK4 step straddles a kink of the piecewise-linear
+    control, and the one integration from the start (``error_rad``) can differ from the
+    joined segments' by more than ``tol``.
     """
     q0, q_end = Q_nodes[0], Q_nodes[-1]
     before = float(np.abs(integrate(ns, t_nodes, U, q0, dt, False)[1][-1] - q_end).max())

@@ -36,12 +36,14 @@ def invalid_advice(record: dict) -> str:
     """What to change about an NLP plan that is not physically valid, read off its record's
     metrics ('' when nothing NLP-specific explains it): a reactionless phase whose exact
     integration lands more than :data:`SWITCH_MISMATCH_RAD` from the NLP's RK4 states
+    (its control's landing, :mod:`planner.planners.nlp.readback`, did not reach them)
     leaves the difference to the conventional phases' blends, which the NLP never saw."""
     mismatch = record.get("metrics", {}).get("switch_mismatch_rad")
     if not isinstance(mismatch, (int, float)) or not mismatch > SWITCH_MISMATCH_RAD:
         return ""
     return (
-        f"its reactionless phases, integrated exactly, land {mismatch:.3g} rad from the NLP's RK4 states and "
+        f"its reactionless phases, integrated exactly, land {mismatch:.3g} rad from the NLP's RK4 states "
+        "even with their controls landed, and "
         "the conventional phases' blends carry the difference: raise [nlp] substeps (or intervals)"
     )
 

@@ -3,11 +3,20 @@
 A reactionless phase is not read off the NLP's states: its control is integrated again
 at the record's step (:func:`planner.planners.nlp.reactionless.integrate`), forward from the
 phase's start node, or backward from the end node when it is the last phase (so that
-the plan ends exactly at q_f). A conventional phase is its quintic interpolant plus a
-quintic blend that takes it from where its reactionless neighbours' integrations landed
-(``switch_mismatch_rad`` in the record: the NLP's RK4 error, round-off where the RK4 steps
-resolve the phase; :func:`planner.planners.nlp.failure.invalid_advice` names it when it is
-not) with zero rate and acceleration at both ends.
+the plan ends exactly at q_f). Integrated exactly, the NLP's control does not land on
+the NLP's other end node: it misses it by the RK4 steps' error, and where the flow
+contracts forward the backward integration from q_f grows that miss (deploy-partial
+--wheels on the Pinocchio-torque branch: 8e-4 rad forward, 0.215 rad backward). So the
+control is landed first (:func:`planner.planners.nlp.endpoint.land`, the fully
+reactionless plan's Newton on the control): changed by a little (``rl_control_correction_rad_s``
+in the record) so that its exact integration from the start node ends on the end node,
+which leaves the backward integration on the start node too. (A plan of one reactionless
+phase has no switch; nlp-reactionless lands it on q_f itself.)
+
+A conventional phase is its quintic interpolant plus a quintic blend that takes it from
+where its reactionless neighbours' integrations landed (``switch_mismatch_rad`` in the
+record: round-off after a landing; :func:`planner.planners.nlp.failure.invalid_advice`
+names it when it is not) with zero rate and acceleration at both ends.
 """
 
 from __future__ import annotations
@@ -18,7 +27,7 @@ import numpy as np
 
 from planner.model.simulate import Trajectory
 from planner.planners.controllers import shifted
-from planner.planners.nlp import reactionless, wheels
+from planner.planners.nlp import endpoint, reactionless, wheels
 from planner.planners.nlp.assembly import Built
 from planner.record import Phase as RecordPhase
 
@@ -34,6 +43,7 @@ class Solution:
     switches: list
     switch_mismatch_rad: float
     rl_defect_rad: float
+    control_correction: float = 0.0  # [rad/s] the largest change of a reactionless control by its landing
     wheel_momentum: object = None  # ts -> (len(ts), nr) planned wheel momenta (--wheels), or None
 
 
@@ -60,7 +70,9 @@ def _blended(traj: Trajectory, d0: np.ndarray, d1: np.ndarray, driven) -> Trajec
 
 
 def _rl_tables(built: Built, ns, xopt, durations, dt):
-    """Per reactionless phase: (t_nodes, U, table) of the exact integration, in the phase's own time."""
+    """Per reactionless phase: (t_nodes, U, table, Q, defect, correction) of the exact
+    integration, in the phase's own time, with the control landed on the phase's end node
+    (module docstring) where that brings the integration closer to it."""
     out, last = {}, len(built.phases) - 1
     for k, ph in enumerate(built.phases):
         if ph.kind != "rl":
@@ -68,13 +80,22 @@ def _rl_tables(built: Built, ns, xopt, durations, dt):
         v = ph.vars
         m = len(built.driven)
         Q = xopt[v.slices["Q"]].reshape(-1, m)
-        U = xopt[v.slices["U"]].reshape(-1, m)
+        U_nlp = xopt[v.slices["U"]].reshape(-1, m)
         t_nodes = durations[k] * np.arange(v.intervals + 1) / v.intervals
+        # one phase has no switch to land on (nlp-reactionless lands on q_f itself)
+        U = _landed(ns, t_nodes, U_nlp, Q[:: v.substeps], dt, v.substeps) if last else U_nlp
         backward = k == last and k > 0
         table = reactionless.integrate(ns, t_nodes, U, Q[-1] if backward else Q[0], dt, backward)
         defect = float(np.abs((table[1][0] if backward else table[1][-1]) - (Q[0] if backward else Q[-1])).max())
-        out[k] = (t_nodes, U, table, Q, defect)
+        out[k] = (t_nodes, U, table, Q, defect, float(np.abs(U - U_nlp).max()))
     return out
+
+
+def _landed(ns, t_nodes, U, Q_nodes, dt: float, substeps: int) -> np.ndarray:
+    """The control U (K, m) landed on the phase's end node, or U itself where the landing
+    does not bring the exact integration closer to it."""
+    landing = endpoint.land(ns, t_nodes, U, Q_nodes, dt, substeps, endpoint.LANDING_TOL_RAD)
+    return landing.U if landing.error_rad < landing.error_before_rad else U
 
 
 def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
@@ -87,7 +108,7 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
     for k, ph in enumerate(built.phases):
         dur = durations[k]
         if ph.kind == "rl":
-            t_nodes, U, table, Q, _ = rl[k]
+            t_nodes, U, table, *_ = rl[k]
             traj = reactionless.trajectory(ns, t_nodes, U, table)
             t = t_nodes
             q_nodes = np.tile(xi, (len(t), 1))
@@ -131,6 +152,7 @@ def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
         switches,
         mismatch,
         max((r[4] for r in rl.values()), default=0.0),
+        max((r[5] for r in rl.values()), default=0.0),
         wheels.momentum_profile(wheel_pieces, wheel_pieces[0][1].shape[0]) if wheel_pieces else None,
     )
 
