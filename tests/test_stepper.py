@@ -77,3 +77,22 @@ def test_the_records_integration_is_the_null_space_rates_rk4(ets7):
             )
         )
     assert np.abs(q - np.array(ref)).max() <= 1e-13
+
+
+def test_inputs_of_the_wrong_size_are_refused_and_a_start_that_is_not_finite_is_reported():
+    """The C loop reads p and writes m values a stage: a function or an input of another
+    size would read or write past its buffers, so both are refused up front."""
+    q, p, u = ca.SX.sym("q", 2), ca.SX.sym("p", 1), ca.SX.sym("u", 2)
+    with pytest.raises(ValueError, match="expected"):
+        RK4Stepper(ca.Function("wide_rate", [q, p, u], [ca.vertcat(q, u)]))
+    with pytest.raises(ValueError, match="expected"):
+        RK4Stepper(ca.Function("two_input_rate", [q, u], [q + u]))
+    h, stages = _steps(5, 1.0)
+    for compile_ in (True, False):
+        stepper = RK4Stepper(_linear(), compile=compile_)
+        with pytest.raises(ValueError, match="p"):
+            stepper([1.0, 2.0], [], stages, h)
+        with pytest.raises(ValueError, match="q0"):
+            stepper([1.0], [1.0], stages, h)
+        assert stepper([np.nan, 0.0], [1.0], stages, h) is None
+        assert stepper([np.nan, 0.0], [1.0], stages[:0], h[:0]) is None

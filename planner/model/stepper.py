@@ -29,7 +29,8 @@ _DRIVER = r"""
 #include <stdlib.h>
 #include <math.h>
 /* q (steps + 1, m), row-major; u (steps, 4, m); h (steps,). 0: done, 1: the rate function
-   failed, 2: a state is not finite (the step where it happened is not completed). */
+   failed, 2: a state is not finite (the step where it happened is not completed), 3: out of
+   memory. */
 int {name}_rk4(const casadi_real* p, const casadi_real* u, const casadi_real* h,
                casadi_real* q, long long steps, long long m) {{
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
@@ -40,7 +41,7 @@ int {name}_rk4(const casadi_real* p, const casadi_real* u, const casadi_real* h,
   casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
   casadi_real* k = malloc(sizeof(casadi_real) * 5 * m);  /* k1..k4 and the stage state */
   const casadi_real c[4] = {{0.0, 0.5, 0.5, 1.0}};
-  int status = 0;
+  int status = (arg && res && iw && w && k) ? 0 : 3;
   long long s, i, j;
   for (s = 0; s < steps && !status; ++s) {{
     const casadi_real* x = q + s * m;
@@ -64,7 +65,7 @@ int {name}_rk4(const casadi_real* p, const casadi_real* u, const casadi_real* h,
 
 
 def rk4_step(f, q, h, stage_args):
-    """One RK4 step of length h from q for qdot = f(q, a), numpy or CasADi alike.
+    """One RK4 step of length h [s] from q for qdot = f(q, a), numpy or CasADi alike.
 
     ``stage_args`` are the four stages' a (the control or the time at the step fractions
     :data:`RK4_STAGES`).
@@ -80,14 +81,19 @@ class RK4Stepper:
     """RK4 steps of qdot = f(q, p, u) for a CasADi function ``f`` (q (m,), p (np,), u (m,)) -> (m,).
 
     Calling ``stepper(q0, p, u, h)`` with the start q0 (m,), the parameters p (np,), the
-    control at every stage u (steps, 4, m) and the step lengths h (steps,) (negative to
-    integrate backward) returns the states (steps + 1, m), or None if a state is not
-    finite. ``compile=False`` (or no C compiler) takes the steps in Python.
+    control at every stage u (steps, 4, m) and the step lengths h (steps,) [s] (negative
+    to integrate backward) returns the states (steps + 1, m), or None if a state (the
+    start included) is not finite. ``compile=False`` (or no C compiler) takes the steps
+    in Python.
     """
 
     def __init__(self, f: ca.Function, compile: bool = True):
-        self.f = f
-        self.m = f.size1_in(0)
+        m = f.size1_in(0)
+        ins = [f.size_in(i) for i in range(f.n_in())]
+        outs = [f.size_out(i) for i in range(f.n_out())]
+        if len(ins) != 3 or ins[0] != (m, 1) or ins[2] != (m, 1) or outs != [(m, 1)]:
+            raise ValueError(f"{f.name()}: expected (q (m,), p, u (m,)) -> (m,), got {ins} -> {outs}")
+        self.f, self.m, self.np = f, m, f.nnz_in(1)
         self._lib = self._build() if compile and find_compiler() else None
 
     @property
@@ -105,7 +111,8 @@ class RK4Stepper:
                 cg.generate(tmp + "/")
                 return Path(tmp, f"{name}.c").read_text() + _DRIVER.format(name=name)
 
-        lib = compile_library(source(), f"{name}_rk4", ("-O2",))
+        # no fused multiply-adds: the same bits as the Python steps on every machine
+        lib = compile_library(source(), f"{name}_rk4", ("-O2", "-ffp-contract=off"))
         try:
             fn = getattr(ctypes.CDLL(str(lib)), f"{name}_rk4")
         except (OSError, AttributeError) as exc:
@@ -117,17 +124,24 @@ class RK4Stepper:
     def __call__(self, q0: np.ndarray, p: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray | None:
         u = np.ascontiguousarray(u, dtype=float)
         h = np.ascontiguousarray(h, dtype=float)
-        p = np.ascontiguousarray(p, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float).ravel()
+        q0 = np.asarray(q0, dtype=float)
         steps = len(h)
-        if u.shape != (steps, 4, self.m):
-            raise ValueError(f"expected stage controls of shape {(steps, 4, self.m)}, got {u.shape}")
+        if h.ndim != 1 or u.shape != (steps, 4, self.m):
+            raise ValueError(
+                f"expected steps h (steps,) and stage controls {(steps, 4, self.m)}, got {h.shape}, {u.shape}"
+            )
+        if q0.shape != (self.m,) or p.shape != (self.np,):
+            raise ValueError(f"expected q0 ({self.m},) and p ({self.np},), got {q0.shape} and {p.shape}")
+        if not np.all(np.isfinite(q0)):
+            return None
         q = np.empty((steps + 1, self.m))
         q[0] = q0
         if self._lib is None:
             return self._python(q, p, u, h)
         status = self._lib(p.ctypes.data, u.ctypes.data, h.ctypes.data, q.ctypes.data, steps, self.m)
-        if status == 1:
-            raise RuntimeError(f"{self.f.name()}: evaluation failed")
+        if status in (1, 3):
+            raise RuntimeError(f"{self.f.name()}: " + ("evaluation failed" if status == 1 else "out of memory"))
         return None if status else q
 
     def _python(self, q, p, u, h):

@@ -170,7 +170,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
         "switch_configurations_rad": sol.switches,
         "switch_mismatch_rad": sol.switch_mismatch_rad,
         "rl_integration_defect_rad": sol.rl_defect_rad,
-        "rl_control_correction_rad_s": sol.control_correction,
+        "rl_control_correction_rad_s": sol.control_correction_rad_s,
         "clearance_rows": built.clearance_rows,
         "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in solved.builder.cl.certified],
         "nlp_node_t": sol.node_t.tolist(),

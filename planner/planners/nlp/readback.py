@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.errors import PlannerError
 from planner.model.simulate import Trajectory
 from planner.planners.controllers import shifted
 from planner.planners.nlp import endpoint, reactionless, wheels
@@ -43,7 +44,7 @@ class Solution:
     switches: list
     switch_mismatch_rad: float
     rl_defect_rad: float
-    control_correction: float = 0.0  # [rad/s] the largest change of a reactionless control by its landing
+    control_correction_rad_s: float = 0.0  # the largest change of a reactionless control by its landing
     wheel_momentum: object = None  # ts -> (len(ts), nr) planned wheel momenta (--wheels), or None
 
 
@@ -82,20 +83,34 @@ def _rl_tables(built: Built, ns, xopt, durations, dt):
         Q = xopt[v.slices["Q"]].reshape(-1, m)
         U_nlp = xopt[v.slices["U"]].reshape(-1, m)
         t_nodes = durations[k] * np.arange(v.intervals + 1) / v.intervals
-        # one phase has no switch to land on (nlp-reactionless lands on q_f itself)
-        U = _landed(ns, t_nodes, U_nlp, Q[:: v.substeps], dt, v.substeps) if last else U_nlp
         backward = k == last and k > 0
-        table = reactionless.integrate(ns, t_nodes, U, Q[-1] if backward else Q[0], dt, backward)
-        defect = float(np.abs((table[1][0] if backward else table[1][-1]) - (Q[0] if backward else Q[-1])).max())
+        table, defect = _table(ns, t_nodes, U_nlp, Q, dt, backward)
+        U = U_nlp
+        # one phase has no switch to land on (nlp-reactionless lands on q_f itself)
+        landed = _landed(ns, t_nodes, U_nlp, Q[:: v.substeps], dt, v.substeps) if len(built.phases) > 1 else None
+        if landed is not None:  # kept where its table misses the NLP's other end node by less
+            table_l, defect_l = _table(ns, t_nodes, landed, Q, dt, backward)
+            if defect_l < defect:
+                table, defect, U = table_l, defect_l, landed
         out[k] = (t_nodes, U, table, Q, defect, float(np.abs(U - U_nlp).max()))
     return out
 
 
-def _landed(ns, t_nodes, U, Q_nodes, dt: float, substeps: int) -> np.ndarray:
-    """The control U (K, m) landed on the phase's end node, or U itself where the landing
-    does not bring the exact integration closer to it."""
-    landing = endpoint.land(ns, t_nodes, U, Q_nodes, dt, substeps, endpoint.LANDING_TOL_RAD)
-    return landing.U if landing.error_rad < landing.error_before_rad else U
+def _landed(ns, t_nodes, U, Q_nodes, dt: float, substeps: int) -> np.ndarray | None:
+    """The control U (K, m) landed on the phase's end node, or None where the landing
+    takes no step or its control's integration diverges."""
+    try:
+        landing = endpoint.land(ns, t_nodes, U, Q_nodes, dt, substeps, endpoint.LANDING_TOL_RAD)
+    except PlannerError:  # the landed control's integration diverges: the NLP's is kept
+        return None
+    return landing.U if landing.steps else None
+
+
+def _table(ns, t_nodes, U, Q, dt: float, backward: bool):
+    """The exact integration of control U from the NLP's start node (or, ``backward``, its
+    end node) and how far it lands from the other one [rad]."""
+    table = reactionless.integrate(ns, t_nodes, U, Q[-1] if backward else Q[0], dt, backward)
+    return table, float(np.abs((table[1][0] if backward else table[1][-1]) - (Q[0] if backward else Q[-1])).max())
 
 
 def read_solution(built: Built, ns, xopt: np.ndarray, dt: float) -> Solution:
