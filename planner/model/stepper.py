@@ -40,7 +40,7 @@ int {name}_rk4(const casadi_real* p, const casadi_real* u, const casadi_real* h,
   casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
   casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
   casadi_real* k = malloc(sizeof(casadi_real) * 5 * m);  /* k1..k4 and the stage state */
-  const casadi_real c[4] = {{0.0, 0.5, 0.5, 1.0}};
+  const casadi_real c[4] = {{{stages}}};  /* RK4_STAGES */
   int status = (arg && res && iw && w && k) ? 0 : 3;
   long long s, i, j;
   for (s = 0; s < steps && !status; ++s) {{
@@ -109,7 +109,8 @@ class RK4Stepper:
                 cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
                 cg.add(self.f)
                 cg.generate(tmp + "/")
-                return Path(tmp, f"{name}.c").read_text() + _DRIVER.format(name=name)
+                stages = ", ".join(repr(c) for c in RK4_STAGES)
+                return Path(tmp, f"{name}.c").read_text() + _DRIVER.format(name=name, stages=stages)
 
         # no fused multiply-adds: the same bits as the Python steps on every machine
         lib = compile_library(source(), f"{name}_rk4", ("-O2", "-ffp-contract=off"))

@@ -28,13 +28,14 @@ from planner.model.stepper import RK4_STAGES, RK4_WEIGHTS, RK4Stepper
 from planner.planners.nlp.problem import NLPProblem, PointFunctions, compile_point
 
 
-def embed(q_hold: np.ndarray, driven: np.ndarray, qa):
-    """Full arm vector (n,) with the driven joints ``qa`` (m,) (SX or numpy) and the others held."""
+def embed(q_hold, driven: np.ndarray, qa):
+    """Full arm vector (n,) with the driven joints ``qa`` (m,) (SX or numpy) and the others
+    held at ``q_hold`` (n,) (numpy, or SX with an SX ``qa``)."""
     if isinstance(qa, np.ndarray):
         out = np.tile(q_hold, (*qa.shape[:-1], 1)).astype(float)
         out[..., driven] = qa
         return out
-    parts = [ca.SX(float(x)) for x in q_hold]
+    parts = ca.vertsplit(q_hold) if isinstance(q_hold, ca.SX) else [ca.SX(float(x)) for x in q_hold]
     for j, i in enumerate(driven):
         parts[int(i)] = qa[j]
     return ca.vertcat(*parts)
@@ -100,10 +101,7 @@ class NullSpace:
         angles a parameter: one library per robot and driven set."""
         m, n = len(self.driven), self.robot.n
         qa, hold, ua = ca.SX.sym("q", m), ca.SX.sym("hold", n), ca.SX.sym("u", m)
-        full = [hold[i] for i in range(n)]
-        for j, i in enumerate(self.driven):
-            full[int(i)] = qa[j]
-        _, mwm = self.robot.f_momentum(ca.vertcat(*full))
+        _, mwm = self.robot.f_momentum(embed(hold, self.driven, qa))
         rate = project(mwm[:, [int(i) for i in self.driven]], ua)
         return RK4Stepper(ca.Function("null_space_rate", [qa, hold, ua], [rate]))
 
