@@ -14,6 +14,11 @@ IPOPT calls it), and each compiled point function's value, Jacobian and curvatur
 Then ``probe`` iterations from the start again, with IPOPT's detailed output, count the
 trial factorizations per iteration (inertia corrections) and MUMPS's factor size, beside
 the fill of a symbolic LDL^T of the same KKT pattern in an AMD order without pivoting.
+With ``--limiters`` a third solve keeps every iterate and says which bounds cut IPOPT's
+steps: a step that the fraction-to-the-boundary rule shortens takes some bound's
+distance to 1 - tau (about 1 %) of what it was, so each iteration's smallest ratio of
+new to old distance, over the variable bounds and the inequality rows (their values
+standing in for IPOPT's slacks), names the bound that stopped it.
 The warm compile cache is used (``PLANNER_CACHE``); nothing is written outside a
 temporary directory.
 """
@@ -25,6 +30,7 @@ import re
 import statistics
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 import casadi as ca
@@ -44,6 +50,9 @@ WARM = {"nlp-3phase": "rns-3phase", "nlp-deploy": "rns-deploy-partial"}
 TIMING_ROWS = ("OverallAlgorithm", "Function Evaluations", "PDSystemSolverTotal", "LinearSystemBackSolve")
 SUITE_CASE = re.compile(r"^(?P<suite>.+)-\d+$")
 NEAR = (1e-3, 1e-2, 5e-2)  # distances to a bound of the row census (the rows' own units)
+# a step that leaves a bound less than this fraction of its distance was cut by that bound
+# (IPOPT's fraction to the boundary, tau = max(0.99, 1 - mu), leaves 1 %)
+CUT_RATIO = 0.05
 
 
 def load_case(name: str):
@@ -163,11 +172,84 @@ def amd_fill(built) -> tuple[int, int]:
     return K.size1(), L.nnz()
 
 
+class _Iterates(ca.Callback):
+    """An IPOPT iteration callback that keeps every iterate's x and g."""
+
+    def __init__(self, nx: int, ng: int):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.xs, self.gs = nx, ng, [], []
+        self.construct("iterates", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        sizes = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng, "f": 1}
+        n = sizes.get(ca.nlpsol_out(i))
+        return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        named = dict(zip(ca.nlpsol_out(), arg))
+        self.xs.append(np.array(named["x"]).ravel())
+        self.gs.append(np.array(named["g"]).ravel())
+        return [0]
+
+
+def variable_groups(builder) -> np.ndarray:
+    """Per NLP variable, the name of its symbol without the element index ('rk0_I', ...)."""
+    names = [e.name() for vec in builder.nlp.x for e in ca.vertsplit(vec)]
+    return np.array([re.sub(r"_\d+$", "", n) for n in names])
+
+
+def _smallest_ratio(old, new, lo, hi, names) -> tuple[float, str]:
+    """The bound whose distance the step from ``old`` to ``new`` shrank most, and the ratio."""
+    best = (np.inf, "")
+    for bound, sign, side in ((lo, 1.0, "lower"), (hi, -1.0, "upper")):
+        d0, d1 = sign * (old - bound), sign * (new - bound)
+        ok = np.isfinite(bound) & (lo != hi) & (d0 > 0)
+        if not ok.any():
+            continue
+        ratio = np.where(ok, d1 / np.where(ok, d0, 1.0), np.inf)
+        i = int(np.argmin(ratio))
+        if ratio[i] < best[0]:
+            best = (float(ratio[i]), f"{names[i]} ({side})")
+    return best
+
+
+def step_limiters(built, builder, opts: dict) -> tuple[int, Counter]:
+    """Iterations of a solve, and per bound group how many of its steps that group cut."""
+    nx, ng = built.nlp["x"].numel(), built.nlp["g"].numel()
+    keep = _Iterates(nx, ng)
+    solver = ca.nlpsol("limiters", "ipopt", built.nlp, {**built.functions, "iteration_callback": keep, "ipopt": opts})
+    solver(**built.bounds)
+    b = built.bounds
+    var_names, row_names = variable_groups(builder), np.array([row_group(label) for label in built.labels])
+    counts = Counter()
+    for k in range(len(keep.xs) - 1):
+        cut = min(
+            _smallest_ratio(keep.xs[k], keep.xs[k + 1], b["lbx"], b["ubx"], var_names),
+            _smallest_ratio(keep.gs[k], keep.gs[k + 1], b["lbg"], b["ubg"], row_names),
+        )
+        if cut[0] < CUT_RATIO:
+            counts[cut[1]] += 1
+    return len(keep.xs) - 1, counts
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("problem", nargs="?", default="ptp-random-05")
     ap.add_argument("--repeats", type=int, default=5, help="calls per timed piece (median)")
     ap.add_argument("--probe", type=int, default=6, help="iterations of the factorization probe")
+    ap.add_argument("--limiters", action="store_true", help="a third solve: which bounds cut the steps")
     args = ap.parse_args(argv)
     problem = load_case(args.problem)
     built, builder, t_build = build(problem)
@@ -197,6 +279,11 @@ def main(argv=None) -> int:
     order, nnz_l = amd_fill(built)
     print(f"trial factorizations in the first {args.probe} iterations: {trials}")
     print(f"KKT order {order}: MUMPS factor {max(sizes, default=0)} doubles; AMD LDL^T without pivoting nnz(L) {nnz_l}")
+    if args.limiters:
+        steps, counts = step_limiters(built, builder, opts)
+        print(f"steps cut by a bound (to < {CUT_RATIO:g} of its distance): {sum(counts.values())} of {steps}")
+        for name, n in counts.most_common():
+            print(f"  {n:5d}  {name}")
     return 0
 
 
