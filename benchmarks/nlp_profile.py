@@ -40,6 +40,7 @@ from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.options import Options
 from planner.planners.nlp.fullarm import driven_joints, make_builder
+from planner.planners.nlp.monitor import iterate_callback
 from planner.planners.nlp.settings import ipopt_options, mesh_intervals
 from planner.planners.nlp.solver import solve_nlp
 from planner.planners.nlp.warm_start import choose
@@ -172,36 +173,15 @@ def amd_fill(built) -> tuple[int, int]:
     return K.size1(), L.nnz()
 
 
-class _Iterates(ca.Callback):
-    """An IPOPT iteration callback that keeps every iterate's x and g."""
+class _Iterates:
+    """Every iterate's x and g, as :func:`planner.planners.nlp.monitor.iterate_callback` offers them."""
 
-    def __init__(self, nx: int, ng: int):
-        ca.Callback.__init__(self)
-        self.nx, self.ng, self.xs, self.gs = nx, ng, [], []
-        self.construct("iterates", {})
+    def __init__(self):
+        self.xs, self.gs = [], []
 
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        sizes = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng, "f": 1}
-        n = sizes.get(ca.nlpsol_out(i))
-        return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
-
-    def eval(self, arg):
-        named = dict(zip(ca.nlpsol_out(), arg))
-        self.xs.append(np.array(named["x"]).ravel())
-        self.gs.append(np.array(named["g"]).ravel())
-        return [0]
+    def offer(self, x: np.ndarray, f: float, g: np.ndarray) -> None:
+        self.xs.append(x)
+        self.gs.append(g)
 
 
 def variable_groups(builder) -> np.ndarray:
@@ -228,8 +208,11 @@ def _smallest_ratio(old, new, lo, hi, names) -> tuple[float, str]:
 def step_limiters(built, builder, opts: dict) -> tuple[int, Counter]:
     """Iterations of a solve, and per bound group how many of its steps that group cut."""
     nx, ng = built.nlp["x"].numel(), built.nlp["g"].numel()
-    keep = _Iterates(nx, ng)
-    solver = ca.nlpsol("limiters", "ipopt", built.nlp, {**built.functions, "iteration_callback": keep, "ipopt": opts})
+    keep = _Iterates()
+    callback = iterate_callback(keep, nx, ng)  # referenced here for the solve's length
+    solver = ca.nlpsol(
+        "limiters", "ipopt", built.nlp, {**built.functions, "iteration_callback": callback, "ipopt": opts}
+    )
     solver(**built.bounds)
     b = built.bounds
     var_names, row_names = variable_groups(builder), np.array([row_group(label) for label in built.labels])

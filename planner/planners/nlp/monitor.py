@@ -84,14 +84,20 @@ class BestIterate:
 
     def callback(self, nx: int, ng: int) -> ca.Callback:
         """A CasADi ``iteration_callback`` that offers each iterate to this keeper."""
-        return _IterateCallback(self, nx, ng)
+        return iterate_callback(self, nx, ng)
+
+
+def iterate_callback(keeper, nx: int, ng: int) -> ca.Callback:
+    """A CasADi ``iteration_callback`` (nx variables, ng rows) that hands each iterate's
+    x (nx,), f and g (ng,) to ``keeper.offer(x, f, g)`` and stops the solve on a signal."""
+    return _IterateCallback(keeper, nx, ng)
 
 
 class _IterateCallback(ca.Callback):
     """CasADi's ``iteration_callback``: the inputs are nlpsol's outputs (x, f, g, lam_x,
     lam_g, lam_p); returns 0 (go on)."""
 
-    def __init__(self, keeper: BestIterate, nx: int, ng: int):
+    def __init__(self, keeper, nx: int, ng: int):
         ca.Callback.__init__(self)
         self.keeper, self.nx, self.ng = keeper, nx, ng
         self.construct("best_iterate", {})
