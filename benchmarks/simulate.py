@@ -14,7 +14,8 @@ import time
 import numpy as np
 
 import planner
-from planner.model.simulate import Trajectory, simulate
+from planner.model.simulate import simulate
+from planner.model.trajectory import Trajectory
 
 
 def quintic(q0, q1, duration):

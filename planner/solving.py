@@ -10,7 +10,7 @@ import time
 
 from planner.errors import PlannerError, SolverError
 from planner.ipopt_options import check_pairs
-from planner.model.simulate import step_count
+from planner.model.trajectory import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable
 from planner.options import Options
 from planner.planners.kinds import carries_momentum

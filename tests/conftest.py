@@ -10,6 +10,7 @@ import pytest  # noqa: E402
 
 import planner  # noqa: E402
 from planner import registry  # noqa: E402
+from planner.model.collision import configurations  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 
@@ -18,14 +19,20 @@ DATA = Path(__file__).parent / "data"
 # (imported as ``from conftest import ...``): Pinocchio's CRBA, not the code under test
 
 
-def crba(robot, q, data=None) -> np.ndarray:
-    """Pinocchio's joint-space inertia at ``q`` (base at the identity pose), symmetric, ordered
-    [v_b, omega_b, qdot, phidot] (base frame)."""
+def crba_batch(robot, Q, data=None) -> np.ndarray:
+    """Pinocchio's joint-space inertia (N, nv, nv) at the arm angles Q (N, n) (base at the
+    identity pose, wheels at 0), symmetric, ordered [v_b, omega_b, qdot, phidot] (base frame)."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
     data = robot.model.createData() if data is None else data
-    M = pin.crba(robot.model, data, robot.pin_configuration(np.asarray(q)))
-    M = np.triu(M) + np.triu(M, 1).T
+    M = np.array([pin.crba(robot.model, data, c) for c in configurations(robot, Q)])  # upper triangles
+    M = np.triu(M) + np.swapaxes(np.triu(M, 1), 1, 2)
     idx = robot.velocity_index()
-    return M[np.ix_(idx, idx)]
+    return M[:, idx][:, :, idx]
+
+
+def crba(robot, q, data=None) -> np.ndarray:
+    """:func:`crba_batch` at one configuration q (n,): (nv, nv)."""
+    return crba_batch(robot, np.asarray(q)[None], data)[0]
 
 
 def crba_reduced(robot, q):
@@ -35,11 +42,12 @@ def crba_reduced(robot, q):
     return M, M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
 
 
-def crba_base_rate(robot, q, qdot, phidot, data=None) -> np.ndarray:
-    """omega_b (3,) [rad/s], base frame, from zero linear and angular momentum (CRBA)."""
-    M = crba(robot, q, data)
-    rest = np.concatenate([qdot, phidot])
-    return np.linalg.solve(M[:6, :6], -M[:6, 6:] @ rest)[3:]
+def crba_base_rates(robot, Q, Qdot, Phidot, data=None) -> np.ndarray:
+    """omega_b (N, 3) [rad/s], base frame, from zero linear and angular momentum (CRBA) at
+    the arm angles Q, rates Qdot (N, n) and wheel rates Phidot (N, nr)."""
+    M = crba_batch(robot, Q, data)
+    rest = np.concatenate([np.atleast_2d(Qdot), np.reshape(Phidot, (len(M), -1))], axis=1)
+    return np.linalg.solve(M[:, :6, :6], -np.einsum("kij,kj->ki", M[:, :6, 6:], rest)[:, :, None])[:, 3:, 0]
 
 
 def random_q(robot, rng, size=None):

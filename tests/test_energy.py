@@ -15,7 +15,8 @@ from planner.analysis.planar import PlanarModel, planar_urdf, robot_from_text
 from planner.analysis.sweep import Grid, axis_values, cerr_chunk, run_sweep
 from planner.errors import PlannerError
 from planner.model.paths import ROBOTS_DIR
-from planner.model.simulate import Trajectory, simulate
+from planner.model.simulate import simulate
+from planner.model.trajectory import Trajectory
 from planner.options import Options
 from planner.problems import load_problem
 from planner.record import make_record

@@ -9,7 +9,8 @@ import planner
 from planner.errors import PlannerError
 from planner.model import rns
 from planner.model.attitude import cumulative_product, deviation_deg, quat_exp, quat_mul
-from planner.model.simulate import Trajectory, integrate_law, pinocchio_momentum, simulate
+from planner.model.simulate import pinocchio_momentum, simulate
+from planner.model.trajectory import Trajectory, integrate_law
 from planner.model.zero_momentum import wheel_momentum_demand
 
 ROBOTS = ["ets7", "cont3", "planar", "orbiter"]

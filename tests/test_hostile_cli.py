@@ -25,7 +25,7 @@ from planner import ipopt_options, problems
 from planner.analysis.sweep import dask_client
 from planner.cli import main
 from planner.errors import CacheError, PlannerError
-from planner.model import cache, codegen, simulate, urdf_parse
+from planner.model import cache, codegen, trajectory, urdf_parse
 from planner.model.paths import ROBOTS_DIR
 from planner.model.robot import load_robot
 from planner.model.urdf_check import check_mimic
@@ -680,12 +680,12 @@ def test_a_long_law_is_integrated_in_interruptible_calls(monkeypatch):
     minutes in one call. In calls of CHUNK_STEPS the nodes are the same RK4 nodes."""
     x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
     law = ca.Function("law", [t, x], [ca.vertcat(-x[1] + ca.sin(t), x[0])])
-    whole = simulate.integrate_law(law, [1.0, 0.0], 0.0, 2.0, 0.01)
-    monkeypatch.setattr(simulate, "CHUNK_STEPS", 7)  # 200 steps: 28 calls and a remainder
+    whole = trajectory.integrate_law(law, [1.0, 0.0], 0.0, 2.0, 0.01)
+    monkeypatch.setattr(trajectory, "CHUNK_STEPS", 7)  # 200 steps: 28 calls and a remainder
     calls = []
     real = ca.Function.mapaccum
     monkeypatch.setattr(ca.Function, "mapaccum", lambda self, n: calls.append(n) or real(self, n))
-    chunked = simulate.integrate_law(law, [1.0, 0.0], 0.0, 2.0, 0.01)
+    chunked = trajectory.integrate_law(law, [1.0, 0.0], 0.0, 2.0, 0.01)
     assert calls == [7, 4]  # one accumulator per chunk length
     ts = np.linspace(0.0, 2.0, 201)
     np.testing.assert_allclose(chunked.sample(ts)[0], whole.sample(ts)[0], rtol=0, atol=1e-14)

@@ -10,7 +10,7 @@ max/final deviation metrics must agree to 1e-3 deg.
 
 import numpy as np
 import pytest
-from conftest import crba_base_rate
+from conftest import crba_base_rates
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 from scipy.spatial.transform import Rotation
@@ -61,12 +61,7 @@ def _reintegrate(robot, rec):
     tf = np.linspace(t[0], t[-1], 4 * (len(t) - 1) + 1)
     qf, qdf = spline(tf), spline(tf, 1)
     wrf = np.stack([np.interp(tf, t, wr[:, k]) for k in range(wr.shape[1])], axis=1) if wr.size else None
-    omega = np.array(
-        [
-            crba_base_rate(robot, qf[k], qdf[k], wrf[k] if wrf is not None else np.zeros(robot.nr))
-            for k in range(len(tf))
-        ]
-    )
+    omega = crba_base_rates(robot, qf, qdf, wrf if wrf is not None else np.zeros((len(tf), robot.nr)))
     w_of = CubicSpline(tf, omega)
 
     def rhs(_t, x):

@@ -6,6 +6,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from planner.errors import PlannerError
+from planner.model import trajectory
 from planner.model.stepper import RK4_STAGES, RK4Stepper, rk4_step
 from planner.planners.nlp import reactionless
 
@@ -96,3 +98,45 @@ def test_inputs_of_the_wrong_size_are_refused_and_a_start_that_is_not_finite_is_
             stepper([1.0], [1.0], stages, h)
         assert stepper([np.nan, 0.0], [1.0], stages, h) is None
         assert stepper([np.nan, 0.0], [1.0], stages[:0], h[:0]) is None
+
+
+def test_run_returns_each_steps_first_stage_slope():
+    """The slopes :meth:`RK4Stepper.run` returns are f(q_k, p, u_k0), compiled or not, and a
+    control of another width than q (here the time alone) is taken."""
+    q, p, t = ca.SX.sym("q", 2), ca.SX.sym("p", 1), ca.SX.sym("t", 1)
+    f = ca.Function("timed_rate", [q, p, t], [ca.vertcat(ca.sin(t) * q[1], -p * q[0])])
+    h = np.full(30, 0.1)
+    stages = ((0.1 * np.arange(30))[:, None] + 0.1 * np.asarray(RK4_STAGES))[:, :, None]
+    (a, ka), (b, kb) = (RK4Stepper(f, compile=c).run([1.0, 0.5], [2.0], stages, h) for c in (True, False))
+    assert np.abs(a - b).max() <= 1e-14 and np.abs(ka - kb).max() <= 1e-14
+    expect = [np.asarray(f(a[k], 2.0, stages[k, 0])).ravel() for k in range(30)]
+    assert np.abs(ka - np.array(expect)).max() <= 1e-15
+
+
+def _timed_law(n: int) -> ca.Function:
+    """qdot = cos(t) (A q) + sin(2 t): a time-varying law of n joints."""
+    t, q = ca.SX.sym("t"), ca.SX.sym("q", n)
+    A = np.random.default_rng(4).normal(size=(n, n)) / n
+    return ca.Function("timed_law", [t, q], [ca.cos(t) * ca.mtimes(ca.DM(A), q) + ca.sin(2 * t)])
+
+
+def test_a_long_law_integration_runs_compiled_to_the_interpreters_last_bit(monkeypatch):
+    """From COMPILED_MIN_STEPS steps on, integrate_law takes its steps in C: the same states
+    and node rates as the interpreter's steps, bit for bit (no fused multiply-adds), across
+    the chunks the steps are taken in; a law that blows up is an error on both paths."""
+    law = _timed_law(3)
+    monkeypatch.setattr(trajectory, "CHUNK_STEPS", 700)  # three chunks, the last a short one
+    steps = trajectory.COMPILED_MIN_STEPS + 1
+    compiled = trajectory.integrate_law(law, [0.1, -0.2, 0.3], 0.5, 0.5 + steps * 1e-3)
+    monkeypatch.setattr(trajectory, "COMPILED_MIN_STEPS", 10 * steps)
+    interpreted = trajectory.integrate_law(law, [0.1, -0.2, 0.3], 0.5, 0.5 + steps * 1e-3)
+    ts = np.linspace(0.5, 0.5 + steps * 1e-3, steps + 1)
+    (qa, va), (qb, vb) = compiled.sample(ts), interpreted.sample(ts)
+    assert np.array_equal(qa, qb) and np.array_equal(va, vb)
+    assert np.abs(np.diff(qa, axis=0)).max() > 1e-4, "the law should move the joints"
+    t, q = ca.SX.sym("t"), ca.SX.sym("q", 1)
+    blowup = ca.Function("blowup_law", [t, q], [q**2])  # q0 = 1: infinite at t = 1
+    for minimum in (1, 10**9):
+        monkeypatch.setattr(trajectory, "COMPILED_MIN_STEPS", minimum)
+        with pytest.raises(PlannerError, match="non-finite"):
+            trajectory.integrate_law(blowup, [1.0], 0.0, 2.0, 1e-3)

@@ -9,7 +9,7 @@ interpolated linearly between samples. The record's own attitude must agree with
 
 import numpy as np
 import pytest
-from conftest import crba_base_rate
+from conftest import crba_base_rates
 
 from planner.errors import PlannerError
 from planner.model.attitude import deviation_deg
@@ -25,10 +25,7 @@ AGREE_DEG = 1e-3  # the acceptance bound of issue 12
 
 def pinocchio_base_rates(robot, rec) -> np.ndarray:
     """omega_b (N, 3) [rad/s], base frame, from zero total momentum of the full Pinocchio model."""
-    data = robot.model.createData()
-    return np.array(
-        [crba_base_rate(robot, q, qd, wd, data) for q, qd, wd in zip(rec["q"], rec["qdot"], rec["wheel_qdot"])]
-    )
+    return crba_base_rates(robot, rec["q"], rec["qdot"], np.asarray(rec["wheel_qdot"]))
 
 
 def _quat_mul(a, b):

@@ -23,7 +23,7 @@ from planner.analysis.energy import record_energy
 from planner.errors import FieldError, PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.guards import DIV_GUARD
-from planner.model.simulate import step_count
+from planner.model.trajectory import step_count
 from planner.model.validity import check, check_configuration
 from planner.options import Options
 from planner.planners.kinds import carries_momentum

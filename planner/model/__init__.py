@@ -11,6 +11,8 @@
 - ``attitude``: quaternions and the roll/pitch/yaw deviation
 - ``rns``: the reaction null space (the projector of eq. 4) and its residual
 - ``simulate``: RKMK4 on SO(3) of the free-floating base under a joint-rate law
+- ``trajectory``: a joint trajectory (a C1 interpolant of samples) and a joint-velocity
+  law's RK4 integration (compiled for long ones)
 - ``stepper``: fixed-step RK4 of qdot = f(q, p, u) in one compiled call (the record's
   reactionless phases at its 1 ms step)
 - ``zero_momentum``: base and wheel rates at zero angular momentum, the wheel momenta that

@@ -199,11 +199,15 @@ class CollisionModel:
     def pair_distances(self, Q: np.ndarray) -> np.ndarray:
         """Smallest distance of each checked pair (N, npairs) [m] at arm angles Q (N, n)."""
         out = np.empty((len(Q), len(self.pairs)))
-        groups = [list(p.geometry_pairs) for p in self.pairs]
+        if not self.pairs:
+            return out
+        # each pair's geometry pairs side by side: one minimum.reduceat per sample
+        order = np.concatenate([list(p.geometry_pairs) for p in self.pairs]).astype(int)
+        starts = np.cumsum([0] + [len(p.geometry_pairs) for p in self.pairs[:-1]])
         for i, x in enumerate(configurations(self.robot, Q)):
             pin.computeDistances(self.model, self.data, self.geom, self.gdata, x)
             d = _checked(np.array([r.min_distance for r in self.gdata.distanceResults]), Q[i])
-            out[i] = [d[g].min() for g in groups]
+            out[i] = np.minimum.reduceat(d[order], starts)
         return out
 
     def single_pair_distances(self, k: int, Q: np.ndarray) -> np.ndarray:

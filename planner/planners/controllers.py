@@ -1,7 +1,7 @@
 """Joint-velocity laws of the paper's maneuvers as CasADi functions ``(t, q) -> qdot``.
 
 Every law is built from the robot's symbolic kinematics (``robot.sym``) and handed to
-:func:`planner.model.simulate.integrate_law`. Shared pieces:
+:func:`planner.model.trajectory.integrate_law`. Shared pieces:
 
 * fifth-order (quintic) rest-to-rest profiles, symbolic and numeric, and the joint-space
   trajectories built from them;
@@ -20,7 +20,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.momentum import axis_rotation, reduced_blocks
-from planner.model.simulate import Trajectory
+from planner.model.trajectory import Trajectory
 
 # ----------------------------------------------------------------- profiles
 

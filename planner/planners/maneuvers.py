@@ -17,7 +17,8 @@ import numpy as np
 
 from planner.errors import CacheError, FieldError, PlannerError
 from planner.model.collision import CollisionModel
-from planner.model.simulate import Trajectory, integrate_law, simulate
+from planner.model.simulate import simulate
+from planner.model.trajectory import Trajectory, integrate_law
 from planner.model.validity import check_configuration
 from planner.planners import controllers as ctl
 from planner.planners.kinds import DeployFullParams, DeployPartialParams, InspectionParams, PTPParams

@@ -15,7 +15,7 @@ import numpy as np
 from planner.errors import FieldError, PlannerError
 from planner.model.guards import DIV_GUARD
 from planner.model.rns import cofactor_null_vector
-from planner.model.simulate import MAX_SIM_STEPS, Trajectory, integrate_law
+from planner.model.trajectory import MAX_SIM_STEPS, Trajectory, integrate_law
 from planner.planners.controllers import coupling_sx, embed_rates, quintic_sx
 from planner.planners.kinds import RNSPathSettings
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from planner.errors import PlannerError, SolverError
 from planner.model.collision import CollisionModel
-from planner.model.simulate import Trajectory
+from planner.model.trajectory import Trajectory
 from planner.planners.controllers import joint_interpolation
 from planner.planners.kinds import final_joint_error, finite_q
 from planner.planners.maneuvers import validate_params

@@ -23,8 +23,8 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.simulate import Trajectory, step_count
 from planner.model.stepper import RK4_STAGES, RK4_WEIGHTS, RK4Stepper
+from planner.model.trajectory import Trajectory, step_count
 from planner.planners.nlp.problem import NLPProblem, PointFunctions, compile_point
 
 
@@ -132,7 +132,7 @@ def integrate(ns: NullSpace, t_nodes: np.ndarray, U: np.ndarray, q_known: np.nda
     ns : the null space of the driven joints
     t_nodes : (K,) control node times [s]; U : (K, m) control nodes [rad/s]
     q_known : (m,) driven angles [rad] at the start (or, ``backward``, at the end)
-    dt : largest step [s]; PlannerError beyond :data:`planner.model.simulate.MAX_SIM_STEPS` steps
+    dt : largest step [s]; PlannerError beyond :data:`planner.model.trajectory.MAX_SIM_STEPS` steps
 
     Returns
     -------

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.simulate import Trajectory
+from planner.model.trajectory import Trajectory
 from planner.planners.controllers import shifted
 from planner.planners.nlp import endpoint, reactionless, wheels
 from planner.planners.nlp.assembly import Built

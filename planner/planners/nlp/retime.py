@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.simulate import Trajectory
+from planner.model.trajectory import Trajectory
 
 # [rad] the record must start this close to the problem's q_i: a plan of the same motion
 START_TOL_RAD = 1e-6

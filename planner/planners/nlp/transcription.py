@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from planner.model.attitude import cumulative_product, quat_exp
-from planner.model.simulate import Trajectory
+from planner.model.trajectory import Trajectory
 
 
 @cache
@@ -214,7 +214,7 @@ class Transcription:
         return np.array(t)
 
     def trajectory(self, xval, embed: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]) -> Trajectory:
-        """The solution's own quintic interpolant as a :class:`planner.model.simulate.Trajectory`.
+        """The solution's own quintic interpolant as a :class:`planner.model.trajectory.Trajectory`.
 
         ``embed(qa (K, m), va (K, m)) -> (q (K, n), qdot (K, n))`` puts the driven joints
         into the full arm vector.

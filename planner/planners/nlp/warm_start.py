@@ -23,7 +23,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
-from planner.model.simulate import Trajectory
+from planner.model.trajectory import Trajectory
 from planner.planners.controllers import joint_interpolation, quintic_np, shifted
 from planner.planners.maneuvers import make_plan
 from planner.planners.nlp import reactionless, retime
