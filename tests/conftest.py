@@ -11,6 +11,7 @@ import pytest  # noqa: E402
 import planner  # noqa: E402
 from planner import registry  # noqa: E402
 from planner.model.collision import configurations  # noqa: E402
+from planner.problems import load_problem  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 
@@ -55,6 +56,21 @@ def random_q(robot, rng, size=None):
     lo = np.maximum(robot.lower, -np.pi)
     hi = np.minimum(robot.upper, np.pi)
     return rng.uniform(lo, hi, size=(size, robot.n) if size else robot.n)
+
+
+# ------------------------------------------------- NLP solves of a few seconds
+
+
+def small_nlp_problem(tmp_path, name: str, max_iter: int, limits: str = "") -> str:
+    """ptp-3phase on a coarse mesh with an iteration limit, ``limits`` added to its [limits]: a
+    copy under ``tmp_path``."""
+    head = load_problem("ptp-3phase").path.read_text().split("\n[nlp]")[0]
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        head.replace('name = "ptp-3phase"', f'name = "{name}"').replace("[limits]\n", f"[limits]\n{limits}")
+        + f"\n[nlp]\nintervals = [4, 8, 4]\n[nlp.ipopt]\nmax_iter = {max_iter}\n"
+    )
+    return str(path)
 
 
 # ------------------------------------------------- hostile input (tests/test_hostile*.py)

@@ -1,5 +1,6 @@
 """The NLP machinery (planner.planners.nlp.problem, planner.planners.nlp.transcription) and the NLP planners'
-failure paths; the planners' plans are checked in tests/test_nlp_arm.py.
+failure paths; the planners' plans are checked in tests/test_nlp_plan_ptp3phase.py and
+tests/test_nlp_plan_deploy.py.
 
 The derivative helpers here (finite differences of point functions and of an assembled
 NLP's gradient, constraint Jacobian and Hessian of the Lagrangian) are shared with it.
@@ -8,6 +9,7 @@ NLP's gradient, constraint Jacobian and Hessian of the Lagrangian) are shared wi
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import small_nlp_problem
 
 from planner.errors import PlannerError
 from planner.options import Options
@@ -160,7 +162,7 @@ def test_settings_are_refused_before_any_solve(tmp_path):
         solve(problem, "nlp-3phase", Options(objective="speed"))
 
 
-def test_no_wall_time_limit_by_default_and_a_given_one_stops_with_its_ipopt_status():
+def test_no_wall_time_limit_by_default_and_a_given_one_stops_with_its_ipopt_status(tmp_path):
     """No problem and no default caps the wall time (an answer must not depend on the load:
     IPOPT gets no max_wall_time, only max_iter); ``--ipopt max_wall_time`` stays a user
     option and ends a long solve with IPOPT's own status."""
@@ -169,8 +171,9 @@ def test_no_wall_time_limit_by_default_and_a_given_one_stops_with_its_ipopt_stat
         if nlp is not None:
             opts = ipopt_options(nlp, Options())
             assert "max_wall_time" not in opts and opts["max_iter"] >= 1, name
+    problem = small_nlp_problem(tmp_path, "ptp-walltime", 1000)
     with pytest.raises(PlannerError, match="Maximum_WallTime_Exceeded") as info:
-        solve("ptp-3phase", "nlp-3phase", Options(ipopt=(("max_wall_time", 0.5),)))
+        solve(problem, "nlp-3phase", Options(ipopt=(("max_wall_time", 0.5),)))
     assert "most violated:" in str(info.value)
 
 

@@ -1,10 +1,8 @@
-"""The NLP planners (planner.planners.nlp.fullarm): their pieces, and the plans of nlp-3phase on
-ptp-3phase and nlp-deploy on deploy-partial checked independently.
+"""The pieces of the NLP planners (planner.planners.nlp.fullarm); their plans on ptp-3phase
+and deploy-partial are checked in tests/test_nlp_plan_ptp3phase.py and
+tests/test_nlp_plan_deploy.py.
 
-The two plans (warm start, IPOPT, exact integration of the reactionless phases,
-re-simulation) are their reference entries' runs, so their optimal costs are regressed
-here, by the solves the other checks need anyway (and, with ``-m slow``, ptp-3phase's in
-RW mode). Each test checks its invariant with
+Each test checks its invariant with
 code the planner does not use: Pinocchio's CRBA for the reactionless residual, coal (the
 validity block) for the clearance, dense sampling for the capsule distances, finite
 differences for derivatives.
@@ -31,10 +29,6 @@ from planner.planners.nlp.readback import duration_index, read_solution
 from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.warm_start import WarmStart, rns_plan
 from planner.problems import load_problem
-from planner.record import write_record
-from planner.report import reference as ref
-from planner.report.reference_update import solve_entry
-from planner.solving import solve
 
 
 def _collision_model(problem, robot) -> CollisionModel:
@@ -45,32 +39,6 @@ def _collision_model(problem, robot) -> CollisionModel:
 def peak(rec) -> float:
     """Largest roll/pitch/yaw deviation over the maneuver [deg]."""
     return max(abs(x) for x in rec["metrics"]["max_dev_deg"])
-
-
-CASES = {"ptp-3phase": ("nlp-3phase", "rns-3phase"), "deploy-partial": ("nlp-deploy", "rns-deploy-partial")}
-MISMATCH_RAD = 1e-6  # [rad] the record's reactionless phases land on the NLP's switch nodes
-CORRECTION_RAD_S = 1e-3  # [rad/s] by a change of their controls this small
-
-
-def _entry(problem: str, planner: str, variant: str = ""):
-    """The reference entry of a run (its file under results/reference/)."""
-    return ref.read_entry(ref.REFERENCE_DIR / ref.file_name(problem, planner, variant))
-
-
-@pytest.fixture(scope="module")
-def plans():
-    """Each NLP planner's plan, solved as its reference entry's run, and its RNS planner's."""
-    out = {}
-    for name, (planner, rns) in CASES.items():
-        problem = load_problem(name)
-        out[name] = (problem, problem.load_robot(), solve_entry(_entry(name, planner)), solve(problem, rns))
-    return out
-
-
-@pytest.fixture(scope="module")
-def wheel_plan():
-    """nlp-3phase --wheels on ptp-3phase, solved as its reference entry's run."""
-    return solve_entry(_entry("ptp-3phase", "nlp-3phase", "wheels"))
 
 
 # ------------------------------------------------------------ building blocks
@@ -297,14 +265,18 @@ def test_clearance_rows_see_an_arm_inside_the_base(name, request):
                 assert slack[cl.pairs.index(pair), i] < 0.0
 
 
-def test_clearance_point_function_derivatives(ets7):
+def test_clearance_point_function_derivatives():
     """The compiled clearance (an MX graph of SX calls) and its exact Jacobian and Hessian
-    against finite differences at configurations near contact (where the soft minimum bends)."""
+    against finite differences at configurations near contact (where the soft minimum
+    bends): ptp-3phase's, as its plan builds it (the same compiled library)."""
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    ws = rns_plan(problem, robot, Options(), "rns-3phase")
+    cl = make_builder(problem, robot, problem.nlp, ws, _collision_model(problem, robot)).cl
     rng = np.random.default_rng(9)
-    cm = CollisionModel(ets7)
-    Q = random_q(ets7, rng, 60)
-    near = Q[np.argsort(cm.pair_distances(Q).min(axis=1))[:3]]
-    cl = clearance.ClearanceModel(ets7, cm, np.arange(ets7.n), near[0], 0.02)
+    Q = random_q(robot, rng, 60)
+    near = Q[np.argsort(cl.clearance(Q.T).min(axis=0))[:3]]
+    assert cl.clearance(near.T).min() < 0.05, "near contact, where the soft minimum bends"
     pf = cl.point_functions()["cl_clearance"]
     for q in near:
         _check_point_function(pf, q, cl.clearance(q[:, None]).ravel(), rng)
@@ -405,64 +377,6 @@ def _start_rows(b, settings, start):
     assert (labels == f"{fine.phases[0].name}: control grid").sum() == 2 * m  # two inner control nodes
     T0 = [x0[duration_index(ph)] for ph in fine.phases]
     return T0, tied[:, free], g[np.char.endswith(labels, "RK4 step")]
-
-
-# ---------------------------------------------------------------- the plans
-@pytest.mark.parametrize("name", CASES)
-def test_plan_is_exact_at_rest_at_its_ends_and_better_than_rns(plans, name):
-    """Solve_Succeeded; ends at q_i and q_f at rest; relative residual <= 1e-9 at every
-    sample of the reactionless phases by Pinocchio's CRBA, with the wrist moving in them;
-    below the RNS planner's peak deviation and within issue 11's targets."""
-    problem, robot, rec, rns = plans[name]
-    assert rec["solver"]["return_status"] == "Solve_Succeeded"
-    q, qd, t = np.asarray(rec["q"]), np.asarray(rec["qdot"]), np.asarray(rec["t"])
-    assert np.allclose(q[0], problem.params.q_i, atol=1e-9) and np.allclose(q[-1], problem.params.q_f, atol=1e-9)
-    assert np.allclose(qd[0], 0.0, atol=1e-9) and np.allclose(qd[-1], 0.0, atol=1e-9)
-    # the record's integration of a reactionless phase, its control landed, ends on the
-    # NLP's switch node (readback): deploy-partial's phase, 15 s at 0.31 s RK4 steps, missed
-    # it by 9.3e-4 rad unlanded and by 1.8e-9 rad landed, its control changed by 9.6e-5 rad/s
-    assert rec["metrics"]["switch_mismatch_rad"] < MISMATCH_RAD
-    assert 0.0 <= rec["metrics"]["rl_control_correction_rad_s"] < CORRECTION_RAD_S
-    wrist = 0.0
-    for p in (p for p in rec["phases"] if p["reactionless"]):
-        idx = np.flatnonzero((t >= p["t0"]) & (t <= p["t1"]))[::5]
-        mwm = np.stack([crba_reduced(robot, q[k])[1][:3, 3 : 3 + robot.n] for k in idx])
-        assert relative_residual(mwm, qd[idx]).max() <= 1e-9
-        wrist = max(wrist, np.ptp(q[idx][:, robot.wrist_index], axis=0).max())
-    assert wrist > 1e-2, "the reactionless phases should use the wrist joints"
-    print(f"\n{rec['planner']} {peak(rec):.3f} deg, {rns['planner']} {peak(rns):.3f} deg")
-    assert peak(rec) < peak(rns)
-    # issue 11's targets: ptp-3phase <= 0.10 deg, deploy-partial <= 0.3 x its RNS plan's
-    assert peak(rec) <= (0.10 if name == "ptp-3phase" else 0.3 * peak(rns))
-
-
-@pytest.mark.parametrize("name", CASES)
-def test_plan_is_valid(plans, name):
-    """The validity block (coal, the limits and the free-floating inverse dynamics on the
-    executed samples, computed by the registry from the record alone) says valid: no
-    clearance, angle, rate, acceleration or torque violation."""
-    problem, robot, rec, _ = plans[name]
-    block = rec["validity"]
-    assert block["valid"], block["violations"]
-    assert block["min_clearance_m"] >= block["clearance_margin_m"]
-    assert block["joint_limit_margin_rad"] >= 0.0
-    assert max(block[k] for k in ("max_rate_ratio", "max_accel_ratio", "max_torque_ratio")) <= 1.0
-    # within every limit from the first solve: no limit repair (planner.planners.nlp.repair)
-    assert rec["metrics"]["limit_repairs"] == [] and rec["metrics"]["limit_repair_kept"] == "solve 1 of 1"
-    assert rec["metrics"]["warm_start"] == ("rns-3phase" if name == "ptp-3phase" else "projected joint interpolation")
-
-
-@pytest.mark.parametrize("name", list(CASES))
-def test_plans_reproduce_their_reference_optima(plans, name):
-    """The optimal costs CI regresses: these plans are their reference entries' runs
-    (``slow`` there, so tests/test_reference.py does not solve them a second time), and
-    each reproduces every value of its entry (cost, deviations, validity ratios, ...)."""
-    ref.assert_matches(_entry(name, CASES[name][0]), plans[name][2])
-
-
-@pytest.mark.slow  # the RW-mode solve of the wheel test
-def test_wheel_plan_reproduces_its_reference_optimum(wheel_plan):
-    ref.assert_matches(_entry("ptp-3phase", "nlp-3phase", "wheels"), wheel_plan)
 
 
 def test_settings_validation(ets7):
@@ -571,28 +485,6 @@ def test_a_joint_starting_on_its_limit_keeps_the_margin_between_points():
     assert np.allclose(g[rows].ravel(), expect, atol=1e-9)
 
 
-@pytest.mark.slow  # one NLP solve with the wheels, about 2-3 min on 2 cores
-def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plans, wheel_plan):
-    """nlp-3phase --wheels on ptp-3phase: RW mode, valid with both wheel ratios <= 1 (the
-    validity block, from the record's wheel rates and torques), no wheel torque in the
-    reactionless phases, and a peak deviation below the free-floating NLP plan's and below
-    JS-C's with the URDF's (saturating) wheels."""
-    problem, robot, free, _ = plans["ptp-3phase"]
-    rec = wheel_plan
-    js = solve(problem, "joint-interp", Options(wheels=True))
-    assert rec["mode"] == "rw" and rec["solver"]["return_status"] == "Solve_Succeeded"
-    block = rec["validity"]
-    assert block["valid"], block["violations"]
-    assert block["max_rw_torque_ratio"] <= 1.0 and block["max_rw_speed_ratio"] <= 1.0
-    t, tau = np.asarray(rec["t"]), np.asarray(rec["rw_torque"])
-    for p in (p for p in rec["phases"] if p["reactionless"]):
-        inside = (t > p["t0"] + 0.01) & (t < p["t1"] - 0.01)
-        assert np.abs(tau[inside]).max() < 1e-9
-    assert np.abs(tau).max() > 1e-3, "the wheels should work in the conventional phase"
-    print(f"\nnlp-3phase --wheels {peak(rec):.4f} deg, free-floating {peak(free):.4f}, JS-C RW {peak(js):.4f}")
-    assert peak(rec) < peak(free) and peak(rec) < peak(js)
-
-
 def _torque_rows(built, phase: str, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The values (points, n) at x0 of a phase's torque rows [N m] (rows column-major, joint fastest)."""
     g = np.array(ca.Function("g", [built.nlp["x"], built.nlp["p"]], [built.nlp["g"]])(x0, p)).ravel()
@@ -640,20 +532,3 @@ def test_torque_rows_sit_between_the_points_and_on_the_reactionless_steps(ets7):
     got = _torque_rows(built, ph.name, x0, p)
     assert np.abs(ref).max() > 0.1, "the warm start should move in phase I"
     assert np.allclose(got, ref, rtol=0.05, atol=0.05 * np.abs(ref).max())
-
-
-def test_a_saved_nlp_record_is_plotted_exported_and_viewed(plans, tmp_path, monkeypatch, capsys):
-    """An NLP plan's record, as ``solve --out`` writes it, read back by ``plot``, ``export``
-    and ``animate --record`` without solving again (its extra metrics and NLP node samples
-    do not get in the way)."""
-    monkeypatch.setattr("planner.solving.run_planner", lambda *a, **k: pytest.fail("solved again"))
-    _, _, record, _ = plans["ptp-3phase"]
-    path = write_record(record, tmp_path / "nlp.json")
-    assert cli.main(["plot", str(path), "--out", str(tmp_path / "figs")]) == 0
-    assert any(p.name.startswith("ptp-3phase_nlp-3phase") for p in (tmp_path / "figs").iterdir())
-    csv = tmp_path / "nlp.csv"
-    assert cli.main(["export", str(path), "--format", "csv", "--out", str(csv)]) == 0
-    data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert np.array_equal(data[:, 0], record["t"]) and np.array_equal(data[:, 1:8], record["q"])
-    assert cli.main(["animate", "--record", str(path), "--out", str(tmp_path / "v.html")]) == 0
-    assert "nlp-3phase" in (tmp_path / "v.html").read_text()

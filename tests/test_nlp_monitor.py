@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import CHAIN_SCRIPT, one_line
+from conftest import CHAIN_SCRIPT, one_line, small_nlp_problem
 
 from planner import cli
 from planner.planners.nlp.monitor import PROGRESS_EVERY_S, BestIterate, Iteration, Monitor
@@ -140,23 +140,11 @@ def test_verbose_is_refused_for_a_planner_without_ipopt(capsys):
     one_line(code, capsys.readouterr().err, "does not take --verbose", "nlp-3phase")
 
 
-def _small_problem(tmp_path, name: str, max_iter: int, limits: str = "") -> str:
-    """ptp-3phase on a coarse mesh with an iteration limit, ``limits`` added to its [limits]: a
-    copy under ``tmp_path``."""
-    head = load_problem("ptp-3phase").path.read_text().split("\n[nlp]")[0]
-    path = tmp_path / f"{name}.toml"
-    path.write_text(
-        head.replace('name = "ptp-3phase"', f'name = "{name}"').replace("[limits]\n", f"[limits]\n{limits}")
-        + f"\n[nlp]\nintervals = [4, 8, 4]\n[nlp.ipopt]\nmax_iter = {max_iter}\n"
-    )
-    return str(path)
-
-
 def test_a_failed_solve_writes_its_best_iterate_with_out(tmp_path, capsys):
     """A rate limit too low to reach q_f in time: exit 2, one error line with IPOPT's status,
     the most violated row group and what to change, after progress lines; with --out the
     best iterate's record, solver.success false, with its validity block."""
-    problem = _small_problem(tmp_path, "ptp-infeasible", 30, limits="velocity = 0.02\n")
+    problem = small_nlp_problem(tmp_path, "ptp-infeasible", 30, limits="velocity = 0.02\n")
     out = tmp_path / "rec.json"
     code = cli.main(["solve", problem, "--planner", "nlp-3phase", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
@@ -176,7 +164,7 @@ def test_the_same_nlp_run_twice_at_the_same_time_gives_the_same_answer(tmp_path)
     of iterations: the same iterates (the best iterate's cost to rtol 1e-9, its plan to the
     last bit), since nothing in a solve depends on a clock. (A converged solve on this mesh
     takes minutes; the iteration limit makes both stop at the same point.)"""
-    problem = _small_problem(tmp_path, "ptp-twice", 40)
+    problem = small_nlp_problem(tmp_path, "ptp-twice", 40)
     outs = [tmp_path / f"r{k}.json" for k in range(2)]
     cmd = [sys.executable, "-m", "planner.cli", "solve", problem, "--planner", "nlp-3phase", "--quiet", "--out"]
     procs = [subprocess.Popen([*cmd, str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for out in outs]
@@ -249,7 +237,7 @@ def test_nlp_3phase_starts_from_a_users_record(tmp_path, capsys):
     """``--warm-start RECORD`` for nlp-3phase (as for nlp-reactionless): the record's plan
     re-timed to the problem's total time is the NLP's start (the record names it, not the
     RNS plan); a record of another motion is refused in one line before any NLP is built."""
-    problem = _small_problem(tmp_path, "ptp-warm", 1)
+    problem = small_nlp_problem(tmp_path, "ptp-warm", 1)
     source = tmp_path / "rns.json"
     assert cli.main(["solve", problem, "--planner", "rns-3phase", "--quiet", "--out", str(source)]) == 0
     out = tmp_path / "warm.json"

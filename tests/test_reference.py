@@ -3,8 +3,8 @@
 Entries whose solve took longer than ``planner.report.reference_update.SLOW_S`` at update time are
 marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` rewrites
 the data (the only writer). The slow NLP entries of ptp-3phase and deploy-partial are
-compared in CI all the same, by tests/test_nlp_arm.py, against the plans it solves for its
-own checks.
+compared in CI all the same, by tests/test_nlp_plan_ptp3phase.py and
+tests/test_nlp_plan_deploy.py, against the plans they solve for their own checks.
 """
 
 import dataclasses

@@ -358,7 +358,7 @@ def test_strict_exits_3_on_an_invalid_plan(tmp_path, capsys):
 
 def test_compare_shows_validity_for_every_planner(capsys, tmp_path):
     """ptp-3phase's trajectory planners (its NLP plan, minutes of IPOPT, has its validity
-    checked in tests/test_nlp_arm.py: here it would be a second solve of the same plan)."""
+    checked in tests/test_nlp_plan_ptp3phase.py: here it would be a second solve of the same plan)."""
     text = load_problem("ptp-3phase").path.read_text()
     path = tmp_path / "ptp-3phase.toml"
     path.write_text(text.replace(', "nlp-3phase"]', "]"))

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
+import casadi as ca
 import numpy as np
 
 from planner.errors import CacheError, FieldError, PlannerError
@@ -66,8 +67,8 @@ def _fold_path(robot, params, q0, target, duration, dt, key: str) -> FoldPath:
         ) from None
 
 
-def plan_rns_inspection(params: InspectionParams, robot, options) -> Plan:
-    """Eq. (7): reactionless camera rotation with wrist-position stabilisation."""
+def rns_inspection_law(params: InspectionParams, robot) -> ca.Function:
+    """The joint-velocity law (t, q) -> qdot of eq. (7) for an inspection problem's parameters."""
     d = params.dls
     settings = ctl.InspectionSettings(
         k_g=params.k_g,
@@ -78,8 +79,12 @@ def plan_rns_inspection(params: InspectionParams, robot, options) -> Plan:
         camera=params.camera_frame,
         wrist=params.wrist_frame,
     )
-    law = ctl.inspection_law(robot, params.q0, params.axis, params.angle, params.duration, settings)
-    traj = integrate_law(law, params.q0, 0.0, params.duration, options.dt)
+    return ctl.inspection_law(robot, params.q0, params.axis, params.angle, params.duration, settings)
+
+
+def plan_rns_inspection(params: InspectionParams, robot, options) -> Plan:
+    """Eq. (7): reactionless camera rotation with wrist-position stabilisation."""
+    traj = integrate_law(rns_inspection_law(params, robot), params.q0, 0.0, params.duration, options.dt)
     return Plan(traj, [Phase("inspection", 0.0, params.duration, True)])
 
 
