@@ -14,6 +14,7 @@ from conftest import crba_base_rates
 from planner.errors import PlannerError
 from planner.model.attitude import deviation_deg
 from planner.model.simulate import simulate
+from planner.model.zero_momentum import saturated_momenta
 from planner.options import Options
 from planner.planners.maneuvers import make_plan
 from planner.problems import load_problem
@@ -155,3 +156,25 @@ def test_wheel_limits_must_be_positive(limits):
     plan = make_plan(problem, robot, Options(), "rns-inspection")
     with pytest.raises(PlannerError, match="wheel_limits: expected positive"):
         simulate(robot, plan.traj, dt=1e-2, wheels=True, wheel_limits=limits)
+
+
+def test_the_compiled_tracking_takes_the_numpy_steps():
+    """saturated_momenta's C loop against its numpy steps on a demand that saturates both the
+    torque (steps of a fast demand) and the speed of the wheels (a demand that runs away):
+    the same momenta and torques to round-off, the same saturated steps, the torques within
+    the limit."""
+    rng = np.random.default_rng(11)
+    N, nr, h = 3000, 3, 1e-3
+    t = h * np.arange(N + 1)
+    demand = np.column_stack([0.05 * np.sin(3 * t), 0.05 * t**2, 0.02 * np.sign(np.sin(0.7 * t))])
+    G = np.tile(np.diag([40.0, 50.0, 60.0]), (N + 1, 1, 1)) + 1.0 * rng.normal(size=(N + 1, nr, nr))
+    g = 0.1 * rng.normal(size=(N + 1, nr))
+    effort, speed = np.array([0.2, 0.2, 0.15]), np.array([1.5, 1e9, 1e9])
+    (sc, tc, satc), (sn, tn, satn) = (
+        saturated_momenta(demand, G, g, h, effort, speed, compiled=c) for c in (True, False)
+    )
+    assert np.allclose(sc, sn, rtol=1e-12, atol=1e-14) and np.allclose(tc, tn, rtol=1e-12, atol=1e-14)
+    assert np.array_equal(satc, satn) and 0.05 < satc.mean() < 0.95
+    assert np.abs(tc).max() <= effort.max() + 1e-15 and np.all(np.abs(tc) <= effort + 1e-15)
+    wanted = np.einsum("kij,kj->ki", G, demand) + g
+    assert np.abs(wanted[:, 0]).max() > 1.2 * speed[0], "the demand should run wheel 1 past its speed"

@@ -12,8 +12,11 @@ numpy (N, 3+n+nr, 3+n+nr)), zero angular momentum gives
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 
+from planner.model.codegen import compile_library, find_compiler, unloadable
 from planner.model.momentum import reduced_blocks
 
 
@@ -69,14 +72,94 @@ def wheel_rate_map(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np
     return Kinv[:, 3:, 3:], np.einsum("kij,kj->ki", Kinv[:, 3:], r)
 
 
-def saturated_momenta(demand, G, g, h: float, effort, speed):
+# the tracking loop of saturated_momenta in C: the steps of the numpy loop below, in the same
+# order (to round-off: numpy may sum the matrix-vector product otherwise); a numpy step
+# costs about 30 us of calls for three wheels, 30 k steps a 30 s maneuver at 1 kHz
+_TRACKING_C = r"""
+#include <math.h>
+void saturated_tracking(const double* demand, const double* G, const double* g, double h,
+                        const double* effort, const double* speed, double* s, double* tau,
+                        unsigned char* sat, long long N, long long nr) {
+  double want[64], step[64], nxt[64], rate[64];
+  long long k, i, j;
+  for (i = 0; i < nr; ++i) s[i] = demand[i];
+  for (k = 0; k < N; ++k) {
+    const double* sk = s + k * nr;
+    const double* Gk = G + (k + 1) * nr * nr;
+    const double* gk = g + (k + 1) * nr;
+    int over_any = 0;
+    for (i = 0; i < nr; ++i) {
+      want[i] = (demand[(k + 1) * nr + i] - sk[i]) / h;
+      step[i] = fmin(fmax(want[i], -effort[i]), effort[i]);
+      nxt[i] = sk[i] + h * step[i];
+    }
+    for (i = 0; i < nr; ++i) {
+      double acc = 0.0;
+      for (j = 0; j < nr; ++j) acc += Gk[i * nr + j] * nxt[j];
+      rate[i] = acc + gk[i];
+      if (fabs(rate[i]) > speed[i]) over_any = 1;
+    }
+    if (over_any) {
+      for (i = 0; i < nr; ++i) {
+        if (fabs(rate[i]) > speed[i]) {
+          double target = (rate[i] > 0 ? 1.0 : (rate[i] < 0 ? -1.0 : 0.0)) * speed[i];
+          nxt[i] = nxt[i] + (target - rate[i]) / Gk[i * nr + i];
+        }
+      }
+      for (i = 0; i < nr; ++i) {
+        step[i] = fmin(fmax((nxt[i] - sk[i]) / h, -effort[i]), effort[i]);
+        nxt[i] = sk[i] + h * step[i];
+      }
+    }
+    sat[k] = 0;
+    for (i = 0; i < nr; ++i) {
+      double a = fabs(want[i]);
+      if (fabs(step[i] - want[i]) > 1e-12 * (a > 1.0 ? a : 1.0)) sat[k] = 1;
+      s[(k + 1) * nr + i] = nxt[i];
+      tau[k * nr + i] = step[i];
+    }
+  }
+}
+"""
+MAX_TRACKED_WHEELS = 64  # the C loop's buffers
+
+
+def saturated_momenta(demand, G, g, h: float, effort, speed, compiled: bool = True):
     """Wheel momenta (N + 1, nr), torques (N, nr) and saturated steps (N,) of limited wheels.
 
     Each step's torque tracks the demanded momentum ``demand`` (N + 1, nr): (demand_{k+1}
     - s_k) / h, clipped at ``effort`` (nr,) [N m]; where the wheel rate G s + g would
     then pass ``speed`` (nr,) [rad/s], that wheel's momentum is set so that it lands on
-    the limit (a torque that speeds it up further is not given).
+    the limit (a torque that speeds it up further is not given). The steps run in compiled
+    C where a C compiler is found (``compiled``), else in numpy.
     """
+    demand = np.ascontiguousarray(demand, dtype=float)
+    N, nr = len(demand) - 1, demand.shape[1]
+    effort, speed = (np.ascontiguousarray(np.broadcast_to(v, (nr,)), dtype=float) for v in (effort, speed))
+    if compiled and nr <= MAX_TRACKED_WHEELS and find_compiler():
+        s, tau, sat = np.empty_like(demand), np.empty((N, nr)), np.zeros(N, dtype=np.uint8)
+        G, g = np.ascontiguousarray(G, dtype=float), np.ascontiguousarray(g, dtype=float)
+        _tracking_loop()(demand, G, g, float(h), effort, speed, s, tau, sat, N, nr)
+        return s, tau, sat.astype(bool)
+    return _tracked(demand, G, g, h, effort, speed)
+
+
+def _tracking_loop():
+    """The compiled ``saturated_tracking`` (the compile cache: built once)."""
+    lib = compile_library(_TRACKING_C, "saturated_tracking", ("-O2", "-ffp-contract=off"))
+    try:
+        fn = ctypes.CDLL(str(lib)).saturated_tracking
+    except (OSError, AttributeError) as exc:
+        raise unloadable(lib, exc) from None
+    arr = np.ctypeslib.ndpointer(dtype=float, flags="C_CONTIGUOUS")
+    flags = np.ctypeslib.ndpointer(dtype=np.uint8, flags="C_CONTIGUOUS")
+    fn.argtypes = [arr, arr, arr, ctypes.c_double, arr, arr, arr, arr, flags, ctypes.c_longlong, ctypes.c_longlong]
+    fn.restype = None
+    return fn
+
+
+def _tracked(demand, G, g, h: float, effort, speed):
+    """:func:`saturated_momenta`'s steps in numpy."""
     N = len(demand) - 1
     s = np.empty_like(demand)
     tau = np.empty((N, demand.shape[1]))
