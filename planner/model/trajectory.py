@@ -187,7 +187,7 @@ def _compiled_steps(law: ca.Function, q0: np.ndarray, ts: np.ndarray, h: float):
     stepper = RK4Stepper(ca.Function(law.name(), [x, p, t], [law(t, x)]))
     qs, qd = [q0[None, :]], []
     for a in range(0, len(ts) - 1, CHUNK_STEPS):
-        starts = ts[a : a + CHUNK_STEPS + 1][:-1]
+        starts = ts[:-1][a : a + CHUNK_STEPS]  # the chunk's step start times
         stages = (starts[:, None] + h * np.asarray(RK4_STAGES))[:, :, None]
         q, slopes = stepper.run(qs[-1][-1], np.zeros(0), stages, np.full(len(starts), h))
         if q is None:
