@@ -107,7 +107,9 @@ def test_run_returns_each_steps_first_stage_slope():
     f = ca.Function("timed_rate", [q, p, t], [ca.vertcat(ca.sin(t) * q[1], -p * q[0])])
     h = np.full(30, 0.1)
     stages = ((0.1 * np.arange(30))[:, None] + 0.1 * np.asarray(RK4_STAGES))[:, :, None]
-    (a, ka), (b, kb) = (RK4Stepper(f, compile=c).run([1.0, 0.5], [2.0], stages, h) for c in (True, False))
+    compiled, python = RK4Stepper(f), RK4Stepper(f, compile=False)
+    assert compiled.compiled and not python.compiled
+    (a, ka), (b, kb) = (s.run([1.0, 0.5], [2.0], stages, h) for s in (compiled, python))
     assert np.abs(a - b).max() <= 1e-14 and np.abs(ka - kb).max() <= 1e-14
     expect = [np.asarray(f(a[k], 2.0, stages[k, 0])).ravel() for k in range(30)]
     assert np.abs(ka - np.array(expect)).max() <= 1e-15
@@ -125,11 +127,15 @@ def test_a_long_law_integration_runs_compiled_to_the_interpreters_last_bit(monke
     and node rates as the interpreter's steps, bit for bit (no fused multiply-adds), across
     the chunks the steps are taken in; a law that blows up is an error on both paths."""
     law = _timed_law(3)
+    built = []
+    monkeypatch.setattr(trajectory, "RK4Stepper", lambda f: built.append(RK4Stepper(f)) or built[-1])
     monkeypatch.setattr(trajectory, "CHUNK_STEPS", 700)  # three chunks, the last a short one
     steps = trajectory.COMPILED_MIN_STEPS + 1
     compiled = trajectory.integrate_law(law, [0.1, -0.2, 0.3], 0.5, 0.5 + steps * 1e-3)
     monkeypatch.setattr(trajectory, "COMPILED_MIN_STEPS", 10 * steps)
+    assert len(built) == 1 and built[0].compiled, "the long integration should take compiled steps"
     interpreted = trajectory.integrate_law(law, [0.1, -0.2, 0.3], 0.5, 0.5 + steps * 1e-3)
+    assert len(built) == 1
     ts = np.linspace(0.5, 0.5 + steps * 1e-3, steps + 1)
     (qa, va), (qb, vb) = compiled.sample(ts), interpreted.sample(ts)
     assert np.array_equal(qa, qb) and np.array_equal(va, vb)

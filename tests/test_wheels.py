@@ -12,9 +12,9 @@ import pytest
 from conftest import crba_base_rates
 
 from planner.errors import PlannerError
+from planner.model import zero_momentum
 from planner.model.attitude import deviation_deg
 from planner.model.simulate import simulate
-from planner.model.zero_momentum import saturated_momenta
 from planner.options import Options
 from planner.planners.maneuvers import make_plan
 from planner.problems import load_problem
@@ -158,7 +158,7 @@ def test_wheel_limits_must_be_positive(limits):
         simulate(robot, plan.traj, dt=1e-2, wheels=True, wheel_limits=limits)
 
 
-def test_the_compiled_tracking_takes_the_numpy_steps():
+def test_the_compiled_tracking_takes_the_numpy_steps(monkeypatch):
     """saturated_momenta's C loop against its numpy steps on a demand that saturates both the
     torque (steps of a fast demand) and the speed of the wheels (a demand that runs away):
     the same momenta and torques to round-off, the same saturated steps, the torques within
@@ -170,11 +170,22 @@ def test_the_compiled_tracking_takes_the_numpy_steps():
     G = np.tile(np.diag([40.0, 50.0, 60.0]), (N + 1, 1, 1)) + 1.0 * rng.normal(size=(N + 1, nr, nr))
     g = 0.1 * rng.normal(size=(N + 1, nr))
     effort, speed = np.array([0.2, 0.2, 0.15]), np.array([1.5, 1e9, 1e9])
+    loops = []
+    real = zero_momentum._tracking_loop
+    monkeypatch.setattr(zero_momentum, "_tracking_loop", lambda: loops.append(1) or real())
     (sc, tc, satc), (sn, tn, satn) = (
-        saturated_momenta(demand, G, g, h, effort, speed, compiled=c) for c in (True, False)
+        zero_momentum.saturated_momenta(demand, G, g, h, effort, speed, compiled=c) for c in (True, False)
     )
+    assert loops == [1], "the first run should take the compiled loop"
     assert np.allclose(sc, sn, rtol=1e-12, atol=1e-14) and np.allclose(tc, tn, rtol=1e-12, atol=1e-14)
     assert np.array_equal(satc, satn) and 0.05 < satc.mean() < 0.95
     assert np.abs(tc).max() <= effort.max() + 1e-15 and np.all(np.abs(tc) <= effort + 1e-15)
     wanted = np.einsum("kij,kj->ki", G, demand) + g
     assert np.abs(wanted[:, 0]).max() > 1.2 * speed[0], "the demand should run wheel 1 past its speed"
+    demand[1500, 1] = np.nan  # a NaN demand stays NaN from there on, as in numpy
+    (sc, tc, _), (sn, tn, _) = (
+        zero_momentum.saturated_momenta(demand, G, g, h, effort, speed, compiled=c) for c in (True, False)
+    )
+    assert np.array_equal(np.isnan(tc), np.isnan(tn)) and np.isnan(tc[1499:, 1]).all()
+    with pytest.raises(ValueError, match="expected G"):
+        zero_momentum.saturated_momenta(demand, G[:-1], g, h, effort, speed)

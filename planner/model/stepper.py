@@ -65,15 +65,15 @@ int {name}_rk4(const casadi_real* p, const casadi_real* u, const casadi_real* h,
 """
 
 
-def rk4_step(f, q, h, stage_args):
+def rk4_step(f, q, h, stage_args, k1=None):
     """One RK4 step of length h [s] from q for qdot = f(q, a), numpy or CasADi alike.
 
     ``stage_args`` are the four stages' a (the control or the time at the step fractions
-    :data:`RK4_STAGES`).
+    :data:`RK4_STAGES`); ``k1``, if given, is the first stage's f(q, a_0), already evaluated.
     """
     k, ks = None, []
-    for c, a in zip(RK4_STAGES, stage_args):
-        k = f(q if k is None else q + c * h * k, a)
+    for j, (c, a) in enumerate(zip(RK4_STAGES, stage_args)):
+        k = k1 if j == 0 and k1 is not None else f(q if k is None else q + c * h * k, a)
         ks.append(k)
     return q + h / 6.0 * sum(w * k for w, k in zip(RK4_WEIGHTS, ks))
 
@@ -159,7 +159,7 @@ class RK4Stepper:
 
         for s in range(len(h)):
             slopes[s] = f(q[s], u[s][0])
-            q[s + 1] = rk4_step(f, q[s], h[s], u[s])
+            q[s + 1] = rk4_step(f, q[s], h[s], u[s], slopes[s])
             if not np.all(np.isfinite(q[s + 1])):
                 return None
         return q

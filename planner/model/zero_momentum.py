@@ -77,6 +77,8 @@ def wheel_rate_map(A: np.ndarray, qdot: np.ndarray, n: int, nr: int) -> tuple[np
 # costs about 30 us of calls for three wheels, 30 k steps a 30 s maneuver at 1 kHz
 _TRACKING_C = r"""
 #include <math.h>
+/* as np.clip: a NaN stays NaN */
+static double clip(double w, double e) { return w < -e ? -e : (w > e ? e : w); }
 void saturated_tracking(const double* demand, const double* G, const double* g, double h,
                         const double* effort, const double* speed, double* s, double* tau,
                         unsigned char* sat, long long N, long long nr) {
@@ -90,7 +92,7 @@ void saturated_tracking(const double* demand, const double* G, const double* g, 
     int over_any = 0;
     for (i = 0; i < nr; ++i) {
       want[i] = (demand[(k + 1) * nr + i] - sk[i]) / h;
-      step[i] = fmin(fmax(want[i], -effort[i]), effort[i]);
+      step[i] = clip(want[i], effort[i]);
       nxt[i] = sk[i] + h * step[i];
     }
     for (i = 0; i < nr; ++i) {
@@ -107,7 +109,7 @@ void saturated_tracking(const double* demand, const double* G, const double* g, 
         }
       }
       for (i = 0; i < nr; ++i) {
-        step[i] = fmin(fmax((nxt[i] - sk[i]) / h, -effort[i]), effort[i]);
+        step[i] = clip((nxt[i] - sk[i]) / h, effort[i]);
         nxt[i] = sk[i] + h * step[i];
       }
     }
@@ -136,9 +138,11 @@ def saturated_momenta(demand, G, g, h: float, effort, speed, compiled: bool = Tr
     demand = np.ascontiguousarray(demand, dtype=float)
     N, nr = len(demand) - 1, demand.shape[1]
     effort, speed = (np.ascontiguousarray(np.broadcast_to(v, (nr,)), dtype=float) for v in (effort, speed))
+    G, g = np.ascontiguousarray(G, dtype=float), np.ascontiguousarray(g, dtype=float)
+    if G.shape != (N + 1, nr, nr) or g.shape != (N + 1, nr):
+        raise ValueError(f"expected G {(N + 1, nr, nr)} and g {(N + 1, nr)}, got {G.shape} and {g.shape}")
     if compiled and nr <= MAX_TRACKED_WHEELS and find_compiler():
         s, tau, sat = np.empty_like(demand), np.empty((N, nr)), np.zeros(N, dtype=np.uint8)
-        G, g = np.ascontiguousarray(G, dtype=float), np.ascontiguousarray(g, dtype=float)
         _tracking_loop()(demand, G, g, float(h), effort, speed, s, tau, sat, N, nr)
         return s, tau, sat.astype(bool)
     return _tracked(demand, G, g, h, effort, speed)
