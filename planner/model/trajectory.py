@@ -18,7 +18,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.codegen import find_compiler
-from planner.model.stepper import RK4_STAGES, RK4Stepper
+from planner.model.stepper import RK4_STAGES, RK4Stepper, rk4_step
 
 # the most steps one simulation or law integration may take: 1000 s at the default 1 ms
 # step. The batch matrices take about 3 kB per step (3 GB at the cap); beyond it a run
@@ -170,11 +170,8 @@ def _interpreted_steps(law: ca.Function, q0: np.ndarray, ts: np.ndarray, h: floa
     """States and rates (N + 1, n) at the nodes ``ts``, the RK4 steps in CasADi's interpreter."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", q0.size)
-    k1 = law(t, x)
-    k2 = law(t + h / 2, x + h / 2 * k1)
-    k3 = law(t + h / 2, x + h / 2 * k2)
-    k4 = law(t + h, x + h * k3)
-    step = ca.Function("rk4", [x, t], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    stage_times = [t + c * h for c in RK4_STAGES]
+    step = ca.Function("rk4", [x, t], [rk4_step(lambda xs, ts: law(ts, xs), x, h, stage_times)])
     qs = np.vstack([q0, accumulate(step, q0, ts[:-1])])
     return qs, _rates(law, ts, qs)
 
