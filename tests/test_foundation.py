@@ -297,3 +297,24 @@ def test_two_builders_of_one_library_compile_it_once(tmp_path, monkeypatch):
     assert len(compiles) == 1
     for funs in results:
         assert float(funs[0](np.array([2.0, 3.0]))) == 6.0
+
+
+def _scaled_twice(f):
+    """A module-level helper of a derivation (for the key test below)."""
+    x = ca.SX.sym("x", f.size1_in(0))
+    return 2 * ca.jacobian(f(x), x)
+
+
+def _derived_with_helper(f):
+    x = ca.SX.sym("x", f.size1_in(0))
+    return [ca.Function("cg_helper_d", [x], [_scaled_twice(f)])]
+
+
+def test_a_derivations_key_covers_the_helpers_of_its_module_it_calls():
+    """The compile cache's key of a derived library holds the source of the functions of
+    the derivation's own module it calls, so a changed helper builds a new library."""
+    from planner.model.codegen import derivation_source
+
+    text = derivation_source(_derived_with_helper)
+    assert "def _derived_with_helper" in text and "def _scaled_twice" in text
+    assert "def derivation_source" not in text  # other modules' functions are not followed

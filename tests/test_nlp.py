@@ -14,7 +14,7 @@ from conftest import small_nlp_problem
 from planner.errors import PlannerError
 from planner.options import Options
 from planner.planners.nlp.pointmaps import Memo
-from planner.planners.nlp.problem import NLPProblem, PointFunctions
+from planner.planners.nlp.problem import NLPProblem, PointFunctions, casadi_jacobian, compile_point
 from planner.planners.nlp.reactionless import tie_controls
 from planner.planners.nlp.settings import ipopt_options
 from planner.planners.nlp.transcription import (
@@ -221,3 +221,27 @@ def test_a_memo_evaluates_once_per_input():
     x = ca.MX.sym("x", 2, 9)
     g = ca.Function("g", [x], [memo(x) * 2])  # inside an MX graph, as the NLP's derivative functions call it
     assert np.array_equal(np.array(g(z1)), 2 * first)
+
+
+def test_a_compiled_point_function_differentiates_through_its_own_jacobian(tmp_path, monkeypatch):
+    """The library's ``jac_<name>`` (what CasADi calls to differentiate the loaded function
+    in an MX graph) is a call of the compiled ``<name>_jac``, not a second copy of its code,
+    and it gives the same Jacobian as CasADi's own and as finite differences."""
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    u = ca.SX.sym("u", 3)
+    value = ca.Function("pf_jac_test", [u], [ca.vertcat(ca.sin(u[0]) * u[1] ** 2, u[2] * ca.exp(u[0]))])
+    pf = compile_point(value)
+    own = value.jacobian()
+    wrapper = casadi_jacobian(value, pf.jacobian)
+    assert wrapper.is_a("MXFunction") and wrapper.n_instructions() < 10
+    assert wrapper.name() == own.name() and wrapper.name_in() == own.name_in()
+    x = np.array([0.4, -1.3, 0.7])
+    assert np.array_equal(np.array(wrapper(x, 0)), np.array(pf.jacobian(x)))
+    assert np.allclose(np.array(wrapper(x, 0)), np.array(own(x, 0)), rtol=1e-14, atol=0)
+    um = ca.MX.sym("u", 3)  # CasADi's AD through the loaded library: its jac_ is found and right
+    jac_mx = ca.Function("through", [um], [ca.jacobian(pf.value(um), um)])
+    h = 1e-7
+    fd = np.column_stack(
+        [(np.array(value(x + h * e)) - np.array(value(x - h * e))).ravel() / (2 * h) for e in np.eye(3)]
+    )
+    assert np.allclose(np.array(jac_mx(x)), fd, atol=1e-7)

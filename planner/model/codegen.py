@@ -235,7 +235,8 @@ def compiled_functions(
     name; a function named ``jac_<base name>`` (``base.jacobian()``) makes ``base``
     differentiable inside a CasADi graph, as CasADi looks derivatives up in the library
     by name. The library is keyed by ``base`` (serialised), the source text of
-    ``derived``, the CasADi version and the flags: ``derived`` must be a deterministic
+    ``derived`` and of its module's functions it calls (:func:`derivation_source`), the
+    CasADi version and the flags: ``derived`` must be a deterministic
     function of ``base``; it is called (its symbolic derivatives built) only when the
     library is not cached. The names of the
     derived functions are stored next to the library. Without a C compiler the
@@ -247,7 +248,7 @@ def compiled_functions(
     name = base.name()
     # the key covers what is compiled: ``base`` and the code of ``derived`` (its source
     # text), so a changed derivation never reuses an old library
-    text = base.serialize() + inspect.getsource(derived) + ca.__version__ + " ".join(flags) + cache.CACHE_FORMAT
+    text = base.serialize() + derivation_source(derived) + ca.__version__ + " ".join(flags) + cache.CACHE_FORMAT
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     lib = cache.cache_dir() / f"{name}_{key}.so"
     index = lib.with_suffix(".names")
@@ -261,6 +262,17 @@ def compiled_functions(
         return [ca.external(n, str(lib)) for n in index.read_text().split()]
     except (OSError, RuntimeError) as exc:
         raise unloadable(lib, exc) from None
+
+
+def derivation_source(derived: Callable) -> str:
+    """The source text of ``derived`` and of the functions of its own module it calls by
+    name (one level): what a compiled library of its derivatives is keyed by."""
+    text = inspect.getsource(derived)
+    for name in derived.__code__.co_names:
+        helper = derived.__globals__.get(name)
+        if inspect.isfunction(helper) and helper.__module__ == derived.__module__:
+            text += inspect.getsource(helper)
+    return text
 
 
 def _compile_functions(funs: list[ca.Function], lib: Path, flags: tuple[str, ...], index: Path) -> None:
