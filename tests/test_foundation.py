@@ -270,14 +270,14 @@ def test_two_builders_of_one_library_compile_it_once(tmp_path, monkeypatch):
 
     monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
     compiles = []
-    real = codegen._build_library
+    real = codegen.build_libraries
 
-    def slow_compile(*args, **kwargs):
-        compiles.append(1)
+    def slow_compile(jobs):
+        compiles.extend(jobs)
         time.sleep(1.0)  # long enough for the other caller to arrive while it runs
-        return real(*args, **kwargs)
+        return real(jobs)
 
-    monkeypatch.setattr(codegen, "_build_library", slow_compile)
+    monkeypatch.setattr(codegen, "build_libraries", slow_compile)
     x = ca.SX.sym("x", 2)
     base = ca.Function("cg_lock", [x], [x[0] * x[1]])
 
@@ -318,3 +318,44 @@ def test_a_derivations_key_covers_the_helpers_of_its_module_it_calls():
     text = derivation_source(_derived_with_helper)
     assert "def _derived_with_helper" in text and "def _scaled_twice" in text
     assert "def derivation_source" not in text  # other modules' functions are not followed
+
+
+def test_libraries_needed_together_compile_at_once_and_a_failure_leaves_nothing(tmp_path, monkeypatch):
+    """compiled_function_sets: the uncached libraries of one call go to the compiler
+    together (one process each) and each loads back right; a library that does not
+    compile stops the others with the C file and the compiler's error, and leaves no
+    library, source or temporary in the cache."""
+    from planner.errors import PlannerError
+    from planner.model import codegen, compiler
+
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    batches = []
+    real = codegen.build_libraries
+
+    def record(jobs):
+        batches.append([job.lib.name for job in jobs])
+        return real(jobs)
+
+    monkeypatch.setattr(codegen, "build_libraries", record)
+    x = ca.SX.sym("x", 2)
+    bases = [ca.Function(f"cg_set{k}", [x], [ca.sin(x[0]) * x[1] ** (k + 1)]) for k in range(3)]
+
+    def derived(f):
+        return [ca.Function(f"{f.name()}_jac", [x], [ca.jacobian(f(x), x)])]
+
+    sets = codegen.compiled_function_sets([(b, derived, ("-O1",)) for b in bases])
+    assert len(batches) == 1 and len(batches[0]) == 3
+    u = np.array([0.3, -1.2])
+    for b, funs in zip(bases, sets, strict=True):
+        assert [f.name() for f in funs] == [b.name(), f"{b.name()}_jac"]
+        assert float(funs[0](u)) == pytest.approx(float(b(u)), rel=1e-14)
+    assert codegen.compiled_function_sets([(b, derived, ("-O1",)) for b in bases]) and len(batches) == 1
+
+    before = sorted(p.name for p in tmp_path.iterdir())
+    broken = [ca.Function(f"cg_bad{k}", [x], [x[0] * (k + 2)]) for k in range(2)]
+    requests = [(broken[0], derived, ("-O1",)), (broken[1], derived, ("-O1", "-fno-such-flag-at-all"))]
+    with pytest.raises(PlannerError, match=r"cg_bad1_\w+\.c: the C compiler .* failed"):
+        codegen.compiled_function_sets(requests)
+    left = sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith((".names", compiler.cache.LOCK_SUFFIX)))
+    assert [n for n in left if n not in before and "cg_bad1" in n] == []
+    assert not [n for n in left if n.endswith((".c", ".tmp"))]

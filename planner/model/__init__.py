@@ -3,6 +3,7 @@
 - ``robot``, ``urdf_check``, ``urdf_parse``, ``codegen``: the URDF model (Pinocchio), its
   checks, its parse (urdfdom's reasons as one error line), and the compiled CasADi
   functions
+- ``compiler``: C sources compiled into the compile cache, several libraries at once
 - ``paths``: where the named problems and robots live (the checkout's ``problems/``, or
   the copy a wheel installs) and how a robot name resolves
 - ``cache``: the compile cache and its trust rule (a private directory; a library is

@@ -1,21 +1,22 @@
-"""Compiled batch evaluation of CasADi functions over many configurations.
+"""CasADi functions as compiled C: batch evaluation over many configurations, and
+functions with their derivatives in one cached library.
 
 A scalar CasADi function ``f(q) -> (out_1, ...)`` is turned into C by CasADi's code
-generator, wrapped in an OpenMP loop over configurations and compiled once with the
-machine's C compiler into the compile cache (:mod:`planner.model.cache`: a private
-directory, each library loaded only if it matches the digest recorded when it was
-compiled), keyed by a hash of the source. Where no compiler is found, the interpreter
-(``Function.map`` with threads) is used instead.
+generator, wrapped in an OpenMP loop over configurations (:class:`BatchFunction`), or
+compiled together with functions derived from it (:func:`compiled_functions`,
+:func:`compiled_function_sets`), by :mod:`planner.model.compiler` into the compile cache
+(:mod:`planner.model.cache`: a private directory, each library loaded only if it
+matches the digest recorded when it was compiled), keyed by a hash of what is compiled.
+Where no compiler is found, CasADi's interpreter is used instead.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import inspect
 import os
-import shutil
-import subprocess
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -23,8 +24,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from planner.errors import CacheError, PlannerError
 from planner.model import cache
+from planner.model.compiler import Job, build_libraries, compile_library, find_compiler, unloadable, unwritable
 
 _LOOP = r"""
 #include <stdlib.h>
@@ -54,86 +55,6 @@ int {name}_batch(const casadi_real* x, casadi_real* y, long long npts, long long
   return failed;
 }}
 """
-
-
-def unloadable(lib: Path, exc: Exception) -> CacheError:
-    """The one line for a trusted cache entry that still cannot be used (no library, or
-    without the expected symbol)."""
-    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    return CacheError(f"{lib}: the compile cache's entry cannot be loaded ({first}); remove it to rebuild")
-
-
-def _unwritable(where: Path, exc: OSError) -> CacheError:
-    """The one line for a cache entry that could not be written (a full disk, a quota)."""
-    return CacheError(
-        f"{where}: cannot write the compile cache's entry ({exc.strerror or exc}); free space or set PLANNER_CACHE"
-    )
-
-
-def find_compiler() -> str | None:
-    """Path of a C compiler (``$CC``, gcc, cc, clang) or None."""
-    for cand in (os.environ.get("CC"), "gcc", "cc", "clang"):
-        if cand and shutil.which(cand):
-            return shutil.which(cand)
-    return None
-
-
-def compile_library(src, name: str, flags: tuple[str, ...], key: str | None = None) -> Path:
-    """Compile C source into ``cache_dir()/name_<key>.so`` unless it is cached already.
-
-    Parameters
-    ----------
-    src : str, or a callable returning it (called only when the library has to be built)
-    name : library name prefix
-    flags : compiler flags, e.g. ("-O3", "-fopenmp")
-    key : cache key; default: a hash of the source and the flags (``src`` must be a str)
-
-    Returns
-    -------
-    Path of the shared library, trusted by :func:`planner.model.cache.trusted`. Raises
-    PlannerError (one line: the C file and the compiler's first error line) if there is
-    no compiler or the compilation fails, CacheError if the cache holds a library this
-    package did not write.
-    """
-    if key is None:
-        key = hashlib.sha256((src + " ".join(flags) + cache.CACHE_FORMAT).encode()).hexdigest()[:16]
-    lib = cache.cache_dir() / f"{name}_{key}.so"
-    if cache.trusted(lib):
-        return lib
-    with cache.lock(lib):
-        if not cache.trusted(lib):  # not compiled meanwhile by another process
-            _build_library(src() if callable(src) else src, lib, flags)
-    return lib
-
-
-def _build_library(src: str, lib: Path, flags: tuple[str, ...]) -> None:
-    """Compile ``src`` and install it as ``lib`` (with its digest); the caller holds the lock."""
-    compiler = find_compiler()
-    if compiler is None:
-        raise PlannerError(f"{lib.name}: no C compiler found ($CC, gcc, cc, clang)")
-    # unique temporaries and an atomic rename: a loader never sees a partial library
-    try:
-        fd, cname = tempfile.mkstemp(prefix=f".{lib.stem}.", suffix=".c", dir=lib.parent)
-    except OSError as exc:
-        raise _unwritable(lib.parent, exc) from None
-    cfile, tmp_lib = Path(cname), Path(cname).with_suffix(".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(src)
-        cmd = [compiler, *flags, "-fPIC", "-shared", str(cfile), "-o", str(tmp_lib), "-lm"]
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        which = f"the C compiler {compiler}" + (" ($CC)" if os.environ.get("CC") else "")
-        if done.returncode:
-            first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr.strip()[:200])
-            raise PlannerError(f"{lib.stem}.c: {which} failed (exit {done.returncode}): {first or 'no output'}")
-        if not tmp_lib.is_file():  # e.g. CC=/bin/true
-            raise PlannerError(f"{lib.stem}.c: {which} exited 0 but wrote no library; expected a C compiler")
-        cache.install(tmp_lib, lib)
-    except OSError as exc:
-        raise _unwritable(lib, exc) from None
-    finally:
-        cfile.unlink(missing_ok=True)
-        tmp_lib.unlink(missing_ok=True)
 
 
 class BatchFunction:
@@ -236,28 +157,55 @@ def compiled_functions(
     differentiable inside a CasADi graph, as CasADi looks derivatives up in the library
     by name. The library is keyed by ``base`` (serialised), the source text of
     ``derived`` and of its module's functions it calls (:func:`derivation_source`), the
-    CasADi version and the flags: ``derived`` must be a deterministic
-    function of ``base``; it is called (its symbolic derivatives built) only when the
-    library is not cached. The names of the
-    derived functions are stored next to the library. Without a C compiler the
-    functions are returned as they are (interpreted by CasADi's VM).
+    CasADi version and the flags: ``derived`` must be a deterministic function of
+    ``base``; it is called (its symbolic derivatives built) only when the library is not
+    cached. The names of the derived functions are stored next to the library. Without a
+    C compiler the functions are returned as they are (interpreted by CasADi's VM).
 
     ``-O1`` because these are large straight-line functions (second derivatives of the
     momentum matrices): ``-O3`` compiles several times longer for little speed.
     """
-    name = base.name()
+    return compiled_function_sets([(base, derived, flags)])[0]
+
+
+def compiled_function_sets(requests: list[tuple]) -> list[list[ca.Function]]:
+    """:func:`compiled_functions` of each ``(base, derived, flags)`` in ``requests``; the
+    libraries not cached yet compile at once (:func:`planner.model.compiler.build_libraries`).
+
+    Their locks are taken in one order (by path) in every process, so two callers that
+    need overlapping sets wait for each other's compiles instead of deadlocking.
+    """
+    entries = [_library_of(base, derived, flags) for base, derived, flags in requests]
+    missing = {lib: k for k, (lib, index) in enumerate(entries) if not cache.trusted(lib, index)}
+    if missing and not find_compiler():  # CasADi's VM for what is not cached
+        return [
+            [base, *derived(base)] if lib in missing else _load(lib, index)
+            for (base, derived, _), (lib, index) in zip(requests, entries)
+        ]
+    if missing:
+        with contextlib.ExitStack() as locks:
+            for lib in sorted(missing):
+                locks.enter_context(cache.lock(lib))
+            jobs = [
+                _library_job(requests[k], *entries[k])
+                for lib, k in missing.items()
+                if not cache.trusted(*entries[k])  # not compiled meanwhile by another process
+            ]
+            build_libraries(jobs)
+    return [_load(lib, index) for lib, index in entries]
+
+
+def _library_of(base: ca.Function, derived: Callable, flags: tuple[str, ...]) -> tuple[Path, Path]:
+    """The cache's library of ``base`` and ``derived(base)`` and its name index."""
     # the key covers what is compiled: ``base`` and the code of ``derived`` (its source
     # text), so a changed derivation never reuses an old library
     text = base.serialize() + derivation_source(derived) + ca.__version__ + " ".join(flags) + cache.CACHE_FORMAT
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
-    lib = cache.cache_dir() / f"{name}_{key}.so"
-    index = lib.with_suffix(".names")
-    if not cache.trusted(lib, index):
-        if not find_compiler():
-            return [base, *derived(base)]
-        with cache.lock(lib):
-            if not cache.trusted(lib, index):  # not compiled meanwhile by another process
-                _compile_functions([base, *derived(base)], lib, flags, index)
+    lib = cache.cache_dir() / f"{base.name()}_{key}.so"
+    return lib, lib.with_suffix(".names")
+
+
+def _load(lib: Path, index: Path) -> list[ca.Function]:
     try:
         return [ca.external(n, str(lib)) for n in index.read_text().split()]
     except (OSError, RuntimeError) as exc:
@@ -275,9 +223,11 @@ def derivation_source(derived: Callable) -> str:
     return text
 
 
-def _compile_functions(funs: list[ca.Function], lib: Path, flags: tuple[str, ...], index: Path) -> None:
-    """Compile ``funs`` into the cache's library ``lib`` and write its name index first."""
-    name = funs[0].name()
+def _library_job(request: tuple, lib: Path, index: Path) -> Job:
+    """The C source of ``base`` and ``derived(base)``, with the name index written first."""
+    base, derived, flags = request
+    funs = [base, *derived(base)]
+    name = base.name()
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
         for f in funs:
@@ -287,5 +237,5 @@ def _compile_functions(funs: list[ca.Function], lib: Path, flags: tuple[str, ...
     try:
         cache.write_private(index, "\n".join(f.name() for f in funs))
     except OSError as exc:
-        raise _unwritable(index, exc) from None
-    _build_library(src, lib, flags)
+        raise unwritable(index, exc) from None
+    return Job(src, lib, flags)

@@ -20,7 +20,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from planner.model.codegen import compile_library, find_compiler, unloadable
+from planner.model.compiler import compile_library, find_compiler, unloadable
 
 RK4_STAGES = (0.0, 0.5, 0.5, 1.0)  # stage times as fractions of a step
 RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)  # times h / 6

@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.codegen import find_compiler
+from planner.model.compiler import find_compiler
 from planner.model.stepper import RK4_STAGES, RK4Stepper, rk4_step
 
 # the most steps one simulation or law integration may take: 1000 s at the default 1 ms

@@ -16,7 +16,7 @@ import ctypes
 
 import numpy as np
 
-from planner.model.codegen import compile_library, find_compiler, unloadable
+from planner.model.compiler import compile_library, find_compiler, unloadable
 from planner.model.momentum import reduced_blocks
 
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from planner.model.collision import ROOT_JOINT, CollisionModel
 from planner.planners.nlp.capsules import BaseShape, element_capsules, segment_distance
-from planner.planners.nlp.problem import NLPProblem, compile_point
+from planner.planners.nlp.problem import NLPProblem, PointSpec, compile_points
 from planner.planners.nlp.reactionless import embed
 
 CONTACT_MARGIN_M = 5e-4  # [m] asked beyond the clearance: IPOPT meets rows to its tolerance only
@@ -203,10 +203,15 @@ class ClearanceModel:
         """The rows' clearance (rows, N) [m] at configurations Q (m, N)."""
         return np.array(self.function.map(Q.shape[1])(Q))
 
-    def point_functions(self) -> dict:
+    def point_specs(self) -> dict:
+        """The clearance point function to compile ({name: PointSpec})."""
         # -O2: the Hessian (loops over mapped calls) runs 1.6x faster than at -O1, for
         # the same compile time (measured 52 ms against 85 ms at 150 points)
-        return {"cl_clearance": compile_point(self.function, ("-O2",))}
+        return {"cl_clearance": PointSpec(self.function, ("-O2",))}
+
+    def point_functions(self) -> dict:
+        """The clearance point function compiled ({name: PointFunctions})."""
+        return compile_points(self.point_specs())
 
     def add_rows(self, nlp: NLPProblem, Q, V, H, guess: tuple, relax) -> int:
         """Every row's clearance constraints at the points Q, V (SX (m, N)), H (SX (1, N)) of

@@ -21,16 +21,21 @@ from planner.planners.nlp.transcription import Transcription
 INTERIOR = (0.25, 0.5, 0.75)  # interior evaluation points of an interval
 
 
-def energy_function(robot, driven: np.ndarray, q_hold: np.ndarray, compiled: bool = True) -> PointFunctions:
-    """Compiled u = (q, qdot) (2m,) -> qdot^T (Lambda_m + Lambda_r) qdot / 2000 (1,) [kJ]:
-    the kinetic energy with the wheels holding the base (eq. 15), for the energy objective
-    (``compiled`` False: the same functions in CasADi's virtual machine)."""
+def energy_value(robot, driven: np.ndarray, q_hold: np.ndarray) -> ca.Function:
+    """u = (q, qdot) (2m,) -> qdot^T (Lambda_m + Lambda_r) qdot / 2000 (1,) [kJ] (SX): the
+    kinetic energy with the wheels holding the base (eq. 15), for the energy objective."""
     m = len(driven)
     sel = [int(i) for i in driven]
     qa, va = ca.SX.sym("q", m), ca.SX.sym("v", m)
     lam = held_base_inertia(robot.f_reduced(embed(q_hold, driven, qa)), robot.n, robot.nr)
     y = 0.5e-3 * ca.dot(va, lam[sel, sel] @ va)
-    value = ca.Function("nlp_energy", [ca.vertcat(qa, va)], [y])
+    return ca.Function("nlp_energy", [ca.vertcat(qa, va)], [y])
+
+
+def energy_function(robot, driven: np.ndarray, q_hold: np.ndarray, compiled: bool = True) -> PointFunctions:
+    """:func:`energy_value` with its exact derivatives, compiled (``compiled`` False: the
+    same functions in CasADi's virtual machine)."""
+    value = energy_value(robot, driven, q_hold)
     return compile_point(value) if compiled else symbolic_point(value)
 
 

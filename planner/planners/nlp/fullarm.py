@@ -24,15 +24,16 @@ from planner.model.simulate import simulate
 from planner.planners.nlp import repair
 from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
-from planner.planners.nlp.conventional import energy_function
+from planner.planners.nlp.conventional import energy_value
 from planner.planners.nlp.failure import best_result, solver_error
 from planner.planners.nlp.monitor import Monitor, quiet
-from planner.planners.nlp.reactionless import NullSpace, momentum_function
+from planner.planners.nlp.problem import PointSpec, compile_points
+from planner.planners.nlp.reactionless import NullSpace, momentum_value
 from planner.planners.nlp.readback import read_solution
 from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_options, mesh_intervals
 from planner.planners.nlp.solver import solve_nlp
 from planner.planners.nlp.torque import needed as torque_needed
-from planner.planners.nlp.torque import torque_function
+from planner.planners.nlp.torque import torque_spec
 from planner.planners.nlp.warm_start import WarmStart, choose
 from planner.planners.nlp.wheels import WheelModel
 from planner.record import make_record, solver_info
@@ -124,11 +125,12 @@ def make_builder(
     ns = NullSpace(robot, driven, q_hold)
     bounds = (limits.lower, limits.upper)
     cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m, bounds, settings.rate_smoothing)
-    functions = {"momentum": momentum_function(robot, driven, q_hold), **cl.point_functions()}
+    specs = {"momentum": PointSpec(momentum_value(robot, driven, q_hold)), **cl.point_specs()}
     if settings.objective == "energy":
-        functions["energy"] = energy_function(robot, driven, q_hold)
+        specs["energy"] = PointSpec(energy_value(robot, driven, q_hold))
     if torque_needed(limits.effort):
-        functions["torque"] = torque_function(robot, driven, q_hold)
+        specs["torque"] = torque_spec(robot, driven, q_hold)
+    functions = compile_points(specs)  # on a cold cache, their libraries compile at once
     return Builder(robot, ws, settings, limits, functions, ns, cl, driven, wheels)
 
 

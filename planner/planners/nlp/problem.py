@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from planner.model.codegen import compiled_functions
+from planner.model.codegen import compiled_function_sets
 from planner.planners.nlp.pointmaps import derivative_functions
 
 
@@ -99,14 +99,31 @@ def symbolic_point(value: ca.Function) -> PointFunctions:
     return PointFunctions(value, *_derivatives(value)[:2])
 
 
+@dataclass(frozen=True)
+class PointSpec:
+    """A point function to compile: its value (one input u, one output y; SX, or MX of SX
+    functions), the C compiler's flags and whether its curvature enters the NLP's
+    Hessian (False: the first derivative only, see :class:`PointFunctions`)."""
+
+    value: ca.Function
+    flags: tuple[str, ...] = ("-O1",)
+    curvature: bool = True
+
+
+def compile_points(specs: dict) -> dict:
+    """Each :class:`PointSpec` of ``specs`` (by name) with its exact derivatives, compiled
+    and cached: {name: PointFunctions}. The libraries not cached yet compile at once."""
+    requests = [(sp.value, _derivatives if sp.curvature else _first_derivative, sp.flags) for sp in specs.values()]
+    compiled = compiled_function_sets(requests)
+    return {
+        name: PointFunctions(*funs[:3]) if sp.curvature else PointFunctions(*funs[:2], None)
+        for (name, sp), funs in zip(specs.items(), compiled)
+    }
+
+
 def compile_point(value: ca.Function, flags: tuple[str, ...] = ("-O1",), curvature: bool = True) -> PointFunctions:
-    """``value`` (one input u, one output y; SX, or MX of SX functions) with its exact
-    derivatives, compiled (C compiler ``flags``) and cached; ``curvature`` False: the
-    first derivative only (see :class:`PointFunctions`)."""
-    if not curvature:
-        return PointFunctions(*compiled_functions(value, _first_derivative, flags)[:2], None)
-    compiled = compiled_functions(value, _derivatives, flags)
-    return PointFunctions(*compiled[:3])
+    """One point function compiled as :func:`compile_points` does (see :class:`PointSpec`)."""
+    return compile_points({"point": PointSpec(value, flags, curvature)})["point"]
 
 
 @dataclass

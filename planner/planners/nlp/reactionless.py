@@ -56,8 +56,8 @@ def project_batch(mwm: np.ndarray, u: np.ndarray) -> np.ndarray:
 MOMENTUM_SCALE = 100.0  # [kg m^2]: the momentum point function returns M / 100, entries O(1)
 
 
-def momentum_function(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointFunctions:
-    """Compiled q (m,) -> [vec(M~_w); vec(M~_wm[:, driven])] / MOMENTUM_SCALE (9 + 3 m,), column-major.
+def momentum_value(robot, driven: np.ndarray, q_hold: np.ndarray) -> ca.Function:
+    """q (m,) -> [vec(M~_w); vec(M~_wm[:, driven])] / MOMENTUM_SCALE (9 + 3 m,), column-major (SX).
 
     The one robot function of the attitude NLP: the reactionless stages and the base-rate
     balance of the conventional phases take these matrices as placeholders, and the rest
@@ -67,7 +67,12 @@ def momentum_function(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointFun
     mw, mwm = robot.f_momentum(embed(q_hold, driven, qa))
     mwm = mwm[:, [int(i) for i in driven]]
     out = ca.vertcat(ca.vec(mw), ca.vec(mwm)) / MOMENTUM_SCALE
-    return compile_point(ca.Function("nlp_momentum", [qa], [out]))
+    return ca.Function("nlp_momentum", [qa], [out])
+
+
+def momentum_function(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointFunctions:
+    """:func:`momentum_value` compiled with its exact derivatives."""
+    return compile_point(momentum_value(robot, driven, q_hold))
 
 
 def split_momentum(col, m: int):

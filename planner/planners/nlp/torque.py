@@ -28,7 +28,7 @@ import numpy as np
 
 from planner.model.momentum import free_floating_torque
 from planner.planners.nlp.conventional import INTERIOR, ConvVariables
-from planner.planners.nlp.problem import NLPProblem, PointFunctions, compile_point
+from planner.planners.nlp.problem import NLPProblem, PointFunctions, PointSpec, compile_points
 from planner.planners.nlp.reactionless import RLVariables, embed
 
 TORQUE_SCALE = 100.0  # [N m]: the point function returns tau / 100, entries O(1)
@@ -50,9 +50,14 @@ def torque_value(robot, driven: np.ndarray, q_hold: np.ndarray) -> ca.Function:
     return ca.Function("nlp_torque", [u], [ca.cse(tau / TORQUE_SCALE)])
 
 
+def torque_spec(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointSpec:
+    """:func:`torque_value` to compile with its Jacobian (no curvature, see the module docstring)."""
+    return PointSpec(torque_value(robot, driven, q_hold), COMPILE_FLAGS, curvature=False)
+
+
 def torque_function(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointFunctions:
-    """:func:`torque_value` compiled with its Jacobian (no curvature, see the module docstring)."""
-    return compile_point(torque_value(robot, driven, q_hold), COMPILE_FLAGS, curvature=False)
+    """:func:`torque_spec` compiled."""
+    return compile_points({"torque": torque_spec(robot, driven, q_hold)})["torque"]
 
 
 def needed(effort: np.ndarray) -> bool:
