@@ -248,7 +248,14 @@ class CollisionModel:
                 return False
             if dmin - loss >= clearance:
                 return True
-            nodes = 2 * nodes - 1  # the old nodes stay nodes
+            # the old nodes stay nodes of every finer grid, so its minimum is at most dmin:
+            # if the finest grid within the budget loses too much even from dmin, stop here
+            finest = nodes
+            while (2 * finest - 1) ** len(joints) <= budget:
+                finest = 2 * finest - 1
+            if dmin - loss * (nodes - 1) / (finest - 1) < clearance:
+                return False
+            nodes = 2 * nodes - 1
         return False
 
     def clearance(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
