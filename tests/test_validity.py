@@ -186,6 +186,37 @@ def test_always_clear_pairs_are_clear_everywhere_and_colliding_ones_are_not_cert
     assert not cm.always_clear(k, ets7.lower, ets7.upper, 0.2)
 
 
+def _certified_by_every_grid(cm, k, lower, upper, clearance, budget):
+    """always_clear's rule with every grid within the budget tried (no early stop)."""
+    L = cm.pair_lipschitz[k]
+    joints = np.flatnonzero((L > 0) & (upper > lower))
+    nodes = 5
+    while nodes ** len(joints) <= budget:
+        Q = np.tile(lower, (nodes ** len(joints), 1))
+        axes = [np.linspace(lower[j], upper[j], nodes) for j in joints]
+        Q[:, joints] = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(joints))
+        dmin = cm.single_pair_distances(k, Q).min()
+        if dmin < clearance:
+            return False
+        if dmin - L[joints] @ ((upper - lower)[joints] / (nodes - 1)) / 2 >= clearance:
+            return True
+        nodes = 2 * nodes - 1
+    return False
+
+
+def test_always_clear_stops_early_only_where_no_grid_would_certify(ets7):
+    """always_clear stops refining a pair when the finest grid within its budget cannot
+    certify it: over ets7-7dof's URDF joint ranges it certifies the same pairs as trying
+    every grid, at two clearances."""
+    cm = CollisionModel(ets7)
+    lower, upper = np.array(ets7.lower, dtype=float), np.array(ets7.upper, dtype=float)
+    budget = 2000  # a smaller grid than the default: the same rule, quicker
+    for clearance in (0.02, 0.05):
+        fast = [cm.always_clear(k, lower, upper, clearance, budget) for k in range(len(cm.pairs))]
+        slow = [_certified_by_every_grid(cm, k, lower, upper, clearance, budget) for k in range(len(cm.pairs))]
+        assert fast == slow and any(fast) and not all(fast)
+
+
 def test_position_and_rate_violations_name_joint_time_and_limit(probe):
     t = np.linspace(0.0, 10.0, 1001)
     q = np.zeros((len(t), 2))
