@@ -359,3 +359,24 @@ def test_libraries_needed_together_compile_at_once_and_a_failure_leaves_nothing(
     left = sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith((".names", compiler.cache.LOCK_SUFFIX)))
     assert [n for n in left if n not in before and "cg_bad1" in n] == []
     assert not [n for n in left if n.endswith((".c", ".tmp"))]
+
+
+def test_a_full_disk_while_writing_a_source_leaves_no_partial_source(tmp_path, monkeypatch):
+    """A source that cannot be written (ENOSPC) is one CacheError line naming the library,
+    and its temporary is removed."""
+    import errno
+    import os
+
+    from planner.errors import CacheError
+    from planner.model import compiler
+
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+
+    def full(fd, mode):
+        os.close(fd)
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(compiler.os, "fdopen", full)
+    with pytest.raises(CacheError, match=r"cg_full_k\.so: cannot write the compile cache's entry \(No space left"):
+        compiler.compile_library("int cg_full(void) { return 1; }\n", "cg_full", ("-O0",), key="k")
+    assert not [p for p in tmp_path.iterdir() if p.suffix in (".c", ".tmp", ".so")]

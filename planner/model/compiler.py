@@ -118,11 +118,15 @@ def _start(job: Job) -> _Running:
         raise PlannerError(f"{job.lib.name}: no C compiler found ($CC, gcc, cc, clang)")
     try:
         fd, cname = tempfile.mkstemp(prefix=f".{job.lib.stem}.", suffix=".c", dir=job.lib.parent)
-        with os.fdopen(fd, "w") as fh:
-            fh.write(job.src)
     except OSError as exc:
         raise unwritable(job.lib.parent, exc) from None
     cfile = Path(cname)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(job.src)
+    except OSError as exc:  # a full disk: no partial source left behind
+        cfile.unlink(missing_ok=True)
+        raise unwritable(job.lib, exc) from None
     tmp_lib = cfile.with_suffix(".tmp")
     cmd = [compiler, *job.flags, "-fPIC", "-shared", str(cfile), "-o", str(tmp_lib), "-lm"]
     which = f"the C compiler {compiler}" + (" ($CC)" if os.environ.get("CC") else "")
