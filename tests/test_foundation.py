@@ -302,7 +302,12 @@ def test_two_builders_of_one_library_compile_it_once(tmp_path, monkeypatch):
 def _scaled_twice(f):
     """A module-level helper of a derivation (for the key test below)."""
     x = ca.SX.sym("x", f.size1_in(0))
-    return 2 * ca.jacobian(f(x), x)
+    return _twice(ca.jacobian(f(x), x))
+
+
+def _twice(expr):
+    """The helper's own helper: reached through it."""
+    return 2 * expr
 
 
 def _derived_with_helper(f):
@@ -312,11 +317,13 @@ def _derived_with_helper(f):
 
 def test_a_derivations_key_covers_the_helpers_of_its_module_it_calls():
     """The compile cache's key of a derived library holds the source of the functions of
-    the derivation's own module it calls, so a changed helper builds a new library."""
+    the derivation's own module it calls, directly or through each other, so a changed
+    helper builds a new library."""
     from planner.model.codegen import derivation_source
 
     text = derivation_source(_derived_with_helper)
-    assert "def _derived_with_helper" in text and "def _scaled_twice" in text
+    assert "def _derived_with_helper" in text and "def _scaled_twice" in text and "def _twice" in text
+    assert text.count("def _scaled_twice") == 1  # each function once
     assert "def derivation_source" not in text  # other modules' functions are not followed
 
 

@@ -213,14 +213,18 @@ def _load(lib: Path, index: Path) -> list[ca.Function]:
 
 
 def derivation_source(derived: Callable) -> str:
-    """The source text of ``derived`` and of the functions of its own module it calls by
-    name (one level): what a compiled library of its derivatives is keyed by."""
-    text = inspect.getsource(derived)
-    for name in derived.__code__.co_names:
-        helper = derived.__globals__.get(name)
-        if inspect.isfunction(helper) and helper.__module__ == derived.__module__:
-            text += inspect.getsource(helper)
-    return text
+    """The source text of ``derived`` and of every function of its own module it calls by
+    name, directly or through those: what a compiled library of its derivatives is keyed by."""
+    seen, todo, parts = {derived}, [derived], []
+    while todo:
+        fun = todo.pop(0)
+        parts.append(inspect.getsource(fun))
+        for name in fun.__code__.co_names:
+            helper = fun.__globals__.get(name)
+            if inspect.isfunction(helper) and helper.__module__ == derived.__module__ and helper not in seen:
+                seen.add(helper)
+                todo.append(helper)
+    return "".join(parts)
 
 
 def _library_job(request: tuple, lib: Path, index: Path) -> Job:

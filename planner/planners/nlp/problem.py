@@ -54,22 +54,19 @@ class PointFunctions:
 
 
 def _derivatives(f: ca.Function) -> list[ca.Function]:
-    """Jacobian and weighted Hessian of a point function (compiled beside it)."""
+    """Jacobian and weighted Hessian of a point function (compiled beside it), and
+    CasADi's own Jacobian (as in :func:`_first_derivative`)."""
+    jac, lookup = _first_derivative(f)
     sym = ca.MX if f.is_a("MXFunction") else ca.SX
     uu = sym.sym("u", f.size1_in(0))
     mu = sym.sym("mu", f.size1_out(0))
-    yy = f(uu)
-    jac = ca.Function(f"{f.name()}_jac", [uu], [ca.jacobian(yy, uu)])
-    return [
-        jac,
-        ca.Function(f"{f.name()}_hess", [uu, mu], [ca.hessian(ca.dot(mu, yy), uu)[0]]),
-        casadi_jacobian(f, jac),
-    ]
+    hess = ca.Function(f"{f.name()}_hess", [uu, mu], [ca.hessian(ca.dot(mu, f(uu)), uu)[0]])
+    return [jac, hess, lookup]
 
 
 def _first_derivative(f: ca.Function) -> list[ca.Function]:
-    """The Jacobian of a point function whose curvature the NLP leaves out (and CasADi's
-    own, as in :func:`_derivatives`)."""
+    """The Jacobian of a point function, and CasADi's own (:func:`casadi_jacobian`); alone
+    for a function whose curvature the NLP leaves out."""
     sym = ca.MX if f.is_a("MXFunction") else ca.SX
     uu = sym.sym("u", f.size1_in(0))
     jac = ca.Function(f"{f.name()}_jac", [uu], [ca.jacobian(f(uu), uu)])
