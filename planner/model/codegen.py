@@ -4,7 +4,8 @@ functions with their derivatives in one cached library.
 A scalar CasADi function ``f(q) -> (out_1, ...)`` is turned into C by CasADi's code
 generator, wrapped in an OpenMP loop over configurations (:class:`BatchFunction`), or
 compiled together with functions derived from it (:func:`compiled_functions`,
-:func:`compiled_function_sets`), by :mod:`planner.model.compiler` into the compile cache
+:func:`compiled_function_sets`; :func:`twice_differentiable`: with the derivatives CasADi's
+own AD looks up), by :mod:`planner.model.compiler` into the compile cache
 (:mod:`planner.model.cache`: a private directory, each library loaded only if it
 matches the digest recorded when it was compiled), keyed by a hash of what is compiled.
 Where no compiler is found, CasADi's interpreter is used instead.
@@ -166,6 +167,27 @@ def compiled_functions(
     momentum matrices): ``-O3`` compiles several times longer for little speed.
     """
     return compiled_function_sets([(base, derived, flags)])[0]
+
+
+def ad_derivatives(base: ca.Function) -> list[ca.Function]:
+    """The derivative functions CasADi's own AD looks up by name in ``base``'s library, so
+    that the loaded ``base`` is differentiable twice inside any CasADi graph: the
+    Jacobian (``jac_<name>``), one forward and one reverse sweep (``fwd1_<name>``,
+    ``adj1_<name>``) and the reverse sweep's Jacobian (``jac_adj1_<name>``), from which
+    CasADi takes a Hessian of the Lagrangian (the gradient by the reverse sweep, then its
+    Jacobian) without differentiating ``base`` itself again."""
+    adjoint = base.reverse(1)
+    return [base.jacobian(), base.forward(1), adjoint, adjoint.jacobian()]
+
+
+def twice_differentiable(bases: list[ca.Function], flags: tuple[str, ...] = ("-O1",)) -> list[ca.Function]:
+    """Each of ``bases`` compiled with :func:`ad_derivatives` (the libraries not cached yet
+    at once) and loaded back: functions that CasADi evaluates, and differentiates to
+    second order, in compiled C, so that a problem built of their calls (an ``nlpsol`` on
+    an MX graph, for IPOPT or FATROP) needs no derivatives of its own beyond the small
+    graph around them. Without a C compiler, ``bases`` as they are (CasADi's VM)."""
+    sets = compiled_function_sets([(base, ad_derivatives, flags) for base in bases])
+    return [funs[0] for funs in sets]
 
 
 def compiled_function_sets(requests: list[tuple]) -> list[list[ca.Function]]:

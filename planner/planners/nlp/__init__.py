@@ -8,6 +8,9 @@ Modules, from the bottom up:
   keeps (its best iterate)
 - ``problem``: the SX NLP builder around compiled point functions
 - ``solver``: IPOPT on the assembled NLP, optionally after a continuation in one parameter
+- ``stages``: an optimal control problem in stage order (per stage its states, controls,
+  dynamics and path rows, as FATROP's structure detection reads them), solved by IPOPT or
+  FATROP on the same NLP with CasADi's own exact derivatives
 - ``failure``: a failed solve in one line (IPOPT's status, the most violated rows, what to change)
 - ``transcription``: quintic Hermite collocation of joint trajectories
 - ``reactionless``: the null-space dynamics qdot = P(q) u over the driven joints, in the NLP

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import PlannerError
-from planner.model.stepper import RK4_STAGES, RK4_WEIGHTS, RK4Stepper
+from planner.model.stepper import RK4_STAGES, RK4_WEIGHTS, RK4Stepper, rk4_step
 from planner.model.trajectory import Trajectory, step_count
 from planner.planners.nlp.problem import NLPProblem, PointFunctions, compile_point
 
@@ -78,6 +78,24 @@ def momentum_function(robot, driven: np.ndarray, q_hold: np.ndarray) -> PointFun
 def split_momentum(col, m: int):
     """(M~_w (3, 3), M~_wm (3, m)) / MOMENTUM_SCALE from one column of the momentum function's values."""
     return ca.reshape(col[:9], 3, 3), ca.reshape(col[9 : 9 + 3 * m], 3, m)
+
+
+def null_space_step(momentum: ca.Function, m: int, substeps: int = 1) -> ca.Function:
+    """One stage of the null-space dynamics for a stage-ordered NLP
+    (:class:`planner.planners.nlp.stages.StageProblem`): (q (m,), u (m,), p = (h,)) -> q
+    after ``substeps`` RK4 steps of qdot = P(q) u over h [s], u held.
+
+    An MX graph of ``momentum``'s calls (:func:`momentum_value`, compiled by
+    :func:`planner.model.codegen.twice_differentiable` or not) and a small SX projection,
+    so that CasADi's derivatives of the step go through the momentum function's own.
+    """
+    y, v = ca.SX.sym("y", momentum.size1_out(0)), ca.SX.sym("u", m)
+    rate = ca.Function("null_space_rate", [y, v], [project(split_momentum(y, m)[1], v)])
+    q, u, p = ca.MX.sym("q", m), ca.MX.sym("u", m), ca.MX.sym("p", 1)
+    h, x = p[0] / substeps, q
+    for _ in range(substeps):
+        x = rk4_step(lambda qq, uu: rate(momentum(qq), uu), x, h, (u,) * len(RK4_STAGES))
+    return ca.Function("null_space_step", [q, u, p], [x])
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,257 @@
+"""An optimal control problem in stage order, solved by IPOPT or FATROP on the same NLP.
+
+A :class:`StageProblem` is a discrete-time OCP of N stages::
+
+    minimise    sum_k l(x_k, u_k, p) + l_N(x_N, p)
+    subject to  x_{k+1} = F(x_k, u_k, p)            k = 0 .. N-1
+                lo <= c(x_k, u_k, p) <= hi          k = 0 .. N-1 (path rows)
+                lo <= c_0(x_0, p) <= hi             (initial rows)
+                lo <= c_N(x_N, p) <= hi             (terminal rows)
+                bounds on x_k and u_k
+
+with every function a CasADi Function of one stage. The NLP it assembles (:meth:`StageProblem.nlp`)
+is in the order FATROP's structure detection reads: variables x_0, u_0, x_1, u_1, ..., x_N; per
+stage its dynamics rows, then its path rows (stage 0: then the initial rows); the terminal rows last.
+Each function enters once, mapped over the stages, so the NLP's graph stays a few nodes
+whatever N, and its exact derivatives are CasADi's own: through functions compiled with
+:func:`planner.model.codegen.twice_differentiable` they run in C, so the problem needs no
+derivative build of its own. IPOPT and FATROP solve the same NLP (:func:`solve_stages`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.planners.nlp.solver import single_thread_ipopt_blas
+
+SOLVERS = ("ipopt", "fatrop")
+FATROP_SUCCESS = 0  # FATROP's return code of a converged solve
+
+
+@dataclass(frozen=True)
+class Rows:
+    """One group of rows: ``fun`` of one stage's (x, u, p), or (x, p) at an end, with its bounds
+    (broadcast to its output) and the label a failure names them by."""
+
+    fun: ca.Function
+    lo: np.ndarray
+    hi: np.ndarray
+    label: str
+
+
+def _rows(fun: ca.Function, lo, hi, label: str) -> Rows:
+    size = fun.size1_out(0)
+    lo, hi = (np.broadcast_to(np.asarray(v, dtype=float), (size,)).copy() for v in (lo, hi))
+    return Rows(fun, lo, hi, label)
+
+
+@dataclass
+class StageProblem:
+    """A discrete-time OCP in stage order (see the module docstring).
+
+    nx, nu : state and control sizes; stages : N; np_ : parameter size (0: none)
+    step : (x (nx,), u (nu,), p (np_,)) -> x_next (nx,), the dynamics of one stage
+    """
+
+    nx: int
+    nu: int
+    stages: int
+    step: ca.Function
+    np_: int = 0
+    path: list = field(default_factory=list)
+    initial: list = field(default_factory=list)
+    terminal: list = field(default_factory=list)
+    stage_costs: list = field(default_factory=list)
+    terminal_costs: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if self.stages < 1:
+            raise PlannerError(f"StageProblem: stages must be >= 1, got {self.stages}")
+        self._check(self.step, "step", 3, self.nx)
+
+    def _check(self, fun: ca.Function, what: str, n_in: int, size: int | None = None):
+        sizes = (self.nx, self.nu, self.np_) if n_in == 3 else (self.nx, self.np_)
+        got = tuple(fun.size1_in(i) for i in range(fun.n_in()))
+        if got != sizes or any(fun.size2_in(i) > 1 for i in range(fun.n_in())):
+            raise PlannerError(f"StageProblem {what}: expected inputs of sizes {sizes}, got {got}")
+        if size is not None and fun.size1_out(0) != size:
+            raise PlannerError(f"StageProblem {what}: expected {size} outputs, got {fun.size1_out(0)}")
+
+    # ------------------------------------------------------------ building
+    def add_path(self, fun: ca.Function, lo, hi, label: str):
+        """Rows lo <= fun(x_k, u_k, p) <= hi at every stage k < N."""
+        self._check(fun, f"path rows '{label}'", 3)
+        self.path.append(_rows(fun, lo, hi, label))
+
+    def add_initial(self, fun: ca.Function, lo, hi, label: str):
+        """Rows lo <= fun(x_0, p) <= hi."""
+        self._check(fun, f"initial rows '{label}'", 2)
+        self.initial.append(_rows(fun, lo, hi, label))
+
+    def add_terminal(self, fun: ca.Function, lo, hi, label: str):
+        """Rows lo <= fun(x_N, p) <= hi."""
+        self._check(fun, f"terminal rows '{label}'", 2)
+        self.terminal.append(_rows(fun, lo, hi, label))
+
+    def add_stage_cost(self, fun: ca.Function):
+        """sum_k fun(x_k, u_k, p) over the stages k < N (a scalar function)."""
+        self._check(fun, "stage cost", 3, 1)
+        self.stage_costs.append(fun)
+
+    def add_terminal_cost(self, fun: ca.Function):
+        """fun(x_N, p) (a scalar function)."""
+        self._check(fun, "terminal cost", 2, 1)
+        self.terminal_costs.append(fun)
+
+    # ------------------------------------------------------------ the NLP
+    @property
+    def size(self) -> int:
+        """Decision variables: N (nx + nu) + nx."""
+        return self.stages * (self.nx + self.nu) + self.nx
+
+    def split(self, w):
+        """(X (nx, N + 1), U (nu, N)) of the NLP's variables w (MX, SX or numpy)."""
+        n, nx = self.stages, self.nx
+        W = ca.reshape(w[: n * (nx + self.nu)], nx + self.nu, n)
+        if isinstance(w, np.ndarray):
+            W, last = np.array(W), np.asarray(w[n * (nx + self.nu) :])
+            return np.column_stack([W[:nx], last]), W[nx:]
+        return ca.horzcat(W[:nx, :], w[n * (nx + self.nu) :]), W[nx:, :]
+
+    def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """The NLP's variables of states X (nx, N + 1) and controls U (nu, N)."""
+        X, U = np.asarray(X, dtype=float), np.asarray(U, dtype=float)
+        if X.shape != (self.nx, self.stages + 1) or U.shape != (self.nu, self.stages):
+            raise PlannerError(
+                f"StageProblem: expected states ({self.nx}, {self.stages + 1}) and controls "
+                f"({self.nu}, {self.stages}), got {X.shape} and {U.shape}"
+            )
+        return np.concatenate([np.vstack([X[:, :-1], U]).ravel(order="F"), X[:, -1]])
+
+    def nlp(self) -> tuple[dict, dict]:
+        """The ``nlpsol`` problem (x, p, f, g in stage order) and the row bounds and labels:
+        {'lbg', 'ubg', 'equality', 'labels'}."""
+        n = self.stages
+        w, p = ca.MX.sym("w", self.size), ca.MX.sym("p", self.np_)
+        X, U = self.split(w)
+        Xk, Xn, P = X[:, :n], X[:, 1:], ca.repmat(p, 1, n)
+        blocks = [Xn - self.step.map(n)(Xk, U, P)] + [r.fun.map(n)(Xk, U, P) for r in self.path]
+        stage_rows = ca.vertcat(*blocks)  # (rows a stage, N): column k is stage k's rows
+        x0, xn = X[:, 0], X[:, n]
+        first = ca.vertcat(stage_rows[:, 0], *[r.fun(x0, p) for r in self.initial])
+        g = ca.vertcat(first, ca.vec(stage_rows[:, 1:]), *[r.fun(xn, p) for r in self.terminal])
+        f = sum((ca.sum2(c.map(n)(Xk, U, P)) for c in self.stage_costs), ca.MX(0))
+        f += sum((c(xn, p) for c in self.terminal_costs), ca.MX(0))
+        dynamics = (np.zeros(self.nx), np.zeros(self.nx), "dynamics")
+        per_stage = [dynamics, *[(r.lo, r.hi, r.label) for r in self.path]]
+        ends = [[(r.lo, r.hi, r.label) for r in group] for group in (self.initial, self.terminal)]
+        groups = [*per_stage, *ends[0], *per_stage * (n - 1), *ends[1]]
+        rows = {
+            "lbg": np.concatenate([lo for lo, _, _ in groups]),
+            "ubg": np.concatenate([hi for _, hi, _ in groups]),
+            "labels": [label for lo, _, label in groups for _ in lo],
+        }
+        rows["equality"] = rows["lbg"] == rows["ubg"]
+        return {"x": w, "p": p, "f": f, "g": g}, rows
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """A solve's outcome (see :func:`solve_stages`).
+
+    X (nx, N + 1), U (nu, N) : the last iterate; cost : its objective
+    solver : 'ipopt' or 'fatrop'; status : the solver's own return status (IPOPT's name;
+        FATROP's return code as 'fatrop status K'); success : converged
+    iterations, wall_s : the solver's iterations and wall time [s]
+    structure : FATROP's stages as it detected them ({'nx': per stage, 'nu': per stage});
+        None for IPOPT
+    function_times : wall time [s] in each of CasADi's NLP functions ('nlp_hess_l',
+        'nlp_jac_g', 'nlp_grad_f', 'nlp_g', 'nlp_f'): the rest of ``wall_s`` is the solver's own
+    """
+
+    X: np.ndarray
+    U: np.ndarray
+    cost: float
+    solver: str
+    status: str
+    success: bool
+    iterations: int
+    wall_s: float
+    structure: dict | None = None
+    function_times: dict = field(default_factory=dict)
+
+
+def solve_stages(
+    problem: StageProblem,
+    X0: np.ndarray,
+    U0: np.ndarray,
+    bounds: dict | None = None,
+    p: np.ndarray | None = None,
+    solver: str = "ipopt",
+    options: dict | None = None,
+) -> StageResult:
+    """Solve ``problem`` from the guess X0 (nx, N + 1), U0 (nu, N) with IPOPT or FATROP.
+
+    bounds : optional 'x_lo', 'x_hi' (nx,) or (nx, N + 1) and 'u_lo', 'u_hi' (nu,) or (nu, N)
+    p : the parameters (np_,)
+    options : the solver's own options (IPOPT's or FATROP's names); both solvers get
+        CasADi's exact Hessian of the same NLP (FATROP takes no other)
+    """
+    if solver not in SOLVERS:
+        raise PlannerError(f"unknown NLP solver {solver!r} (valid: {', '.join(SOLVERS)})")
+    nlp, rows = problem.nlp()
+    bounds = bounds or {}
+    n = problem.stages
+
+    def full(key, size, cols, default):
+        value = np.asarray(bounds.get(key, default), dtype=float)
+        return np.broadcast_to(value[:, None] if value.ndim == 1 else value, (size, cols))
+
+    lbx = problem.pack(full("x_lo", problem.nx, n + 1, -np.inf), full("u_lo", problem.nu, n, -np.inf))
+    ubx = problem.pack(full("x_hi", problem.nx, n + 1, np.inf), full("u_hi", problem.nu, n, np.inf))
+    options = dict(options or {})
+    if solver == "ipopt":
+        single_thread_ipopt_blas()
+        opts = {"ipopt": {"print_level": 0, "sb": "yes", **options}, "print_time": False, "record_time": True}
+    else:
+        opts = {
+            "structure_detection": "auto",
+            "equality": [bool(e) for e in rows["equality"]],
+            "fatrop": {"print_level": 0, **options},
+            "print_time": False,
+            "record_time": True,
+        }
+    nlpsol = ca.nlpsol("stages", solver, nlp, opts)
+    args = {
+        "x0": problem.pack(X0, U0),
+        "lbx": lbx,
+        "ubx": ubx,
+        "lbg": rows["lbg"],
+        "ubg": rows["ubg"],
+        "p": np.zeros(problem.np_) if p is None else np.asarray(p, dtype=float),
+    }
+    t0 = time.perf_counter()
+    sol = nlpsol(**args)
+    wall = time.perf_counter() - t0
+    stats = nlpsol.stats()
+    status = stats.get("return_status", "unknown")
+    if solver == "fatrop":
+        status = f"fatrop status {status}"
+    X, U = problem.split(np.array(sol["x"]).ravel())
+    return StageResult(
+        X=X,
+        U=U,
+        cost=float(sol["f"]),
+        solver=solver,
+        status=str(status),
+        success=bool(stats.get("success", False)),
+        iterations=int(stats.get("iter_count", 0)),
+        wall_s=wall,
+        structure={k: [int(v) for v in stats[k]] for k in ("nx", "nu")} if solver == "fatrop" else None,
+        function_times={k[len("t_wall_") :]: float(v) for k, v in stats.items() if k.startswith("t_wall_nlp")},
+    )

@@ -1,0 +1,150 @@
+"""The NLP in stage order (planner.planners.nlp.stages) and the compiled functions CasADi
+differentiates twice (planner.model.codegen.twice_differentiable): CasADi's own AD through
+the compiled library gives the symbolic derivatives and runs the library's functions;
+IPOPT and FATROP reach the same optimum of one stage-ordered reactionless problem on
+ets7-7dof, whose states an independent integration (the CRBA's projector, numpy RK4)
+reproduces, and FATROP reads the stages the problem declares."""
+
+import casadi as ca
+import numpy as np
+import pytest
+from conftest import crba_reduced
+
+from planner.errors import PlannerError
+from planner.model import codegen
+from planner.planners.nlp.reactionless import momentum_value, null_space_step, project, split_momentum
+from planner.planners.nlp.stages import StageProblem, solve_stages
+from planner.problems import load_problem
+
+STAGES = 8
+DURATION_S = 4.0
+
+
+def _wavy() -> ca.Function:
+    x = ca.SX.sym("x", 3)
+    return ca.Function("stages_wavy", [x], [ca.vertcat(ca.sin(x[0]) * x[1] ** 2, ca.exp(x[0] * x[1]) + x[2] ** 3)])
+
+
+def _called(fun: ca.Function) -> set:
+    """Names of the functions an MX function calls, through MX functions it calls."""
+    names = set()
+    for k in range(fun.n_instructions()):
+        node = fun.instruction_MX(k)
+        if node.is_call():
+            inner = node.which_function()
+            names.add(inner.name())
+            if inner.is_a("MXFunction"):
+                names |= _called(inner)
+    return names
+
+
+def test_a_twice_differentiable_function_gives_casadis_symbolic_derivatives_from_its_library():
+    base = _wavy()
+    (loaded,) = codegen.twice_differentiable([base])
+    if not codegen.find_compiler():
+        pytest.skip("no C compiler: the functions stay CasADi's")
+    assert loaded.class_name() == "External"
+    for derivative in (loaded.jacobian(), loaded.forward(1), loaded.reverse(1), loaded.reverse(1).jacobian()):
+        assert derivative.class_name() == "External", derivative.name()
+    # the Hessian's second-order sweep is the library's Jacobian of the reverse sweep
+    assert "jac_adj1_stages_wavy" in _called(loaded.reverse(1).forward(3))
+    n = 6
+    X, MU = ca.MX.sym("X", 3, n), ca.MX.sym("MU", 2, n)
+
+    def derivatives(f):
+        lag = ca.sum1(ca.sum2(MU * f.map(n)(X)))
+        return ca.Function("d", [X, MU], [ca.jacobian(f.map(n)(X), ca.vec(X)), ca.hessian(lag, ca.vec(X))[0]])
+
+    rng = np.random.default_rng(3)
+    x, mu = rng.normal(size=(3, n)), rng.normal(size=(2, n))
+    for got, want in zip(derivatives(loaded)(x, mu), derivatives(base)(x, mu)):
+        want = np.array(want)
+        assert np.abs(np.array(got) - want).max() <= 1e-12 * (1 + np.abs(want).max())
+    # and the symbolic Hessian is the true one: central differences of the gradient
+    grad = ca.Function("g", [X, MU], [ca.gradient(ca.sum1(ca.sum2(MU * base.map(n)(X))), ca.vec(X))])
+    hess, step = np.array(derivatives(loaded)(x, mu)[1]), 1e-6
+    for col in (0, 4, 3 * n - 1):
+        e = np.zeros(3 * n)
+        e[col] = step
+        xp, xm = ((x.ravel(order="F") + s * e).reshape(3, n, order="F") for s in (1, -1))
+        fd = (np.array(grad(xp, mu)) - np.array(grad(xm, mu))).ravel() / (2 * step)
+        assert np.allclose(hess[:, col], fd, atol=1e-6)
+
+
+def _reactionless_problem():
+    """q (7) driven by u (7) through one RK4 step a stage of qdot = P(q) u (P the projector
+    onto the null space of M~_wm), least control and a soft end at q_f, rates within 1 rad/s."""
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    m = robot.n
+    momentum = momentum_value(robot, np.arange(m), np.zeros(m))
+    q, u, p = ca.MX.sym("q", m), ca.MX.sym("u", m), ca.MX.sym("p", 1)
+    h = p[0]
+    rates = project(split_momentum(momentum(q), m)[1], u)
+    q_i = np.array(problem.params.q_i)
+    q_f = q_i + np.array([0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 0.1])
+    ocp = StageProblem(m, m, STAGES, null_space_step(momentum, m), np_=1)
+    ocp.add_path(ca.Function("rates", [q, u, p], [rates]), -1.0, 1.0, "joint rates")
+    ocp.add_initial(ca.Function("start", [q, p], [q]), q_i, q_i, "start")
+    ocp.add_stage_cost(ca.Function("effort", [q, u, p], [h * ca.sumsqr(u)]))
+    ocp.add_terminal_cost(ca.Function("end", [q, p], [100 * ca.sumsqr(q - q_f)]))
+    X0 = q_i[:, None] + np.outer(q_f - q_i, np.linspace(0, 1, STAGES + 1))
+    U0 = np.repeat(((q_f - q_i) / DURATION_S)[:, None], STAGES, axis=1)
+    return robot, ocp, X0, U0
+
+
+@pytest.fixture(scope="module")
+def solved():
+    robot, ocp, X0, U0 = _reactionless_problem()
+    bounds = {"u_lo": -2.0, "u_hi": 2.0}
+    p = [DURATION_S / STAGES]
+    return robot, ocp, {s: solve_stages(ocp, X0, U0, bounds, p, s, {"tol": 1e-10}) for s in ("ipopt", "fatrop")}
+
+
+def test_ipopt_and_fatrop_reach_the_same_optimum_of_the_same_stage_ordered_nlp(solved):
+    _, ocp, res = solved
+    ipopt, fatrop = res["ipopt"], res["fatrop"]
+    assert ipopt.status == "Solve_Succeeded" and ipopt.success, ipopt.status
+    assert fatrop.status == "fatrop status 0" and fatrop.success, fatrop.status
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-9)
+    assert np.abs(fatrop.X - ipopt.X).max() < 1e-6 and np.abs(fatrop.U - ipopt.U).max() < 1e-6
+    assert fatrop.structure == {"nx": [ocp.nx] * (ocp.stages + 1), "nu": [ocp.nu] * ocp.stages + [0]}
+
+
+def test_the_stage_states_are_what_an_independent_integration_of_the_control_reaches(solved):
+    """Each stage's control, integrated with the CRBA's null-space projector (Pinocchio, numpy
+    RK4 at 16 steps a stage), lands on the NLP's next state: the NLP's steps are the
+    reactionless dynamics, not another motion."""
+    robot, ocp, res = solved
+    X, U = res["ipopt"].X, res["ipopt"].U
+    h = DURATION_S / STAGES
+
+    def coupling(q):
+        Mr = crba_reduced(robot, q)[1]
+        return Mr[:3, 3 : 3 + robot.n]
+
+    def rate(q, u):
+        M = coupling(q)
+        return u - np.linalg.pinv(M) @ (M @ u)
+
+    sub = 16
+    for k in range(ocp.stages):
+        q, dt = X[:, k].copy(), h / sub
+        for _ in range(sub):
+            k1 = rate(q, U[:, k])
+            k2 = rate(q + dt / 2 * k1, U[:, k])
+            k3 = rate(q + dt / 2 * k2, U[:, k])
+            k4 = rate(q + dt * k3, U[:, k])
+            q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        assert np.abs(q - X[:, k + 1]).max() < 1e-4, k
+    assert np.abs(X[:, -1] - X[:, 0]).max() > 0.1, "the plan should move"
+
+
+def test_a_stage_function_of_the_wrong_shape_is_refused():
+    x = ca.MX.sym("x", 2)
+    step = ca.Function("step", [x, ca.MX.sym("u", 1), ca.MX.sym("p", 0)], [x])
+    ocp = StageProblem(2, 1, 3, step)
+    with pytest.raises(PlannerError, match="path rows 'bad': expected inputs of sizes"):
+        ocp.add_path(ca.Function("bad", [x, ca.MX.sym("p", 0)], [x]), 0, 1, "bad")
+    with pytest.raises(PlannerError, match="unknown NLP solver 'snopt'"):
+        solve_stages(ocp, np.zeros((2, 4)), np.zeros((1, 3)), solver="snopt")
