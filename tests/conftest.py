@@ -2,13 +2,15 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+# planner before numpy: importing it pins numpy's kernels (planner.numerics)
+import planner  # noqa: E402, I001
+
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 import pytest  # noqa: E402
 
-import planner  # noqa: E402
 from planner import registry  # noqa: E402
 from planner.model.collision import configurations  # noqa: E402
 from planner.problems import load_problem  # noqa: E402

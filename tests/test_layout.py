@@ -16,6 +16,7 @@ MAX_FUNCTION_LINES = 80
 SHARED = 0
 LAYERS = {
     "errors": SHARED,
+    "numerics": SHARED,  # numpy's kernels pinned before numpy loads (planner/__init__.py)
     "config": SHARED,
     "limits": SHARED,
     "ipopt_options": SHARED,

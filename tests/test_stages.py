@@ -83,7 +83,7 @@ def _reactionless_problem():
     rates = project(split_momentum(momentum(q), m)[1], u)
     q_i = np.array(problem.params.q_i)
     q_f = q_i + np.array([0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 0.1])
-    ocp = StageProblem(m, m, STAGES, null_space_step(momentum, m), np_=1)
+    ocp = StageProblem(m, m, STAGES, null_space_step(ca.Function("rate", [q, u], [rates])), np_=1)
     ocp.add_path(ca.Function("rates", [q, u, p], [rates]), -1.0, 1.0, "joint rates")
     ocp.add_initial(ca.Function("start", [q, p], [q]), q_i, q_i, "start")
     ocp.add_stage_cost(ca.Function("effort", [q, u, p], [h * ca.sumsqr(u)]))

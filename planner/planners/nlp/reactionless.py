@@ -80,21 +80,28 @@ def split_momentum(col, m: int):
     return ca.reshape(col[:9], 3, 3), ca.reshape(col[9 : 9 + 3 * m], 3, m)
 
 
-def null_space_step(momentum: ca.Function, m: int, substeps: int = 1) -> ca.Function:
+def null_space_rate(robot, driven: np.ndarray, q_hold: np.ndarray) -> ca.Function:
+    """(q (m,), u (m,)) -> P(q) u (m,) [rad/s], the null-space rate over the driven joints
+    (SX: the momentum matrices and the projection in one function, to be compiled whole)."""
+    qa, u = ca.SX.sym("q", len(driven)), ca.SX.sym("u", len(driven))
+    mwm = robot.f_momentum(embed(q_hold, driven, qa))[1][:, [int(i) for i in driven]]
+    return ca.Function("projected_rate", [qa, u], [project(mwm, u)])
+
+
+def null_space_step(rate: ca.Function, substeps: int = 1) -> ca.Function:
     """One stage of the null-space dynamics for a stage-ordered NLP
     (:class:`planner.planners.nlp.stages.StageProblem`): (q (m,), u (m,), p = (h,)) -> q
-    after ``substeps`` RK4 steps of qdot = P(q) u over h [s], u held.
+    after ``substeps`` RK4 steps of qdot = ``rate``(q, u) over h [s], u held.
 
-    An MX graph of ``momentum``'s calls (:func:`momentum_value`, compiled by
-    :func:`planner.model.codegen.twice_differentiable` or not) and a small SX projection,
-    so that CasADi's derivatives of the step go through the momentum function's own.
+    An MX graph of ``rate``'s calls (:func:`null_space_rate`, compiled by
+    :func:`planner.model.codegen.twice_differentiable` or not), so that CasADi's
+    derivatives of the step go through the rate's own.
     """
-    y, v = ca.SX.sym("y", momentum.size1_out(0)), ca.SX.sym("u", m)
-    rate = ca.Function("null_space_rate", [y, v], [project(split_momentum(y, m)[1], v)])
+    m = rate.size1_in(0)
     q, u, p = ca.MX.sym("q", m), ca.MX.sym("u", m), ca.MX.sym("p", 1)
     h, x = p[0] / substeps, q
     for _ in range(substeps):
-        x = rk4_step(lambda qq, uu: rate(momentum(qq), uu), x, h, (u,) * len(RK4_STAGES))
+        x = rk4_step(rate, x, h, (u,) * len(RK4_STAGES))
     return ca.Function("null_space_step", [q, u, p], [x])
 
 

@@ -1,0 +1,58 @@
+"""The same floating point on x86-64 machines with and without AVX-512.
+
+numpy runs its transcendental ufuncs (``exp``, ``log``, ``arccos``, ``arctan2``, ``power``,
+...) through AVX-512 kernels where the CPU has them (numpy's ``X86_V4`` dispatch group), and
+through AVX2 kernels otherwise. The two differ in the last bit of some results, and an NLP
+solve of a few hundred iterations turns such bits into another local optimum: the same
+reference run lands on a different cost on the two kinds of machine, so a cost regressed on
+one fails on the other. Importing :mod:`planner` keeps numpy to its AVX2 kernels, so an
+AVX-512 machine computes what an AVX2 machine does.
+
+This works through numpy's ``NPY_DISABLE_CPU_FEATURES``, which numpy reads once, when it is
+first imported: import ``planner`` before numpy (the ``planner`` command does), or set the
+variable yourself. A value already set is left as it is.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import MutableMapping
+from importlib import metadata
+
+DISABLE_ENV = "NPY_DISABLE_CPU_FEATURES"
+# numpy >= 2.4's dispatch targets above AVX2 (numpy warns on a name it does not dispatch,
+# so the list follows the version that names them so)
+AVX512_TARGETS = ("X86_V4", "AVX512_ICL", "AVX512_SPR")
+FIRST_NUMPY_NAMING = (2, 4)
+
+
+def _numpy_version() -> tuple[int, int] | None:
+    try:
+        major, minor = metadata.version("numpy").split(".")[:2]
+        return int(major), int(minor)
+    except (metadata.PackageNotFoundError, ValueError):
+        return None
+
+
+def pin_numpy_kernels(environ: MutableMapping[str, str] | None = None) -> bool:
+    """Keep numpy to its AVX2 kernels (``NPY_DISABLE_CPU_FEATURES``) if numpy is not loaded yet.
+
+    Parameters
+    ----------
+    environ : the environment to set (default ``os.environ``).
+
+    Returns
+    -------
+    True if the variable now names the AVX-512 targets (set here or already so); False if
+    numpy was imported before, the variable was set to something else, or numpy names its
+    targets otherwise than this list.
+    """
+    environ = os.environ if environ is None else environ
+    version = _numpy_version()
+    if version is None or version < FIRST_NUMPY_NAMING:
+        return False
+    wanted = " ".join(AVX512_TARGETS)
+    if DISABLE_ENV not in environ and "numpy" not in sys.modules:
+        environ[DISABLE_ENV] = wanted
+    return set(environ.get(DISABLE_ENV, "").replace(",", " ").split()) >= set(AVX512_TARGETS)
