@@ -8,10 +8,11 @@ reproduces, and FATROP reads the stages the problem declares."""
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import crba_reduced
+from conftest import crba_base_rates, crba_reduced
 
 from planner.errors import PlannerError
 from planner.model import codegen
+from planner.model.stepper import RK4_STAGES, rk4_step
 from planner.planners.nlp.reactionless import momentum_value, null_space_step, project, split_momentum
 from planner.planners.nlp.stages import StageProblem, solve_stages
 from planner.problems import load_problem
@@ -111,6 +112,18 @@ def test_ipopt_and_fatrop_reach_the_same_optimum_of_the_same_stage_ordered_nlp(s
     assert fatrop.structure == {"nx": [ocp.nx] * (ocp.stages + 1), "nu": [ocp.nu] * ocp.stages + [0]}
 
 
+def _numpy_rk4(rate, x, u, h: float, sub: int) -> np.ndarray:
+    """x after ``sub`` classic RK4 steps of xdot = rate(x, u) over h [s] (numpy, u held)."""
+    x, dt = np.array(x, dtype=float), h / sub
+    for _ in range(sub):
+        k1 = rate(x, u)
+        k2 = rate(x + dt / 2 * k1, u)
+        k3 = rate(x + dt / 2 * k2, u)
+        k4 = rate(x + dt * k3, u)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
 def test_the_stage_states_are_what_an_independent_integration_of_the_control_reaches(solved):
     """Each stage's control, integrated with the CRBA's null-space projector (Pinocchio, numpy
     RK4 at 16 steps a stage), lands on the NLP's next state: the NLP's steps are the
@@ -129,13 +142,7 @@ def test_the_stage_states_are_what_an_independent_integration_of_the_control_rea
 
     sub = 16
     for k in range(ocp.stages):
-        q, dt = X[:, k].copy(), h / sub
-        for _ in range(sub):
-            k1 = rate(q, U[:, k])
-            k2 = rate(q + dt / 2 * k1, U[:, k])
-            k3 = rate(q + dt / 2 * k2, U[:, k])
-            k4 = rate(q + dt * k3, U[:, k])
-            q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        q = _numpy_rk4(rate, X[:, k], U[:, k], h, sub)
         assert np.abs(q - X[:, k + 1]).max() < 1e-4, k
     assert np.abs(X[:, -1] - X[:, 0]).max() > 0.1, "the plan should move"
 
@@ -148,3 +155,117 @@ def test_a_stage_function_of_the_wrong_shape_is_refused():
         ocp.add_path(ca.Function("bad", [x, ca.MX.sym("p", 0)], [x]), 0, 1, "bad")
     with pytest.raises(PlannerError, match="unknown NLP solver 'snopt'"):
         solve_stages(ocp, np.zeros((2, 4)), np.zeros((1, 3)), solver="snopt")
+
+
+PHASE_STAGES = (6, 6)
+DURATION_RANGE_S = (2.0, 8.0)  # each phase's free duration
+DRIFT_WEIGHT = 1e4  # [1/rad^2] the base's drift against the control effort
+# [1/s] each second of either phase, against the effort: the reactionless phase's duration
+# interior (at 0.5 it reaches its lower bound, and FATROP 1.1.8 then spins without end at its
+# 21st iteration, bounds or rows, where IPOPT converges in 23)
+TIME_WEIGHT = 0.2
+SUBSTEPS = 2  # RK4 steps a stage
+
+
+def _two_phase_problem():
+    """A deployment in miniature: a conventional phase (qdot = u, the base turning at
+    omega_b = -M~_w^-1 M~_wm u, integrated into beta) to a free switch configuration, then a
+    reactionless phase (qdot = P(q) u, beta held) to q_f; both durations free, held as states.
+    x = (q (7), beta (3) [rad], T (2) [s]); least drift |beta_N|^2, control effort and time."""
+    problem = load_problem("deploy-partial")
+    robot = problem.load_robot()
+    m = robot.n
+    momentum = momentum_value(robot, np.arange(m), np.zeros(m))
+    x, u, p = ca.MX.sym("x", m + 5), ca.MX.sym("u", m), ca.MX.sym("p", 0)
+    q, T = x[:m], x[m + 3 :]
+    Mw, Mwm = split_momentum(momentum(q), m)
+    turning = ca.Function("turning", [x, u], [ca.vertcat(u, -ca.solve(Mw, Mwm @ u), ca.DM.zeros(2))])
+    still = ca.Function("still", [x, u], [ca.vertcat(project(Mwm, u), ca.DM.zeros(5))])
+
+    def step(name, rate, phase):
+        h, xk = T[phase] / PHASE_STAGES[phase] / SUBSTEPS, x
+        for _ in range(SUBSTEPS):
+            xk = rk4_step(rate, xk, h, (u,) * len(RK4_STAGES))
+        return ca.Function(name, [x, u, p], [xk])
+
+    ocp = StageProblem(m + 5, m, PHASE_STAGES[0], step("conventional", turning, 0))
+    ocp.add_phase(PHASE_STAGES[1], step("reactionless", still, 1))
+    rates = [ca.Function("rates", [x, u, p], [f(x, u)[:m]]) for f in (turning, still)]
+    for phase, fun in enumerate(rates):
+        ocp.add_path(fun, -1.0, 1.0, "joint rates", phase)
+        h = T[phase] / PHASE_STAGES[phase]
+        ocp.add_stage_cost(ca.Function("effort", [x, u, p], [h * (ca.sumsqr(u) + TIME_WEIGHT)]), phase)
+    q_i, q_f = np.array(problem.params.q_i), np.array(problem.params.q_f)
+    xi = ca.MX.sym("xi", m + 5)
+    ocp.add_initial(ca.Function("start", [xi, p], [xi[: m + 3]]), np.r_[q_i, 0, 0, 0], np.r_[q_i, 0, 0, 0], "start")
+    ocp.add_terminal(ca.Function("end", [xi, p], [xi[:m]]), q_f, q_f, "end")
+    ocp.add_terminal_cost(ca.Function("drift", [xi, p], [DRIFT_WEIGHT * ca.sumsqr(xi[m : m + 3])]))
+    n = ocp.stages
+    X0 = np.vstack(
+        [q_i[:, None] + np.outer(q_f - q_i, np.linspace(0, 1, n + 1)), np.zeros((3, n + 1)), np.full((2, n + 1), 5.0)]
+    )
+    U0 = np.repeat(((q_f - q_i) / 10.0)[:, None], n, axis=1)
+    lo, hi = DURATION_RANGE_S
+    bounds = {"x_lo": np.r_[np.full(m + 3, -np.inf), lo, lo], "x_hi": np.r_[np.full(m + 3, np.inf), hi, hi]}
+    return robot, ocp, X0, U0, bounds
+
+
+@pytest.fixture(scope="module")
+def two_phase():
+    robot, ocp, X0, U0, bounds = _two_phase_problem()
+    return robot, ocp, {s: solve_stages(ocp, X0, U0, bounds, None, s, {"tol": 1e-9}) for s in ("ipopt", "fatrop")}
+
+
+def test_a_two_phase_problem_in_stage_order_reaches_the_same_optimum_with_ipopt_and_fatrop(two_phase):
+    _, ocp, res = two_phase
+    ipopt, fatrop = res["ipopt"], res["fatrop"]
+    assert ipopt.success and fatrop.success, (ipopt.status, fatrop.status)
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-7)
+    assert np.abs(fatrop.X - ipopt.X).max() < 1e-5
+    n0 = PHASE_STAGES[0]
+    # FATROP found the stages though the two phases carry different rows
+    assert fatrop.structure == {"nx": [ocp.nx] * (ocp.stages + 1), "nu": [ocp.nu] * ocp.stages + [0]}
+    lo, hi = DURATION_RANGE_S
+    T = ipopt.X[-2:, 0]
+    assert (
+        np.all((T >= lo - 1e-6) & (T <= hi + 1e-6))
+        and lo + 0.1 < T[1] < hi - 0.1
+        and np.allclose(ipopt.X[-2:], T[:, None])
+    )
+    # the conventional phase turns the base, the reactionless one does not
+    beta = ipopt.X[-5:-2]
+    assert np.abs(beta[:, n0]).max() > 1e-6 and np.allclose(beta[:, n0:], beta[:, [n0]], atol=1e-12)
+
+
+def test_each_phases_stages_are_its_own_dynamics_by_an_independent_integration(two_phase):
+    """Each stage's control integrated with Pinocchio's CRBA (numpy RK4, 32 steps a stage):
+    the base rate from zero momentum in the first phase, the null-space projector in the
+    second, lands on the NLP's next state."""
+    robot, ocp, res = two_phase
+    X, U = res["ipopt"].X, res["ipopt"].U
+    m, n0 = robot.n, PHASE_STAGES[0]
+
+    def turning(x, u):
+        omega = crba_base_rates(robot, x[None, :m], u[None], np.zeros((1, len(robot.wheel_joints))))[0]
+        return np.r_[u, omega, 0, 0]
+
+    def still(x, u):
+        M = crba_reduced(robot, x[:m])[1][:3, 3 : 3 + m]
+        return np.r_[u - np.linalg.pinv(M) @ (M @ u), np.zeros(5)]
+
+    sub = 32
+    for k in range(ocp.stages):
+        phase = 0 if k < n0 else 1
+        rate = (turning, still)[phase]
+        x = _numpy_rk4(rate, X[:, k], U[:, k], X[m + 3 + phase, k] / PHASE_STAGES[phase], sub)
+        assert np.abs(x - X[:, k + 1]).max() < 1e-3, (k, np.abs(x - X[:, k + 1]).max())
+
+
+def test_rows_of_a_phase_that_does_not_exist_are_refused():
+    x = ca.MX.sym("x", 2)
+    step = ca.Function("step", [x, ca.MX.sym("u", 1), ca.MX.sym("p", 0)], [x])
+    ocp = StageProblem(2, 1, 3, step)
+    assert ocp.add_phase(2, step) == 1 and ocp.stages == 5
+    rows = ca.Function("rows", [x, ca.MX.sym("u", 1), ca.MX.sym("p", 0)], [x])
+    with pytest.raises(PlannerError, match="path rows 'r': no phase 2"):
+        ocp.add_path(rows, 0, 1, "r", phase=2)

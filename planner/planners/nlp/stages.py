@@ -9,10 +9,12 @@ A :class:`StageProblem` is a discrete-time OCP of N stages::
                 lo <= c_N(x_N, p) <= hi             (terminal rows)
                 bounds on x_k and u_k
 
-with every function a CasADi Function of one stage. The NLP it assembles (:meth:`StageProblem.nlp`)
+with every function a CasADi Function of one stage. A problem may run in phases, each a
+run of stages with its own dynamics, path rows and stage costs (a conventional phase, then a
+reactionless one). The NLP it assembles (:meth:`StageProblem.nlp`)
 is in the order FATROP's structure detection reads: variables x_0, u_0, x_1, u_1, ..., x_N; per
 stage its dynamics rows, then its path rows (stage 0: then the initial rows); the terminal rows last.
-Each function enters once, mapped over the stages, so the NLP's graph stays a few nodes
+Each function enters once a phase, mapped over its stages, so the NLP's graph stays a few nodes
 whatever N, and its exact derivatives are CasADi's own: through functions compiled with
 :func:`planner.model.codegen.twice_differentiable` they run in C, so the problem needs no
 derivative build of its own. IPOPT and FATROP solve the same NLP (:func:`solve_stages`).
@@ -51,28 +53,42 @@ def _rows(fun: ca.Function, lo, hi, label: str) -> Rows:
 
 
 @dataclass
-class StageProblem:
-    """A discrete-time OCP in stage order (see the module docstring).
+class Phase:
+    """A run of ``stages`` stages with one dynamics ``step`` (x, u, p) -> x_next, its own path
+    rows and stage costs."""
 
-    nx, nu : state and control sizes; stages : N; np_ : parameter size (0: none)
-    step : (x (nx,), u (nu,), p (np_,)) -> x_next (nx,), the dynamics of one stage
-    """
-
-    nx: int
-    nu: int
     stages: int
     step: ca.Function
-    np_: int = 0
     path: list = field(default_factory=list)
-    initial: list = field(default_factory=list)
-    terminal: list = field(default_factory=list)
     stage_costs: list = field(default_factory=list)
-    terminal_costs: list = field(default_factory=list)
 
-    def __post_init__(self):
-        if self.stages < 1:
-            raise PlannerError(f"StageProblem: stages must be >= 1, got {self.stages}")
-        self._check(self.step, "step", 3, self.nx)
+
+class StageProblem:
+    """A discrete-time OCP in stage order (see the module docstring), in one or more phases.
+
+    Parameters
+    ----------
+    nx, nu : state and control sizes (the same in every phase)
+    stages : the first phase's number of stages
+    step : (x (nx,), u (nu,), p (np_,)) -> x_next (nx,), the first phase's dynamics
+    np_ : parameter size (0: none)
+
+    :meth:`add_phase` appends a phase with other dynamics; path rows and stage costs belong
+    to one phase or to all (``phase=None``). ``stages`` is the number of stages of all phases.
+    """
+
+    def __init__(self, nx: int, nu: int, stages: int, step: ca.Function, np_: int = 0):
+        self.nx, self.nu, self.np_ = nx, nu, np_
+        self.phases: list[Phase] = []
+        self.initial: list[Rows] = []
+        self.terminal: list[Rows] = []
+        self.terminal_costs: list[ca.Function] = []
+        self.add_phase(stages, step)
+
+    @property
+    def stages(self) -> int:
+        """N, the stages of all phases."""
+        return sum(ph.stages for ph in self.phases)
 
     def _check(self, fun: ca.Function, what: str, n_in: int, size: int | None = None):
         sizes = (self.nx, self.nu, self.np_) if n_in == 3 else (self.nx, self.np_)
@@ -82,11 +98,27 @@ class StageProblem:
         if size is not None and fun.size1_out(0) != size:
             raise PlannerError(f"StageProblem {what}: expected {size} outputs, got {fun.size1_out(0)}")
 
+    def _phases(self, phase: int | None, what: str) -> list[Phase]:
+        if phase is None:
+            return self.phases
+        if not 0 <= phase < len(self.phases):
+            raise PlannerError(f"StageProblem {what}: no phase {phase} (phases 0 to {len(self.phases) - 1})")
+        return [self.phases[phase]]
+
     # ------------------------------------------------------------ building
-    def add_path(self, fun: ca.Function, lo, hi, label: str):
-        """Rows lo <= fun(x_k, u_k, p) <= hi at every stage k < N."""
+    def add_phase(self, stages: int, step: ca.Function) -> int:
+        """Append ``stages`` stages of the dynamics ``step``; returns the phase's index."""
+        if stages < 1:
+            raise PlannerError(f"StageProblem: stages must be >= 1, got {stages}")
+        self._check(step, "step", 3, self.nx)
+        self.phases.append(Phase(stages, step))
+        return len(self.phases) - 1
+
+    def add_path(self, fun: ca.Function, lo, hi, label: str, phase: int | None = None):
+        """Rows lo <= fun(x_k, u_k, p) <= hi at every stage k of ``phase`` (None: of every phase)."""
         self._check(fun, f"path rows '{label}'", 3)
-        self.path.append(_rows(fun, lo, hi, label))
+        for ph in self._phases(phase, f"path rows '{label}'"):
+            ph.path.append(_rows(fun, lo, hi, label))
 
     def add_initial(self, fun: ca.Function, lo, hi, label: str):
         """Rows lo <= fun(x_0, p) <= hi."""
@@ -98,10 +130,11 @@ class StageProblem:
         self._check(fun, f"terminal rows '{label}'", 2)
         self.terminal.append(_rows(fun, lo, hi, label))
 
-    def add_stage_cost(self, fun: ca.Function):
-        """sum_k fun(x_k, u_k, p) over the stages k < N (a scalar function)."""
+    def add_stage_cost(self, fun: ca.Function, phase: int | None = None):
+        """sum_k fun(x_k, u_k, p) over the stages of ``phase`` (None: every stage; a scalar function)."""
         self._check(fun, "stage cost", 3, 1)
-        self.stage_costs.append(fun)
+        for ph in self._phases(phase, "stage cost"):
+            ph.stage_costs.append(fun)
 
     def add_terminal_cost(self, fun: ca.Function):
         """fun(x_N, p) (a scalar function)."""
@@ -136,25 +169,30 @@ class StageProblem:
     def nlp(self) -> tuple[dict, dict]:
         """The ``nlpsol`` problem (x, p, f, g in stage order) and the row bounds and labels:
         {'lbg', 'ubg', 'equality', 'labels'}."""
-        n = self.stages
         w, p = ca.MX.sym("w", self.size), ca.MX.sym("p", self.np_)
         X, U = self.split(w)
-        Xk, Xn, P = X[:, :n], X[:, 1:], ca.repmat(p, 1, n)
-        blocks = [Xn - self.step.map(n)(Xk, U, P)] + [r.fun.map(n)(Xk, U, P) for r in self.path]
-        stage_rows = ca.vertcat(*blocks)  # (rows a stage, N): column k is stage k's rows
-        x0, xn = X[:, 0], X[:, n]
-        first = ca.vertcat(stage_rows[:, 0], *[r.fun(x0, p) for r in self.initial])
-        g = ca.vertcat(first, ca.vec(stage_rows[:, 1:]), *[r.fun(xn, p) for r in self.terminal])
-        f = sum((ca.sum2(c.map(n)(Xk, U, P)) for c in self.stage_costs), ca.MX(0))
+        blocks, groups, f, start = [], [], ca.MX(0), 0
+        for ph in self.phases:
+            k = slice(start, start + ph.stages)
+            Xk, Xn, Uk, P = X[:, k], X[:, start + 1 : start + ph.stages + 1], U[:, k], ca.repmat(p, 1, ph.stages)
+            rows = [Xn - ph.step.map(ph.stages)(Xk, Uk, P)] + [r.fun.map(ph.stages)(Xk, Uk, P) for r in ph.path]
+            blocks.append(ca.vertcat(*rows))  # (rows a stage, stages): column j is stage j's rows
+            f += sum((ca.sum2(c.map(ph.stages)(Xk, Uk, P)) for c in ph.stage_costs), ca.MX(0))
+            dynamics = (np.zeros(self.nx), np.zeros(self.nx), "dynamics")
+            groups.append([dynamics, *[(r.lo, r.hi, r.label) for r in ph.path]])
+            start += ph.stages
+        x0, xn = X[:, 0], X[:, self.stages]
+        initial = [r.fun(x0, p) for r in self.initial]
+        g = ca.vertcat(blocks[0][:, 0], *initial, ca.vec(blocks[0][:, 1:]), *[ca.vec(b) for b in blocks[1:]])
+        g = ca.vertcat(g, *[r.fun(xn, p) for r in self.terminal])
         f += sum((c(xn, p) for c in self.terminal_costs), ca.MX(0))
-        dynamics = (np.zeros(self.nx), np.zeros(self.nx), "dynamics")
-        per_stage = [dynamics, *[(r.lo, r.hi, r.label) for r in self.path]]
         ends = [[(r.lo, r.hi, r.label) for r in group] for group in (self.initial, self.terminal)]
-        groups = [*per_stage, *ends[0], *per_stage * (n - 1), *ends[1]]
+        order = [*groups[0], *ends[0], *groups[0] * (self.phases[0].stages - 1)]
+        order += [g_ for ph, grp in zip(self.phases[1:], groups[1:]) for g_ in grp * ph.stages] + ends[1]
         rows = {
-            "lbg": np.concatenate([lo for lo, _, _ in groups]),
-            "ubg": np.concatenate([hi for _, hi, _ in groups]),
-            "labels": [label for lo, _, label in groups for _ in lo],
+            "lbg": np.concatenate([lo for lo, _, _ in order]),
+            "ubg": np.concatenate([hi for _, hi, _ in order]),
+            "labels": [label for lo, _, label in order for _ in lo],
         }
         rows["equality"] = rows["lbg"] == rows["ubg"]
         return {"x": w, "p": p, "f": f, "g": g}, rows
