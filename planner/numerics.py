@@ -16,6 +16,7 @@ variable yourself. A value already set is left as it is.
 from __future__ import annotations
 
 import os
+import platform
 import sys
 from collections.abc import MutableMapping
 from importlib import metadata
@@ -25,6 +26,7 @@ DISABLE_ENV = "NPY_DISABLE_CPU_FEATURES"
 # so the list follows the version that names them so)
 AVX512_TARGETS = ("X86_V4", "AVX512_ICL", "AVX512_SPR")
 FIRST_NUMPY_NAMING = (2, 4)
+X86_64 = ("x86_64", "amd64")  # platform.machine() of the machines these targets exist on
 
 
 def _numpy_version() -> tuple[int, int] | None:
@@ -45,12 +47,13 @@ def pin_numpy_kernels(environ: MutableMapping[str, str] | None = None) -> bool:
     Returns
     -------
     True if the variable now names the AVX-512 targets (set here or already so); False if
-    numpy was imported before, the variable was set to something else, or numpy names its
-    targets otherwise than this list.
+    numpy was imported before, the variable was set to something else, numpy names its
+    targets otherwise than this list, or the machine is not x86-64 (numpy would warn of
+    targets it does not have).
     """
     environ = os.environ if environ is None else environ
     version = _numpy_version()
-    if version is None or version < FIRST_NUMPY_NAMING:
+    if version is None or version < FIRST_NUMPY_NAMING or platform.machine().lower() not in X86_64:
         return False
     wanted = " ".join(AVX512_TARGETS)
     if DISABLE_ENV not in environ and "numpy" not in sys.modules:

@@ -5,6 +5,7 @@ alone; a value the user set is kept, and nothing is set once numpy is loaded."""
 
 import json
 import os
+import platform
 import subprocess
 import sys
 
@@ -52,3 +53,17 @@ def test_nothing_is_set_once_numpy_is_loaded():
     assert "numpy" in sys.modules  # this test process imported it
     assert pin_numpy_kernels(environ) is False and environ == {}
     assert pin_numpy_kernels({DISABLE_ENV: ",".join(AVX512_TARGETS)}) is True
+
+
+def test_nothing_is_set_on_a_machine_without_these_targets(monkeypatch):
+    monkeypatch.setattr(platform, "machine", lambda: "aarch64")
+    monkeypatch.delitem(sys.modules, "numpy")  # as if numpy were not loaded yet
+    environ: dict = {}
+    assert pin_numpy_kernels(environ) is False and environ == {}
+
+
+def test_the_targets_are_set_on_x86_64_before_numpy_loads(monkeypatch):
+    monkeypatch.setattr(platform, "machine", lambda: "x86_64")
+    monkeypatch.delitem(sys.modules, "numpy")
+    environ: dict = {}
+    assert pin_numpy_kernels(environ) is True and environ == {DISABLE_ENV: " ".join(AVX512_TARGETS)}
