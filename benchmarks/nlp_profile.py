@@ -23,7 +23,9 @@ The warm compile cache is used (``PLANNER_CACHE``); nothing is written outside a
 temporary directory.
 """
 
-from __future__ import annotations
+from __future__ import annotations  # noqa: I001 (planner first, below)
+
+import planner as _pins_numpy  # noqa: F401 -- first: it pins numpy's kernels before casadi loads numpy
 
 import argparse
 import re

@@ -26,6 +26,8 @@ clearance rows must move it). The span timed is the solver call, median of ``--r
     python benchmarks/stage_deploy.py [--conventional 20] [--reactionless 12] [--substeps 2] [--repeats 1]
 """
 
+import planner  # noqa: F401, I001 -- first: it pins numpy's kernels before casadi loads numpy
+
 import argparse
 import statistics
 import time

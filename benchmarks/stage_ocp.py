@@ -17,6 +17,8 @@ and in the solver itself (wall less those).
     python benchmarks/stage_ocp.py [--stages 16] [--substeps 4] [--clearance] [--repeats 3]
 """
 
+import planner  # noqa: F401, I001 -- first: it pins numpy's kernels before casadi loads numpy
+
 import argparse
 import statistics
 import time

@@ -22,6 +22,7 @@ from collections.abc import MutableMapping
 from importlib import metadata
 
 DISABLE_ENV = "NPY_DISABLE_CPU_FEATURES"
+ENABLE_ENV = "NPY_ENABLE_CPU_FEATURES"  # numpy refuses to load with both set: the user's wins
 # numpy >= 2.4's dispatch targets above AVX2 (numpy warns on a name it does not dispatch,
 # so the list follows the version that names them so)
 AVX512_TARGETS = ("X86_V4", "AVX512_ICL", "AVX512_SPR")
@@ -37,6 +38,16 @@ def _numpy_version() -> tuple[int, int] | None:
         return None
 
 
+def _numpy_avx512_active() -> bool | None:
+    """Whether the loaded numpy runs its AVX-512 kernels (None: it does not say)."""
+    try:
+        # here, not at the top: this module runs before numpy may load
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:
+        return None
+    return bool(__cpu_features__.get(AVX512_TARGETS[0]))
+
+
 def pin_numpy_kernels(environ: MutableMapping[str, str] | None = None) -> bool:
     """Keep numpy to its AVX2 kernels (``NPY_DISABLE_CPU_FEATURES``) if numpy is not loaded yet.
 
@@ -46,16 +57,19 @@ def pin_numpy_kernels(environ: MutableMapping[str, str] | None = None) -> bool:
 
     Returns
     -------
-    True if the variable now names the AVX-512 targets (set here or already so); False if
-    numpy was imported before, the variable was set to something else, numpy names its
-    targets otherwise than this list, or the machine is not x86-64 (numpy would warn of
-    targets it does not have).
+    True if numpy runs, or will run, without its AVX-512 kernels: the variable set here or
+    by the user before numpy loaded. False if numpy was loaded with them, the user chose
+    the kernels otherwise (``NPY_DISABLE_CPU_FEATURES`` without these targets, or
+    ``NPY_ENABLE_CPU_FEATURES``), numpy is older than the naming of these targets, or the
+    machine is not x86-64 (numpy would warn of targets it does not have).
     """
     environ = os.environ if environ is None else environ
     version = _numpy_version()
     if version is None or version < FIRST_NUMPY_NAMING or platform.machine().lower() not in X86_64:
         return False
-    wanted = " ".join(AVX512_TARGETS)
-    if DISABLE_ENV not in environ and "numpy" not in sys.modules:
-        environ[DISABLE_ENV] = wanted
-    return set(environ.get(DISABLE_ENV, "").replace(",", " ").split()) >= set(AVX512_TARGETS)
+    if "numpy" in sys.modules:
+        return _numpy_avx512_active() is False
+    if ENABLE_ENV in environ:
+        return False
+    environ.setdefault(DISABLE_ENV, " ".join(AVX512_TARGETS))
+    return set(environ[DISABLE_ENV].replace(",", " ").split()) >= set(AVX512_TARGETS)

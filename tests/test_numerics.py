@@ -9,7 +9,14 @@ import platform
 import subprocess
 import sys
 
-from planner.numerics import AVX512_TARGETS, DISABLE_ENV, pin_numpy_kernels
+import pytest
+
+from planner.numerics import AVX512_TARGETS, DISABLE_ENV, FIRST_NUMPY_NAMING, X86_64, _numpy_version, pin_numpy_kernels
+
+X86_NUMPY = pytest.mark.skipif(
+    platform.machine().lower() not in X86_64 or (_numpy_version() or (0, 0)) < FIRST_NUMPY_NAMING,
+    reason="numpy's x86 targets are pinned on x86-64 with numpy >= 2.4 only",
+)
 
 # exp, log, arccos, arctan2 and power differ between numpy's AVX2 and AVX-512 kernels
 PROBE = """
@@ -26,7 +33,7 @@ print(json.dumps({{"digest": digest, "avx512": bool(__cpu_features__.get("X86_V4
 
 
 def _probe(first: str, env: dict | None = None) -> dict:
-    environ = {k: v for k, v in os.environ.items() if k != DISABLE_ENV}
+    environ = {k: v for k, v in os.environ.items() if k not in (DISABLE_ENV, "NPY_ENABLE_CPU_FEATURES")}
     environ.update(env or {})
     out = subprocess.run(
         [sys.executable, "-c", PROBE.format(first=first)], env=environ, capture_output=True, text=True, check=True
@@ -34,6 +41,7 @@ def _probe(first: str, env: dict | None = None) -> dict:
     return json.loads(out.stdout)
 
 
+@X86_NUMPY
 def test_importing_planner_first_gives_numpys_avx2_results_on_any_x86_machine():
     pinned = _probe("import planner")
     by_hand = _probe("", {DISABLE_ENV: " ".join(AVX512_TARGETS)})
@@ -48,11 +56,18 @@ def test_a_value_the_user_set_is_kept():
     assert _probe("import planner", {DISABLE_ENV: "AVX512_SPR"})["env"] == "AVX512_SPR"
 
 
-def test_nothing_is_set_once_numpy_is_loaded():
+def test_once_numpy_is_loaded_nothing_is_set_and_the_answer_is_numpys_own_state():
     environ: dict = {}
-    assert "numpy" in sys.modules  # this test process imported it
-    assert pin_numpy_kernels(environ) is False and environ == {}
-    assert pin_numpy_kernels({DISABLE_ENV: ",".join(AVX512_TARGETS)}) is True
+    assert "numpy" in sys.modules  # this test process imported it (conftest: planner first)
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    assert pin_numpy_kernels(environ) is (not __cpu_features__.get("X86_V4")) and environ == {}
+
+
+def test_a_users_choice_of_kernels_is_kept_and_planner_still_imports():
+    """numpy refuses to load with both NPY_ENABLE_ and NPY_DISABLE_CPU_FEATURES set."""
+    got = _probe("import planner", {"NPY_ENABLE_CPU_FEATURES": "X86_V3"})
+    assert got["env"] is None
 
 
 def test_nothing_is_set_on_a_machine_without_these_targets(monkeypatch):
@@ -62,6 +77,7 @@ def test_nothing_is_set_on_a_machine_without_these_targets(monkeypatch):
     assert pin_numpy_kernels(environ) is False and environ == {}
 
 
+@X86_NUMPY
 def test_the_targets_are_set_on_x86_64_before_numpy_loads(monkeypatch):
     monkeypatch.setattr(platform, "machine", lambda: "x86_64")
     monkeypatch.delitem(sys.modules, "numpy")

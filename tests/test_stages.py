@@ -269,3 +269,60 @@ def test_rows_of_a_phase_that_does_not_exist_are_refused():
     rows = ca.Function("rows", [x, ca.MX.sym("u", 1), ca.MX.sym("p", 0)], [x])
     with pytest.raises(PlannerError, match="path rows 'r': no phase 2"):
         ocp.add_path(rows, 0, 1, "r", phase=2)
+
+
+def test_rows_line_up_with_their_labels_and_bounds_across_phases_of_different_rows():
+    """g at a random point against the rows rebuilt by hand, stage by stage: per stage its
+    dynamics, then its phase's path rows in the order added (rows for every phase included,
+    also in a phase added after them), stage 0 then the initial rows, the terminal rows last."""
+    nx, nu = 3, 2
+    x, u, p = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("p", 1)
+
+    def dyn(a):
+        return ca.Function(f"f{int(10 * a)}", [x, u, p], [a * x + ca.vertcat(u, 0) * p[0] + a])
+
+    def rows(n, c):
+        return ca.Function(
+            f"c{n}_{int(10 * c)}",
+            [x, u, p],
+            [ca.vertcat(*[c * (i + 1) * ca.sin(x[i % nx]) + u[i % nu] for i in range(n)])],
+        )
+
+    xi = ca.MX.sym("xi", nx)
+    ini, ter = ca.Function("ini", [xi, p], [xi[:2] * p[0]]), ca.Function("ter", [xi, p], [xi * 7])
+    steps, own = [dyn(1.1), dyn(2.1), dyn(3.1)], [[rows(2, 1.0)], [rows(1, 2.0), rows(3, 3.0)], []]
+    shared = rows(2, 0.5)
+    ocp = StageProblem(nx, nu, 2, steps[0], np_=1)
+    ocp.add_path(shared, -9, 9, "shared")  # before the later phases exist: still theirs
+    ocp.add_phase(1, steps[1])
+    ocp.add_phase(3, steps[2])
+    for j, funs in enumerate(own):
+        for q, fun in enumerate(funs):
+            ocp.add_path(fun, -10.0 * (j + 1) - q, 50, f"phase {j} rows {q}", phase=j)
+    ocp.add_initial(ini, -1, 1, "init")
+    ocp.add_terminal(ter, -5, 5, "term")
+    nlp, bounds = ocp.nlp()
+    rng = np.random.default_rng(1)
+    w, pv = rng.standard_normal(ocp.size), rng.standard_normal(1)
+    got = np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(w, pv)).ravel()
+    X, U = ocp.split(w)
+    want, labels, lbg = [], [], []
+
+    def put(label, values, lo):
+        values = np.array(values).ravel()
+        want.extend(values), labels.extend([label] * len(values)), lbg.extend(np.broadcast_to(lo, values.shape))
+
+    k = 0
+    for j, n in enumerate((2, 1, 3)):
+        for _ in range(n):
+            put("dynamics", X[:, k + 1] - np.array(steps[j](X[:, k], U[:, k], pv)).ravel(), 0.0)
+            put("shared", shared(X[:, k], U[:, k], pv), -9.0)
+            for q, fun in enumerate(own[j]):
+                put(f"phase {j} rows {q}", fun(X[:, k], U[:, k], pv), -10.0 * (j + 1) - q)
+            if k == 0:
+                put("init", ini(X[:, 0], pv), -1.0)
+            k += 1
+    put("term", ter(X[:, -1], pv), -5.0)
+    assert bounds["labels"] == labels
+    assert np.allclose(got, want, atol=1e-12) and np.array_equal(bounds["lbg"], lbg)
+    assert len(bounds["ubg"]) == len(got)

@@ -54,13 +54,10 @@ def _rows(fun: ca.Function, lo, hi, label: str) -> Rows:
 
 @dataclass
 class Phase:
-    """A run of ``stages`` stages with one dynamics ``step`` (x, u, p) -> x_next, its own path
-    rows and stage costs."""
+    """A run of ``stages`` stages with one dynamics ``step`` (x, u, p) -> x_next."""
 
     stages: int
     step: ca.Function
-    path: list = field(default_factory=list)
-    stage_costs: list = field(default_factory=list)
 
 
 class StageProblem:
@@ -74,7 +71,8 @@ class StageProblem:
     np_ : parameter size (0: none)
 
     :meth:`add_phase` appends a phase with other dynamics; path rows and stage costs belong
-    to one phase or to all (``phase=None``). ``stages`` is the number of stages of all phases.
+    to one phase or to all (``phase=None``: also to phases added later), each phase's in the
+    order they were added. ``stages`` is the number of stages of all phases.
     """
 
     def __init__(self, nx: int, nu: int, stages: int, step: ca.Function, np_: int = 0):
@@ -83,6 +81,8 @@ class StageProblem:
         self.initial: list[Rows] = []
         self.terminal: list[Rows] = []
         self.terminal_costs: list[ca.Function] = []
+        self._path: list[tuple[int | None, Rows]] = []  # (phase, rows); phase None: every phase
+        self._stage_costs: list[tuple[int | None, ca.Function]] = []
         self.add_phase(stages, step)
 
     @property
@@ -98,12 +98,18 @@ class StageProblem:
         if size is not None and fun.size1_out(0) != size:
             raise PlannerError(f"StageProblem {what}: expected {size} outputs, got {fun.size1_out(0)}")
 
-    def _phases(self, phase: int | None, what: str) -> list[Phase]:
-        if phase is None:
-            return self.phases
-        if not 0 <= phase < len(self.phases):
+    def _phase(self, phase: int | None, what: str) -> int | None:
+        if phase is not None and not 0 <= phase < len(self.phases):
             raise PlannerError(f"StageProblem {what}: no phase {phase} (phases 0 to {len(self.phases) - 1})")
-        return [self.phases[phase]]
+        return phase
+
+    def path_of(self, phase: int) -> list[Rows]:
+        """The path rows of ``phase``, in the order they were added."""
+        return [r for owner, r in self._path if owner in (None, phase)]
+
+    def stage_costs_of(self, phase: int) -> list[ca.Function]:
+        """The stage costs of ``phase``."""
+        return [c for owner, c in self._stage_costs if owner in (None, phase)]
 
     # ------------------------------------------------------------ building
     def add_phase(self, stages: int, step: ca.Function) -> int:
@@ -117,8 +123,7 @@ class StageProblem:
     def add_path(self, fun: ca.Function, lo, hi, label: str, phase: int | None = None):
         """Rows lo <= fun(x_k, u_k, p) <= hi at every stage k of ``phase`` (None: of every phase)."""
         self._check(fun, f"path rows '{label}'", 3)
-        for ph in self._phases(phase, f"path rows '{label}'"):
-            ph.path.append(_rows(fun, lo, hi, label))
+        self._path.append((self._phase(phase, f"path rows '{label}'"), _rows(fun, lo, hi, label)))
 
     def add_initial(self, fun: ca.Function, lo, hi, label: str):
         """Rows lo <= fun(x_0, p) <= hi."""
@@ -133,8 +138,7 @@ class StageProblem:
     def add_stage_cost(self, fun: ca.Function, phase: int | None = None):
         """sum_k fun(x_k, u_k, p) over the stages of ``phase`` (None: every stage; a scalar function)."""
         self._check(fun, "stage cost", 3, 1)
-        for ph in self._phases(phase, "stage cost"):
-            ph.stage_costs.append(fun)
+        self._stage_costs.append((self._phase(phase, "stage cost"), fun))
 
     def add_terminal_cost(self, fun: ca.Function):
         """fun(x_N, p) (a scalar function)."""
@@ -172,14 +176,15 @@ class StageProblem:
         w, p = ca.MX.sym("w", self.size), ca.MX.sym("p", self.np_)
         X, U = self.split(w)
         blocks, groups, f, start = [], [], ca.MX(0), 0
-        for ph in self.phases:
+        for j, ph in enumerate(self.phases):
+            path = self.path_of(j)
             k = slice(start, start + ph.stages)
             Xk, Xn, Uk, P = X[:, k], X[:, start + 1 : start + ph.stages + 1], U[:, k], ca.repmat(p, 1, ph.stages)
-            rows = [Xn - ph.step.map(ph.stages)(Xk, Uk, P)] + [r.fun.map(ph.stages)(Xk, Uk, P) for r in ph.path]
+            rows = [Xn - ph.step.map(ph.stages)(Xk, Uk, P)] + [r.fun.map(ph.stages)(Xk, Uk, P) for r in path]
             blocks.append(ca.vertcat(*rows))  # (rows a stage, stages): column j is stage j's rows
-            f += sum((ca.sum2(c.map(ph.stages)(Xk, Uk, P)) for c in ph.stage_costs), ca.MX(0))
+            f += sum((ca.sum2(c.map(ph.stages)(Xk, Uk, P)) for c in self.stage_costs_of(j)), ca.MX(0))
             dynamics = (np.zeros(self.nx), np.zeros(self.nx), "dynamics")
-            groups.append([dynamics, *[(r.lo, r.hi, r.label) for r in ph.path]])
+            groups.append([dynamics, *[(r.lo, r.hi, r.label) for r in path]])
             start += ph.stages
         x0, xn = X[:, 0], X[:, self.stages]
         initial = [r.fun(x0, p) for r in self.initial]
