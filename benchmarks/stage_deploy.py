@@ -185,23 +185,22 @@ def executed(problem, robot, res, conventional: int, rate: ca.Function):
     tau = (t_conv - k * h0)[:, None]
     q_c = X[:m, k].T + X[m : 2 * m, k].T * tau + 0.5 * U[:, k].T * tau**2
     qd_c = X[m : 2 * m, k].T + U[:, k].T * tau
+
+    def f(qq, ww):
+        return np.array(rate(qq, ww)).ravel()
+
     q, ts, qs, qds = X[:m, conventional].copy(), [T0], [], []
     for j in range(n1):
         w0, v = X[m : 2 * m, conventional + j], U[:, conventional + j]
         steps = max(1, int(round(h1 / DT)))
         dt = h1 / steps
         for i in range(steps):
-            w = [w0 + v * dt * (i + c) for c in (0.0, 0.5, 1.0)]
             qs.append(q.copy())
-            qds.append(np.array(rate(q, w[0])).ravel())
-            k1 = qds[-1]
-            k2 = np.array(rate(q + dt / 2 * k1, w[1])).ravel()
-            k3 = np.array(rate(q + dt / 2 * k2, w[1])).ravel()
-            k4 = np.array(rate(q + dt * k3, w[2])).ravel()
-            q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            qds.append(f(q, w0 + v * dt * i))
+            q = rk4_step(f, q, dt, [w0 + v * dt * (i + c) for c in RK4_STAGES], k1=qds[-1])
             ts.append(ts[-1] + dt)
     qs.append(q.copy())
-    qds.append(np.array(rate(q, X[m : 2 * m, -1])).ravel())
+    qds.append(f(q, X[m : 2 * m, -1]))
     t = np.r_[t_conv, np.array(ts)]
     Q, Qd = np.vstack([q_c, np.array(qs)]), np.vstack([qd_c, np.array(qds)])
     keep = np.r_[np.diff(t) > 1e-9, True]

@@ -32,7 +32,6 @@ from planner.errors import PlannerError
 from planner.planners.nlp.solver import single_thread_ipopt_blas
 
 SOLVERS = ("ipopt", "fatrop")
-FATROP_SUCCESS = 0  # FATROP's return code of a converged solve
 
 
 @dataclass(frozen=True)
