@@ -32,7 +32,7 @@ _INT_MAX = 2**31 - 1  # IPOPT's integer options are C ints
 class Spec:
     """One allowed option: ``kind`` 'float', 'int' or 'str'; bounds and choices.
 
-    lo, hi : inclusive bounds (None: unbounded); lo_open : lo itself is excluded
+    lo, hi : inclusive bounds (None: unbounded); lo_open, hi_open : lo, hi themselves are excluded
     choices : the allowed strings of a 'str' option
     """
 
@@ -40,6 +40,7 @@ class Spec:
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
+    hi_open: bool = False
     choices: tuple[str, ...] = ()
 
     def expected(self) -> str:
@@ -48,8 +49,8 @@ class Spec:
             return "one of " + ", ".join(self.choices)
         what = "a number" if self.kind == "float" else "an integer"
         if self.lo is not None and self.hi is not None:
-            left = "(" if self.lo_open else "["
-            return f"{what} in {left}{self.lo:g}, {self.hi:g}]"
+            left, right = "(" if self.lo_open else "[", ")" if self.hi_open else "]"
+            return f"{what} in {left}{self.lo:g}, {self.hi:g}{right}"
         if self.lo is not None:
             return f"{what} {'>' if self.lo_open else '>='} {self.lo:g}"
         return what
@@ -108,6 +109,15 @@ ALLOWED: dict[str, Spec] = {
     "hessian_approximation": _one_of("exact", "limited-memory"),
     "limited_memory_max_history": _count(),
     "max_soc": _count(),
+    # Hessian perturbation (inertia correction): how the regularisation of a nonconvex KKT
+    # system starts, grows and shrinks from one iteration to the next
+    "first_hessian_perturbation": _pos(),
+    "min_hessian_perturbation": Spec("float", lo=0.0),
+    "max_hessian_perturbation": _pos(),
+    "perturb_inc_fact_first": Spec("float", lo=1.0, lo_open=True),
+    "perturb_inc_fact": Spec("float", lo=1.0, lo_open=True),
+    "perturb_dec_fact": Spec("float", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    "perturb_always_cd": _one_of(*_YES_NO),
     "derivative_test": _one_of("none", "first-order", "second-order", "only-second-order"),
 }
 
@@ -153,7 +163,8 @@ def _number(key: str, spec: Spec, value, where: str):
     if not math.isfinite(value):
         raise PlannerError(f"{where}: {key} = {value!r}: expected a finite value, {spec.expected()}")
     below = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
-    above = value > (spec.hi if spec.hi is not None else (_INT_MAX if spec.kind == "int" else math.inf))
+    hi = spec.hi if spec.hi is not None else (_INT_MAX if spec.kind == "int" else math.inf)
+    above = value >= hi if spec.hi_open else value > hi
     if below or above:
         raise PlannerError(f"{where}: {key} = {value!r} is out of range: expected {spec.expected()}")
     return float(value) if spec.kind == "float" else int(value)

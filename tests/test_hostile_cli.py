@@ -397,6 +397,8 @@ def _valid_value(key: str, spec):
     if spec.kind == "str":
         return "mumps" if key == "linear_solver" else spec.choices[0]
     lo = spec.lo if spec.lo is not None else 0
+    if spec.kind == "float" and spec.hi is not None:  # inside both bounds, open or not
+        return (lo + spec.hi) / 2
     value = lo + 1 if spec.lo_open or spec.kind == "int" else lo
     return min(value, spec.hi) if spec.hi is not None else value
 

@@ -326,3 +326,83 @@ def test_rows_line_up_with_their_labels_and_bounds_across_phases_of_different_ro
     assert bounds["labels"] == labels
     assert np.allclose(got, want, atol=1e-12) and np.array_equal(bounds["lbg"], lbg)
     assert len(bounds["ubg"]) == len(got)
+
+
+def test_path_rows_read_what_their_phases_step_computes_and_a_row_of_other_shapes_is_refused():
+    """A step's outputs after x_next reach the path rows that ask for them (here the state
+    halfway through the stage): g is the row evaluated on the step's own output, stage by
+    stage; a row whose extra input the step does not have is refused when the NLP is built."""
+    nx, nu = 2, 1
+    x, u, p = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("p", 0)
+    half = ca.sin(x) + 0.5 * u
+    step = ca.Function("halves", [x, u, p], [half + 0.5 * u * x, ca.horzcat(x, half)])
+    ocp = StageProblem(nx, nu, 3, step)
+    points = ca.MX.sym("points", nx, 2)
+    ocp.add_path(ca.Function("mid", [x, u, p, points], [ca.sumsqr(points[:, 1]) + u]), 0, 4, "halfway")
+    nlp, rows = ocp.nlp()
+    w = np.random.default_rng(2).standard_normal(ocp.size)
+    got = np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(w, [])).ravel()
+    X, U = ocp.split(w)
+    for k in range(ocp.stages):
+        mid = np.array(step(X[:, k], U[:, k], [])[1])[:, 1]
+        assert np.isclose(got[3 * k + nx], mid @ mid + U[0, k], atol=1e-12), k
+    assert rows["labels"][nx : nx + 1] == ["halfway"]
+    wide = ca.MX.sym("wide", nx, 3)
+    ocp.add_path(ca.Function("bad", [x, u, p, wide], [wide[:, 0]]), 0, 1, "wide")
+    with pytest.raises(PlannerError, match=r"path rows 'wide': expected the shared inputs of phase 0's step"):
+        ocp.nlp()
+
+
+def test_a_warm_solve_from_an_optimum_stays_there_and_overridden_row_bounds_bind(two_phase):
+    """From IPOPT's optimum with its multipliers the same NLP ends where it started in a few
+    iterations; the joint rates' rows with tighter bounds given in their place hold those."""
+    _, ocp, res = two_phase
+    _, _, X0, U0, bounds = _two_phase_problem()
+    first = res["ipopt"]
+    warm = {"tol": 1e-9, "warm_start_init_point": "yes", "mu_init": 1e-9}
+    again = solve_stages(ocp, first.X, first.U, bounds, None, "ipopt", warm, warm=first)
+    assert again.success and again.iterations <= 5, (again.status, again.iterations)
+    assert again.cost == pytest.approx(first.cost, rel=1e-9)
+    nlp, rows = ocp.nlp()
+    g_of = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])
+    rates = np.array([label == "joint rates" for label in rows["labels"]])
+    g = np.array(g_of(ocp.pack(first.X, first.U), [])).ravel()
+    limit = 0.8 * np.abs(g[rates]).max()  # binding: the optimum's fastest rate is beyond it
+    lbg, ubg = rows["lbg"].copy(), rows["ubg"].copy()
+    lbg[rates], ubg[rates] = -limit, limit
+    tight = solve_stages(ocp, X0, U0, {**bounds, "lbg": lbg, "ubg": ubg}, None, "ipopt", {"tol": 1e-9})
+    g = np.array(g_of(ocp.pack(tight.X, tight.U), [])).ravel()
+    assert tight.success and np.abs(g[rates]).max() <= limit + 1e-7
+    assert tight.cost > first.cost
+
+
+def test_rows_at_some_stages_of_a_phase_sit_in_those_stages_rows_only():
+    """Rows given ``stages`` come after their stage's other rows at those stages alone, with
+    their values and bounds there (and the step's shared outputs of those stages); stages
+    outside the phase, repeated, or without a phase are refused."""
+    nx, nu = 2, 1
+    x, u, p = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("p", 0)
+    step = ca.Function("twice", [x, u, p], [0.9 * x + u, ca.cos(x) * u])
+    ocp = StageProblem(nx, nu, 2, step)
+    ocp.add_phase(4, step)
+    ocp.add_path(ca.Function("all", [x, u, p], [x[0] - u]), -1, 1, "every stage")
+    shared = ca.MX.sym("s", nx)
+    some = ca.Function("some", [x, u, p, shared], [ca.vertcat(shared[1] * x[1], u**2)])
+    ocp.add_path(some, -3, 3, "at two stages", phase=1, stages=(3, 1))
+    nlp, rows = ocp.nlp()
+    w = np.random.default_rng(4).standard_normal(ocp.size)
+    got = np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(w, [])).ravel()
+    X, U = ocp.split(w)
+    want, labels = [], []
+    for k in range(ocp.stages):
+        want += list(X[:, k + 1] - np.array(step(X[:, k], U[:, k], [])[0]).ravel()) + [X[0, k] - U[0, k]]
+        labels += ["dynamics"] * nx + ["every stage"]
+        if k - 2 in (1, 3):
+            s = np.array(step(X[:, k], U[:, k], [])[1]).ravel()
+            want += [s[1] * X[1, k], U[0, k] ** 2]
+            labels += ["at two stages"] * 2
+    assert rows["labels"] == labels and np.allclose(got, want, atol=1e-12)
+    assert list(rows["lbg"][np.array(labels) == "at two stages"]) == [-3.0] * 4
+    for stages, phase in (((4,), 1), ((1, 1), 1), ((0,), None)):
+        with pytest.raises(PlannerError, match="path rows 'bad': expected distinct stages of one phase"):
+            ocp.add_path(some, 0, 1, "bad", phase=phase, stages=stages)

@@ -37,23 +37,25 @@ SOLVERS = ("ipopt", "fatrop")
 @dataclass(frozen=True)
 class Rows:
     """One group of rows: ``fun`` of one stage's (x, u, p), or (x, p) at an end, with its bounds
-    (broadcast to its output) and the label a failure names them by."""
+    (broadcast to its output) and the label a failure names them by; path rows at ``stages``
+    of their phase only (indices within it), or at all of them (None)."""
 
     fun: ca.Function
     lo: np.ndarray
     hi: np.ndarray
     label: str
+    stages: tuple[int, ...] | None = None
 
 
-def _rows(fun: ca.Function, lo, hi, label: str) -> Rows:
+def _rows(fun: ca.Function, lo, hi, label: str, stages=None) -> Rows:
     size = fun.size1_out(0)
     lo, hi = (np.broadcast_to(np.asarray(v, dtype=float), (size,)).copy() for v in (lo, hi))
-    return Rows(fun, lo, hi, label)
+    return Rows(fun, lo, hi, label, None if stages is None else tuple(int(k) for k in stages))
 
 
 @dataclass
 class Phase:
-    """A run of ``stages`` stages with one dynamics ``step`` (x, u, p) -> x_next."""
+    """A run of ``stages`` stages with one dynamics ``step`` (x, u, p) -> (x_next, *shared)."""
 
     stages: int
     step: ca.Function
@@ -66,7 +68,8 @@ class StageProblem:
     ----------
     nx, nu : state and control sizes (the same in every phase)
     stages : the first phase's number of stages
-    step : (x (nx,), u (nu,), p (np_,)) -> x_next (nx,), the first phase's dynamics
+    step : (x (nx,), u (nu,), p (np_,)) -> x_next (nx,), the first phase's dynamics; outputs
+        after x_next are shared with the phase's path rows (see :meth:`add_path`)
     np_ : parameter size (0: none)
 
     :meth:`add_phase` appends a phase with other dynamics; path rows and stage costs belong
@@ -89,10 +92,11 @@ class StageProblem:
         """N, the stages of all phases."""
         return sum(ph.stages for ph in self.phases)
 
-    def _check(self, fun: ca.Function, what: str, n_in: int, size: int | None = None):
+    def _check(self, fun: ca.Function, what: str, n_in: int, size: int | None = None, shared: bool = False):
         sizes = (self.nx, self.nu, self.np_) if n_in == 3 else (self.nx, self.np_)
-        got = tuple(fun.size1_in(i) for i in range(fun.n_in()))
-        if got != sizes or any(fun.size2_in(i) > 1 for i in range(fun.n_in())):
+        n = min(len(sizes), fun.n_in()) if shared else fun.n_in()  # shared: more inputs, the step's outputs
+        got = tuple(fun.size1_in(i) for i in range(n))
+        if got != sizes or any(fun.size2_in(i) > 1 for i in range(n)):
             raise PlannerError(f"StageProblem {what}: expected inputs of sizes {sizes}, got {got}")
         if size is not None and fun.size1_out(0) != size:
             raise PlannerError(f"StageProblem {what}: expected {size} outputs, got {fun.size1_out(0)}")
@@ -119,10 +123,23 @@ class StageProblem:
         self.phases.append(Phase(stages, step))
         return len(self.phases) - 1
 
-    def add_path(self, fun: ca.Function, lo, hi, label: str, phase: int | None = None):
-        """Rows lo <= fun(x_k, u_k, p) <= hi at every stage k of ``phase`` (None: of every phase)."""
-        self._check(fun, f"path rows '{label}'", 3)
-        self._path.append((self._phase(phase, f"path rows '{label}'"), _rows(fun, lo, hi, label)))
+    def add_path(self, fun: ca.Function, lo, hi, label: str, phase: int | None = None, stages=None):
+        """Rows lo <= fun(x_k, u_k, p, *shared_k) <= hi at every stage k of ``phase`` (None: of
+        every phase), or at its ``stages`` only (indices within the phase). ``shared_k``: the
+        first ``fun.n_in() - 3`` of the phase's step outputs after x_next at stage k, so that what
+        the dynamics and the rows both need (the states inside a stage) is evaluated, and
+        differentiated, once."""
+        what = f"path rows '{label}'"
+        self._check(fun, what, 3, shared=True)
+        phase = self._phase(phase, what)
+        if stages is not None:
+            n = self.phases[phase].stages if phase is not None else 0
+            if phase is None or not stages or any(not 0 <= k < n for k in stages) or len(set(stages)) < len(stages):
+                raise PlannerError(
+                    f"StageProblem {what}: expected distinct stages of one phase (0 to {n - 1}), got {list(stages)}"
+                )
+            stages = sorted(stages)
+        self._path.append((phase, _rows(fun, lo, hi, label, stages)))
 
     def add_initial(self, fun: ca.Function, lo, hi, label: str):
         """Rows lo <= fun(x_0, p) <= hi."""
@@ -143,6 +160,22 @@ class StageProblem:
         """fun(x_N, p) (a scalar function)."""
         self._check(fun, "terminal cost", 2, 1)
         self.terminal_costs.append(fun)
+
+    def _shared(self, phase: int, rows: Rows, outs: list, stages: list) -> list:
+        """The step outputs of ``phase`` (``outs``, mapped) that the path ``rows`` read, at ``stages``."""
+        ph, n = self.phases[phase], rows.fun.n_in() - 3
+        step = ph.step
+        if n > step.n_out() - 1 or any(rows.fun.size_in(3 + i) != step.size_out(1 + i) for i in range(n)):
+            got = [rows.fun.size_in(3 + i) for i in range(n)]
+            has = [step.size_out(1 + i) for i in range(step.n_out() - 1)]
+            raise PlannerError(
+                f"StageProblem path rows '{rows.label}': expected the shared inputs of phase {phase}'s step "
+                f"(sizes {has}), got {got}"
+            )
+        if len(stages) == ph.stages:
+            return outs[1 : 1 + n]
+        widths = [step.size2_out(1 + i) for i in range(n)]
+        return [out[:, [k * w + c for k in stages for c in range(w)]] for out, w in zip(outs[1 : 1 + n], widths)]
 
     # ------------------------------------------------------------ the NLP
     @property
@@ -169,37 +202,51 @@ class StageProblem:
             )
         return np.concatenate([np.vstack([X[:, :-1], U]).ravel(order="F"), X[:, -1]])
 
+    def _phase_rows(self, j: int, X, U, p, start: int) -> list:
+        """Phase ``j``'s row blocks: [(values (rows, its stages), Rows, the stages they are at)],
+        the dynamics first, each function mapped once over its stages."""
+        ph = self.phases[j]
+        n, k = ph.stages, slice(start, start + ph.stages)
+        Xk, Xn, Uk, P = X[:, k], X[:, start + 1 : start + n + 1], U[:, k], ca.repmat(p, 1, n)
+        outs = ph.step.map(n).call([Xk, Uk, P])
+        zero = np.zeros(self.nx)
+        blocks = [(Xn - outs[0], Rows(ph.step, zero, zero, "dynamics"), list(range(n)))]
+        for r in self.path_of(j):
+            at = list(range(n)) if r.stages is None else list(r.stages)
+            args = (Xk, Uk, P) if len(at) == n else (Xk[:, at], Uk[:, at], P[:, at])
+            blocks.append((r.fun.map(len(at))(*args, *self._shared(j, r, outs, at)), r, at))
+        return blocks
+
     def nlp(self) -> tuple[dict, dict]:
         """The ``nlpsol`` problem (x, p, f, g in stage order) and the row bounds and labels:
         {'lbg', 'ubg', 'equality', 'labels'}."""
         w, p = ca.MX.sym("w", self.size), ca.MX.sym("p", self.np_)
         X, U = self.split(w)
-        blocks, groups, f, start = [], [], ca.MX(0), 0
+        g, order, f, start = [], [], ca.MX(0), 0
         for j, ph in enumerate(self.phases):
-            path = self.path_of(j)
-            k = slice(start, start + ph.stages)
-            Xk, Xn, Uk, P = X[:, k], X[:, start + 1 : start + ph.stages + 1], U[:, k], ca.repmat(p, 1, ph.stages)
-            rows = [Xn - ph.step.map(ph.stages)(Xk, Uk, P)] + [r.fun.map(ph.stages)(Xk, Uk, P) for r in path]
-            blocks.append(ca.vertcat(*rows))  # (rows a stage, stages): column j is stage j's rows
+            blocks = self._phase_rows(j, X, U, p, start)
+            for i in range(ph.stages):  # per stage its dynamics, then its path rows; stage 0: the initial rows
+                for values, r, at in blocks:
+                    if i in at:
+                        g.append(values[:, at.index(i)])
+                        order.append(r)
+                if start + i == 0:
+                    g += [r.fun(X[:, 0], p) for r in self.initial]
+                    order += self.initial
+            Xk, Uk, P = X[:, start : start + ph.stages], U[:, start : start + ph.stages], ca.repmat(p, 1, ph.stages)
             f += sum((ca.sum2(c.map(ph.stages)(Xk, Uk, P)) for c in self.stage_costs_of(j)), ca.MX(0))
-            dynamics = (np.zeros(self.nx), np.zeros(self.nx), "dynamics")
-            groups.append([dynamics, *[(r.lo, r.hi, r.label) for r in path]])
             start += ph.stages
-        x0, xn = X[:, 0], X[:, self.stages]
-        initial = [r.fun(x0, p) for r in self.initial]
-        g = ca.vertcat(blocks[0][:, 0], *initial, ca.vec(blocks[0][:, 1:]), *[ca.vec(b) for b in blocks[1:]])
-        g = ca.vertcat(g, *[r.fun(xn, p) for r in self.terminal])
+        xn = X[:, self.stages]
+        g += [r.fun(xn, p) for r in self.terminal]
+        order += self.terminal
         f += sum((c(xn, p) for c in self.terminal_costs), ca.MX(0))
-        ends = [[(r.lo, r.hi, r.label) for r in group] for group in (self.initial, self.terminal)]
-        order = [*groups[0], *ends[0], *groups[0] * (self.phases[0].stages - 1)]
-        order += [g_ for ph, grp in zip(self.phases[1:], groups[1:]) for g_ in grp * ph.stages] + ends[1]
         rows = {
-            "lbg": np.concatenate([lo for lo, _, _ in order]),
-            "ubg": np.concatenate([hi for _, hi, _ in order]),
-            "labels": [label for lo, _, label in order for _ in lo],
+            "lbg": np.concatenate([r.lo for r in order]),
+            "ubg": np.concatenate([r.hi for r in order]),
+            "labels": [r.label for r in order for _ in r.lo],
         }
         rows["equality"] = rows["lbg"] == rows["ubg"]
-        return {"x": w, "p": p, "f": f, "g": g}, rows
+        return {"x": w, "p": p, "f": f, "g": ca.vertcat(*g)}, rows
 
 
 @dataclass(frozen=True)
@@ -214,6 +261,7 @@ class StageResult:
         None for IPOPT
     function_times : wall time [s] in each of CasADi's NLP functions ('nlp_hess_l',
         'nlp_jac_g', 'nlp_grad_f', 'nlp_g', 'nlp_f'): the rest of ``wall_s`` is the solver's own
+    lam_x, lam_g : the multipliers of the bounds and rows (NLP order): a warm start's
     """
 
     X: np.ndarray
@@ -226,6 +274,8 @@ class StageResult:
     wall_s: float
     structure: dict | None = None
     function_times: dict = field(default_factory=dict)
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
 
 
 def solve_stages(
@@ -236,11 +286,14 @@ def solve_stages(
     p: np.ndarray | None = None,
     solver: str = "ipopt",
     options: dict | None = None,
+    warm: StageResult | None = None,
 ) -> StageResult:
     """Solve ``problem`` from the guess X0 (nx, N + 1), U0 (nu, N) with IPOPT or FATROP.
 
-    bounds : optional 'x_lo', 'x_hi' (nx,) or (nx, N + 1) and 'u_lo', 'u_hi' (nu,) or (nu, N)
+    bounds : optional 'x_lo', 'x_hi' (nx,) or (nx, N + 1) and 'u_lo', 'u_hi' (nu,) or (nu, N);
+        'lbg', 'ubg' (the NLP's rows, in its order) in place of the rows' own bounds
     p : the parameters (np_,)
+    warm : an earlier solve of the same NLP: its multipliers start this one (X0, U0 its iterate)
     options : the solver's own options (IPOPT's or FATROP's names); both solvers get
         CasADi's exact Hessian of the same NLP (FATROP takes no other)
     """
@@ -273,10 +326,12 @@ def solve_stages(
         "x0": problem.pack(X0, U0),
         "lbx": lbx,
         "ubx": ubx,
-        "lbg": rows["lbg"],
-        "ubg": rows["ubg"],
+        "lbg": np.asarray(bounds.get("lbg", rows["lbg"]), dtype=float),
+        "ubg": np.asarray(bounds.get("ubg", rows["ubg"]), dtype=float),
         "p": np.zeros(problem.np_) if p is None else np.asarray(p, dtype=float),
     }
+    if warm is not None:
+        args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
     t0 = time.perf_counter()
     sol = nlpsol(**args)
     wall = time.perf_counter() - t0
@@ -296,4 +351,6 @@ def solve_stages(
         wall_s=wall,
         structure={k: [int(v) for v in stats[k]] for k in ("nx", "nu")} if solver == "fatrop" else None,
         function_times={k[len("t_wall_") :]: float(v) for k, v in stats.items() if k.startswith("t_wall_nlp")},
+        lam_x=np.array(sol["lam_x"]).ravel(),
+        lam_g=np.array(sol["lam_g"]).ravel(),
     )
