@@ -18,6 +18,10 @@ Each function enters once a phase, mapped over its stages, so the NLP's graph st
 whatever N, and its exact derivatives are CasADi's own: through functions compiled with
 :func:`planner.model.codegen.twice_differentiable` they run in C, so the problem needs no
 derivative build of its own. IPOPT and FATROP solve the same NLP (:func:`solve_stages`).
+
+A step may compute more than x_{k+1} (the states inside a stage, for rows between the nodes):
+its further outputs are inputs of the path rows that ask for them, evaluated once a stage. Path
+rows may also hold at some stages of a phase only (rows added where a flown plan failed).
 """
 
 from __future__ import annotations
