@@ -206,12 +206,17 @@ class StageProblem:
             )
         return np.concatenate([np.vstack([X[:, :-1], U]).ravel(order="F"), X[:, -1]])
 
-    def _phase_rows(self, j: int, X, U, p, start: int) -> list:
+    def _phase_inputs(self, j: int, X, U, p, start: int) -> tuple:
+        """Phase ``j``'s stage inputs (x_k, u_k, p) and next states x_{k+1}, its stages as columns."""
+        n = self.phases[j].stages
+        k = slice(start, start + n)
+        return X[:, k], U[:, k], ca.repmat(p, 1, n), X[:, start + 1 : start + n + 1]
+
+    def _phase_rows(self, j: int, inputs: tuple) -> list:
         """Phase ``j``'s row blocks: [(values (rows, its stages), Rows, the stages they are at)],
         the dynamics first, each function mapped once over its stages."""
         ph = self.phases[j]
-        n, k = ph.stages, slice(start, start + ph.stages)
-        Xk, Xn, Uk, P = X[:, k], X[:, start + 1 : start + n + 1], U[:, k], ca.repmat(p, 1, n)
+        n, (Xk, Uk, P, Xn) = ph.stages, inputs
         outs = ph.step.map(n).call([Xk, Uk, P])
         zero = np.zeros(self.nx)
         blocks = [(Xn - outs[0], Rows(ph.step, zero, zero, "dynamics"), list(range(n)))]
@@ -228,7 +233,8 @@ class StageProblem:
         X, U = self.split(w)
         g, order, f, start = [], [], ca.MX(0), 0
         for j, ph in enumerate(self.phases):
-            blocks = self._phase_rows(j, X, U, p, start)
+            inputs = self._phase_inputs(j, X, U, p, start)
+            blocks = self._phase_rows(j, inputs)
             for i in range(ph.stages):  # per stage its dynamics, then its path rows; stage 0: the initial rows
                 for values, r, at in blocks:
                     if i in at:
@@ -237,8 +243,7 @@ class StageProblem:
                 if start + i == 0:
                     g += [r.fun(X[:, 0], p) for r in self.initial]
                     order += self.initial
-            Xk, Uk, P = X[:, start : start + ph.stages], U[:, start : start + ph.stages], ca.repmat(p, 1, ph.stages)
-            f += sum((ca.sum2(c.map(ph.stages)(Xk, Uk, P)) for c in self.stage_costs_of(j)), ca.MX(0))
+            f += sum((ca.sum2(c.map(ph.stages)(*inputs[:3])) for c in self.stage_costs_of(j)), ca.MX(0))
             start += ph.stages
         xn = X[:, self.stages]
         g += [r.fun(xn, p) for r in self.terminal]
