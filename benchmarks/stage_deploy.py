@@ -355,13 +355,20 @@ def main():
     ap.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an IPOPT option (repeatable)")
     ap.add_argument("--check", action="store_true", help="fly the plan (1 kHz) and check its validity")
     args = ap.parse_args()
-    ocp, X0, U0, bounds, build_s, rate, clear = build(args.conventional, args.reactionless, args.substeps, args.between)
-    _, rows = ocp.nlp()
-    print(
-        f"{args.conventional} + {args.reactionless} stages x {args.substeps} RK4 steps: {ocp.size} variables, "
-        f"{len(rows['lbg'])} rows; compiled functions ready in {build_s:.1f} s"
-    )
+    problem = load_problem(PROBLEM)
+    robot = problem.load_robot()
+    limits = problem.resolved_limits(robot)
+    cmodel = CollisionModel(robot, limits.exclude_pairs)
     for solver in args.solver or SOLVERS:
+        # a problem of its own for each solver: --add-violated adds rows to it
+        ocp, X0, U0, bounds, build_s, rate, clear = build(
+            args.conventional, args.reactionless, args.substeps, args.between
+        )
+        _, rows = ocp.nlp()
+        print(
+            f"{args.conventional} + {args.reactionless} stages x {args.substeps} RK4 steps: {ocp.size} variables, "
+            f"{len(rows['lbg'])} rows; compiled functions ready in {build_s:.1f} s"
+        )
         opts = {"tol": 1e-6, "max_iter": args.max_iter, **dict(_option(o) for o in args.ipopt)}
         solve_ = relaxed_solve if args.relax else solve_stages
         runs = [solve_(ocp, X0, U0, bounds, None, solver, opts) for _ in range(args.repeats)]
@@ -376,10 +383,6 @@ def main():
             f"wall {statistics.median(r.wall_s for r in runs):.2f} s (runs {', '.join(f'{r.wall_s:.2f}' for r in runs)}); per iteration {res.wall_s * per:.1f} ms: "
             f"Hessian {parts['nlp_hess_l'] * per:.1f}, Jacobian {parts['nlp_jac_g'] * per:.1f}, solver {own * per:.1f}"
         )
-        problem = load_problem(PROBLEM)
-        robot = problem.load_robot()
-        limits = problem.resolved_limits(robot)
-        cmodel = CollisionModel(robot, limits.exclude_pairs)
         warm = {"mu_init": 1e-4}  # from the last plan: its rows' multipliers do not fit the new NLP
         for round_ in range(args.add_violated):
             rec, _ = executed(problem, robot, res, args.conventional, rate)
