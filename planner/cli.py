@@ -22,7 +22,7 @@ from planner.arguments import PROG, OneLineParser, refuse_empty
 from planner.errors import PlannerError, SolverError
 from planner.exit_status import flush_stdout, run_command
 from planner.figures import check_plot_dir, write_figures
-from planner.info import generic_rank, mwm_rank, regular_configuration
+from planner.info import generic_rank, limit_lines, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
 from planner.model.validity import check_joint_limits
@@ -92,6 +92,7 @@ def cmd_info(args) -> int:
         f"wheels       {', '.join(robot.wheel_joints) or '-'}  spin inertia {np.round(robot.wheel_spin_inertia, 4).tolist() if robot.nr else '-'} kg m^2"
     )
     print(f"frames       {', '.join(robot.frames) or '-'}  (every link; end effector {robot.end_effector})")
+    print("\n".join(limit_lines(robot)))
     note = "" if given else "  (default: the first non-singular of q = 0 and seeded configurations within the limits)"
     print(f"q [deg]      {np.round(np.rad2deg(q), 3).tolist()}{note}")
     print(
@@ -126,6 +127,8 @@ def cmd_solve(args) -> int:
         if args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
             raise PlannerError(f"--out {args.out}: is also the --plot directory; expected a file path for the record")
     check_plot_dir(args.plot)
+    if warning := solving.limits_warning(prob, [args.planner or prob.default_planner], options):
+        print(warning, file=sys.stderr)
     try:
         record = solving.solve(prob, args.planner, options)
     except SolverError as exc:
@@ -211,6 +214,8 @@ def cmd_compare(args) -> int:
         raise PlannerError(f"compare --plot: {prob.name}'s planners are analyses; their figures: planner solve --plot")
     _refuse_unused(options, names, prob.name)
     solving.check_wheels(prob, prob.load_robot(), options)
+    if warning := solving.limits_warning(prob, names, options):
+        print(warning, file=sys.stderr)
     records, failed = [], {}
     for name in names:
         try:

@@ -1,4 +1,5 @@
-"""``planner info``: the rank of M~_wm that is generic for a robot, and where it is not.
+"""``planner info``: the rank of M~_wm that is generic for a robot, and where it is not;
+the limits and collision geometry a robot's URDF does not give.
 
 "Singular" means a rank below the robot's generic rank, not below 3: a planar arm's
 M~_wm couples one axis only and has rank 1 at every configuration.
@@ -7,6 +8,9 @@ M~_wm couples one axis only and has rank 1 at every configuration.
 from __future__ import annotations
 
 import numpy as np
+
+from planner.limits import Limits, not_given, not_given_text, resolve
+from planner.model.collision import CollisionModel
 
 SINGULAR_RTOL = 1e-6  # a singular value below this x sigma_max counts as zero
 INFO_SEED = 0  # the seeded configurations tried for the default q
@@ -72,3 +76,34 @@ def regular_configuration(robot, generic: int) -> np.ndarray:
             return q
         q = next(draws)
     return np.zeros(robot.n)
+
+
+def limit_lines(robot) -> list[str]:
+    """``planner info``'s lines on the URDF's limits and collision geometry: what it gives
+    none of (or a placeholder for, :data:`planner.model.robot.PLACEHOLDER_LIMIT`), which
+    the validity check then cannot check."""
+    missing = not_given(resolve(robot, None), robot)
+    bare = CollisionModel(robot).bare
+    given = "rate, acceleration and torque of every arm joint" + (
+        "; torque and speed of every wheel" if robot.nr else ""
+    )
+    lines = [
+        f"not given    {not_given_text(missing, robot)}: not checked unless a problem's [limits] sets them"
+        if missing
+        else f"limits       {given}"
+    ]
+    if bare:
+        lines.append(f"no geometry  {', '.join(bare)}: no <collision> element, not checked for collision")
+    return lines
+
+
+def missing_limits_warning(where: str, limits: Limits, robot, wheels: bool) -> str | None:
+    """One warning line for a solve whose limits leave checks out (None when none), e.g.
+    ``planner: warning: my-ptp.toml: no acceleration limit (every arm joint) ...``."""
+    missing = not_given(limits, robot, wheels)
+    if not missing:
+        return None
+    return (
+        f"planner: warning: {where}: no {not_given_text(missing, robot)} limit in {robot.urdf.name} "
+        "(none, 0 or a placeholder) or [limits]: the plan is not checked against them; set them in [limits]"
+    )

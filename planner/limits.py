@@ -65,6 +65,49 @@ class Limits:
     exclude_pairs: tuple[tuple[str, str], ...] = ()
 
 
+# the checks a plan's limits make, by Limits field: (the check's name, the robot's joints)
+CHECKS = (
+    ("velocity", "rate", "arm_joints"),
+    ("acceleration", "acceleration", "arm_joints"),
+    ("effort", "torque", "arm_joints"),
+    ("wheel_effort", "wheel torque", "wheel_joints"),
+    ("wheel_velocity", "wheel speed", "wheel_joints"),
+)
+WHEEL_CHECKS = ("wheel torque", "wheel speed")
+
+
+def not_given(limits: Limits, robot, wheels: bool = True) -> dict[str, list[str]]:
+    """The limit checks ``limits`` cannot make: {check: the joints without that limit}.
+
+    A joint has no limit where neither the URDF (none, 0 or a placeholder, see
+    :data:`planner.model.robot.PLACEHOLDER_LIMIT`) nor the problem's ``[limits]`` gives a
+    finite one. ``wheels``: include the wheel checks (RW mode). Checks with every joint
+    limited are left out; names in :data:`CHECKS` order.
+    """
+    out = {}
+    for field, check, joints in CHECKS:
+        if check in WHEEL_CHECKS and not wheels:
+            continue
+        names = getattr(robot, joints)
+        missing = [names[i] for i in np.flatnonzero(~np.isfinite(np.asarray(getattr(limits, field), dtype=float)))]
+        if missing:
+            out[check] = missing
+    return out
+
+
+def not_given_text(missing: dict[str, list[str]], robot) -> str:
+    """``missing`` (:func:`not_given`) as one phrase, e.g. ``acceleration (every arm joint),
+    torque (Joint_2)``."""
+
+    def joints(check, names):
+        group = robot.wheel_joints if check in WHEEL_CHECKS else robot.arm_joints
+        return (
+            f"every {'wheel' if check in WHEEL_CHECKS else 'arm joint'}" if names == list(group) else ", ".join(names)
+        )
+
+    return ", ".join(f"{check} ({joints(check, names)})" for check, names in missing.items())
+
+
 def _tightened(
     urdf: np.ndarray, value, names, key: str, where: str, upper: bool = True, positive: bool = True
 ) -> np.ndarray:

@@ -9,6 +9,7 @@ import dataclasses
 import time
 
 from planner.errors import PlannerError, SolverError
+from planner.info import missing_limits_warning
 from planner.ipopt_options import check_pairs
 from planner.model.trajectory import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable
@@ -17,7 +18,7 @@ from planner.planners.kinds import carries_momentum
 from planner.planners.running import check_finite, run_planner
 from planner.problems import load_problem
 from planner.record import check_sampled
-from planner.registry import DRIFTING, check_applicable, check_kind, get_planner
+from planner.registry import ANALYSES, DRIFTING, check_applicable, check_kind, get_planner
 
 
 def check_steps(problem, options: Options) -> None:
@@ -39,6 +40,16 @@ def check_wheels(problem, robot, options: Options) -> None:
     """Refuse RW mode (``--wheels``) on a robot without reaction wheels, before any planner runs."""
     if options.wheels and robot.nr == 0:
         raise PlannerError(f"--wheels: RW mode needs reaction wheels; {problem.name}'s robot {robot.name} has none")
+
+
+def limits_warning(problem, planners, options: Options) -> str | None:
+    """The warning line of a solve whose limits leave checks out
+    (:func:`planner.info.missing_limits_warning`); None when none does, or when every planner
+    of ``planners`` is an analysis (no trajectory to check)."""
+    if all(name in ANALYSES for name in planners):
+        return None
+    robot = problem.load_robot()
+    return missing_limits_warning(str(problem.path), problem.resolved_limits(robot), robot, options.wheels)
 
 
 def check_momentum(problem, name: str, options: Options) -> None:

@@ -251,7 +251,10 @@ def result_text(record, error) -> str:
     """One solve's result: peak deviation, verdict and time, or its error."""
     if record is None:
         return f"error: {error}"
-    ok = {True: "valid", False: "invalid"}.get(record["validity"].get("valid"), "-")
+    block = record["validity"]
+    ok = {True: "valid", False: "invalid"}.get(block.get("valid"), "-")
+    if block.get("not_checked") and block.get("valid") is not None:
+        ok += f" ({', '.join(block['not_checked'])} not checked)"
     return f"{peak_deg(record):.3f} deg, {ok}, {record['solver']['solve_time_s']:.1f} s"
 
 

@@ -95,6 +95,8 @@ class CollisionModel:
         for gi, go in enumerate(self.geom.geometryObjects):
             if go.parentJoint == ROOT_JOINT or go.parentJoint in arm:
                 by_body.setdefault(go.parentJoint, []).append(gi)
+        # the base and arm bodies without a collision element: the check cannot see them
+        self.bare = [self.body_name[j] for j in (ROOT_JOINT, *robot.arm_ids) if j not in by_body]
         excluded = {frozenset(p) for p in exclude_pairs}
         self.pairs: list[Pair] = []
         for ja, jb in self._body_pairs(sorted(by_body), arm):

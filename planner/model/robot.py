@@ -21,11 +21,17 @@ from planner.model.paths import resolve_urdf
 from planner.model.urdf_check import check_mimic, check_urdf_physics, refuse_declarations
 from planner.model.urdf_parse import free_flyer_model
 
+# a URDF rate or effort limit at or above this is a placeholder for "none": Pinocchio
+# reads a joint without <limit> as 1e9, and many URDFs write 1e9 or 1e10 for "unlimited";
+# no actuator of a robot arm turns at 1e6 rad/s or pushes 1e6 N m
+PLACEHOLDER_LIMIT = 1e6
+
 
 def _unspecified_is_inf(values) -> np.ndarray:
-    """URDF rate and effort limits: many URDFs write 0 for "not given"; a 0 limit would forbid all motion."""
+    """URDF rate and effort limits with "not given" as +inf: 0 (many URDFs write it; a 0
+    limit would forbid all motion) and placeholders >= :data:`PLACEHOLDER_LIMIT`."""
     arr = np.array(values, dtype=float)
-    arr[arr == 0] = np.inf
+    arr[(arr == 0) | (arr >= PLACEHOLDER_LIMIT)] = np.inf
     return arr
 
 
@@ -225,12 +231,12 @@ class Robot:
 
     @property
     def velocity_limit(self) -> np.ndarray:
-        """Arm joint rate limits (n,) [rad/s] from the URDF; 0 (unspecified) is +inf."""
+        """Arm joint rate limits (n,) [rad/s] from the URDF; +inf where it gives none (0, a placeholder)."""
         return _unspecified_is_inf([self.model.velocityLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
 
     @property
     def effort_limit(self) -> np.ndarray:
-        """Arm joint torque limits (n,) [N m] from the URDF ``<limit effort>``; 0 (unspecified) is +inf."""
+        """Arm joint torque limits (n,) [N m] from the URDF ``<limit effort>``; +inf where it gives none."""
         return _unspecified_is_inf([self.model.effortLimit[self.model.joints[j].idx_v] for j in self.arm_ids])
 
     @property

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import PlannerError
+from planner.limits import not_given
 from planner.model.collision import CollisionModel, configurations
 from planner.model.drift import body_momentum, inertial_momentum
 
@@ -177,11 +178,23 @@ def check_configuration(robot, limits, q, where: str, cmodel: CollisionModel | N
         )
 
 
+def not_checked(limits, robot, wheels: bool, cmodel: CollisionModel) -> dict[str, list[str]]:
+    """The checks :func:`check` could not make: {check: the joints without its limit, or
+    for ``clearance`` the bodies without collision geometry} (:func:`planner.limits.not_given`)."""
+    out = not_given(limits, robot, wheels)
+    if cmodel.bare:
+        out["clearance"] = list(cmodel.bare)
+    return out
+
+
 def verdict(block: dict | None) -> str:
-    """Short text of a validity block for tables: ``yes``, ``NO (k)`` (k violations) or ``-``."""
+    """Short text of a validity block for tables: ``yes``, ``NO (k)`` (k violations) or ``-``;
+    with the checks it could not make, e.g. ``yes (acceleration not checked)``."""
     if not block or block.get("valid") is None:
         return "-"
-    return "yes" if block["valid"] else f"NO ({len(block['violations'])})"
+    text = "yes" if block["valid"] else f"NO ({len(block['violations'])})"
+    missing = block.get("not_checked") or {}
+    return f"{text} ({', '.join(missing)} not checked)" if missing else text
 
 
 def clearance_text(block: dict | None) -> str:
@@ -293,6 +306,7 @@ def check(record: dict, robot, limits, cmodel: CollisionModel | None = None) -> 
         "max_accel_ratio": _ratio(qddot, limits.acceleration),
         "max_torque_ratio": _ratio(tau[:, : robot.n], limits.effort),
     }
+    block["not_checked"] = not_checked(limits, robot, wheels, cmodel)
     if wheels:
         wheel_names = robot.wheel_joints
         block["max_rw_torque_ratio"] = _ratio(tau[:, robot.n :], limits.wheel_effort)

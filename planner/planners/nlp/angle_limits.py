@@ -5,6 +5,11 @@ beyond the nearer of its two angles by at most a_max delta^2 / 8; so angles kept
 inside their limits at the points keep the limits between them too. Where the plan's start
 or end lies on a limit (deploy-partial starts with joint 2 on its lower one) the variable
 bounds cannot be tightened, and rows on the points do it instead.
+
+A joint without an acceleration limit (none in the URDF or the problem's ``[limits]``) has
+no such bound: its angles are kept within their limits at the points only (a margin of 0,
+never an infinite one), and the validity check finds any excursion between them on the
+executed samples. Continuous joints have no angle limits to keep.
 """
 
 from __future__ import annotations
@@ -16,14 +21,20 @@ from planner.planners.nlp.problem import NLPProblem
 ROW_LABEL = "angle limit between points"
 
 
+def between_points_margin(alim: np.ndarray, spacing) -> np.ndarray:
+    """a_max delta^2 / 8 [rad], 0 where a joint has no acceleration limit (a_max = inf, see
+    the module docstring)."""
+    return np.where(np.isfinite(alim), alim, 0.0) * spacing**2 / 8.0
+
+
 def tightened(limits: dict, alim: np.ndarray, ends: np.ndarray, spacing: float) -> dict:
     """``limits`` with the angles a_max delta^2 / 8 inside, delta = ``spacing`` [s], but never
     excluding the plan's start and end angles ``ends`` (m, 2).
 
     limits : 'lower', 'upper' (m, 1) columns (and the rate and acceleration limits, kept);
-    alim : (m, 1) acceleration limits [rad/s^2]
+    alim : (m, 1) acceleration limits [rad/s^2], inf where a joint has none
     """
-    margin = alim * spacing**2 / 8.0
+    margin = between_points_margin(alim, spacing)
     lower = np.minimum(limits["lower"] + margin, ends.min(axis=1, keepdims=True))
     upper = np.maximum(limits["upper"] - margin, ends.max(axis=1, keepdims=True))
     return {**limits, "lower": lower, "upper": upper}
@@ -39,8 +50,8 @@ def add_rows(nlp: NLPProblem, Q, H, limits: dict, alim: np.ndarray, ends: np.nda
     spacing :func:`tightened` was given.
     """
     lower, upper = limits["lower"][:, 0], limits["upper"][:, 0]
-    margin = alim[:, 0] * spacing**2 / 8.0
-    finite = np.isfinite(margin)
+    margin = between_points_margin(alim[:, 0], spacing)
+    finite = np.isfinite(alim[:, 0])
     low = np.flatnonzero(finite & (ends.min(axis=1) < lower + margin))
     high = np.flatnonzero(finite & (ends.max(axis=1) > upper - margin))
     n = Q.shape[1]

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planner.errors import PlannerError
 from planner.model.codegen import compiled_function_sets
 from planner.planners.nlp.pointmaps import derivative_functions
 
@@ -221,6 +222,7 @@ class NLPProblem:
         p = ca.vertcat(*[sym for sym, _ in self.params])
         bounds = {k: np.concatenate([*getattr(self, k), np.zeros(0)]) for k in ("x0", "lbx", "ubx", "lbg", "ubg")}
         bounds["p"] = np.array([val for _, val in self.params])
+        check_bounds(bounds, self.labels)
         if not self.calls:
             return {"x": x, "p": p, "f": f, "g": g}, bounds, {}
         groups = [_Group.of(kind, self.pfs[kind], [c for c in self.calls if c[0] == kind]) for kind in self.pfs]
@@ -258,6 +260,24 @@ class NLPProblem:
         sx = {"points": points, "rest": rest, "cost": cost_s, "grad": grad_s, "jac": jac_s, "mu": mu_s, "hess": hess_s}
         nlp, functions = derivative_functions(groups, sx, in_f)
         return nlp, bounds, functions
+
+
+def check_bounds(bounds: dict, labels) -> None:
+    """Refuse bounds IPOPT cannot take, naming the first bad row (by its label) or variable:
+    a NaN start or bound, a lower bound of +inf or an upper one of -inf, lower > upper.
+    ``bounds``: x0, lbx, ubx, lbg, ubg (numpy); ``labels``: one per row."""
+    for kind, lo, hi, names in (("variable", "lbx", "ubx", None), ("row", "lbg", "ubg", labels)):
+        lo, hi = bounds[lo], bounds[hi]
+        bad = np.isnan(lo) | np.isnan(hi) | (lo == np.inf) | (hi == -np.inf) | (lo > hi)
+        if kind == "variable":
+            bad |= np.isnan(bounds["x0"])
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            what = f"row {i} ('{names[i]}')" if names is not None and names[i] else f"{kind} {i}"
+            raise PlannerError(
+                f"the NLP's {what} has bounds [{lo[i]:g}, {hi[i]:g}]: a limit it is built from is missing or "
+                "not finite; give it in the problem's [limits]"
+            )
 
 
 @dataclass(frozen=True)
