@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import os
 import sys
 from pathlib import Path
@@ -25,7 +26,7 @@ from planner.figures import check_plot_dir, write_figures
 from planner.info import generic_rank, limit_lines, mwm_rank, regular_configuration
 from planner.ipopt_options import parse_pair
 from planner.model.robot import load_robot
-from planner.model.validity import check_joint_limits
+from planner.model.validity import check_joint_limits, not_checked_note
 from planner.options import FLAGS, Options, given_options
 from planner.planners.nlp.failure import invalid_advice
 from planner.planners.nlp.settings import ARM_OBJECTIVES
@@ -127,10 +128,8 @@ def cmd_solve(args) -> int:
         if args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
             raise PlannerError(f"--out {args.out}: is also the --plot directory; expected a file path for the record")
     check_plot_dir(args.plot)
-    if warning := solving.limits_warning(prob, [args.planner or prob.default_planner], options):
-        print(warning, file=sys.stderr)
     try:
-        record = solving.solve(prob, args.planner, options)
+        record = solving.solve(prob, args.planner, options, warn=functools.partial(print, file=sys.stderr))
     except SolverError as exc:
         _write_failed(exc, args.out)
         raise
@@ -158,7 +157,7 @@ def _write_failed(exc: SolverError, out) -> None:
     if not out or record is None:
         return
     write_record(record, out)
-    valid = "valid" if record["validity"].get("valid") else "not valid"
+    valid = ("valid" if record["validity"].get("valid") else "not valid") + not_checked_note(record["validity"])
     exc.args = (f"{exc.args[0]}; wrote its best iterate to {out} (solver.success false, {valid})",)
 
 
@@ -213,8 +212,9 @@ def cmd_compare(args) -> int:
     if args.plot and set(names) & ANALYSES:  # its figures overlay trajectories
         raise PlannerError(f"compare --plot: {prob.name}'s planners are analyses; their figures: planner solve --plot")
     _refuse_unused(options, names, prob.name)
-    solving.check_wheels(prob, prob.load_robot(), options)
-    if warning := solving.limits_warning(prob, names, options):
+    robot = prob.load_robot()
+    solving.check_wheels(prob, robot, options)
+    if warning := solving.limits_warning(prob, robot, names, options):
         print(warning, file=sys.stderr)
     records, failed = [], {}
     for name in names:

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.limits import Limits, not_given, not_given_text, resolve
+from planner.errors import PlannerError
+from planner.limits import limit_keys, not_given, not_given_text, resolve
 from planner.model.collision import CollisionModel
 
 SINGULAR_RTOL = 1e-6  # a singular value below this x sigma_max counts as zero
@@ -79,11 +80,22 @@ def regular_configuration(robot, generic: int) -> np.ndarray:
 
 
 def limit_lines(robot) -> list[str]:
-    """``planner info``'s lines on the URDF's limits and collision geometry: what it gives
-    none of (or a placeholder for, :data:`planner.model.robot.PLACEHOLDER_LIMIT`), which
-    the validity check then cannot check."""
+    """``planner info``'s lines on what the URDF does not give.
+
+    Parameters
+    ----------
+    robot : planner.model.robot.Robot
+
+    Returns
+    -------
+    list of str
+        A ``not given`` line naming the limits it gives none of (or a placeholder for,
+        :data:`planner.model.robot.PLACEHOLDER_LIMIT`), which the validity check then
+        cannot check (a ``limits`` line when it gives all); a ``no geometry`` line for the
+        bodies without a ``<collision>`` element, or a ``collision`` line when the geometry
+        cannot be read.
+    """
     missing = not_given(resolve(robot, None), robot)
-    bare = CollisionModel(robot).bare
     given = "rate, acceleration and torque of every arm joint" + (
         "; torque and speed of every wheel" if robot.nr else ""
     )
@@ -92,18 +104,38 @@ def limit_lines(robot) -> list[str]:
         if missing
         else f"limits       {given}"
     ]
+    try:
+        bare = CollisionModel(robot).bare
+    except PlannerError as exc:
+        return [*lines, f"collision    {exc}"]
     if bare:
         lines.append(f"no geometry  {', '.join(bare)}: no <collision> element, not checked for collision")
     return lines
 
 
-def missing_limits_warning(where: str, limits: Limits, robot, wheels: bool) -> str | None:
-    """One warning line for a solve whose limits leave checks out (None when none), e.g.
-    ``planner: warning: my-ptp.toml: no acceleration limit (every arm joint) ...``."""
-    missing = not_given(limits, robot, wheels)
+def missing_limits_warning(where: str, missing: dict, robot) -> str | None:
+    """One warning line for a solve whose validity check cannot make every check.
+
+    Parameters
+    ----------
+    where : str
+        The problem file, as the line names it.
+    missing : dict
+        {check: joints or bodies} (:func:`planner.model.validity.not_checked`).
+    robot : planner.model.robot.Robot
+
+    Returns
+    -------
+    str or None
+        e.g. ``planner: warning: my-ptp.toml: not checked: acceleration (every arm joint)
+        ...; set [limits] acceleration``; None when ``missing`` is empty.
+    """
     if not missing:
         return None
+    keys = limit_keys(missing)
+    fixes = [f"set [limits] {', '.join(keys)}"] if keys else []
+    fixes += ["add <collision> elements to the bodies named"] if "clearance" in missing else []
     return (
-        f"planner: warning: {where}: no {not_given_text(missing, robot)} limit in {robot.urdf.name} "
-        "(none, 0 or a placeholder) or [limits]: the plan is not checked against them; set them in [limits]"
+        f"planner: warning: {where}: not checked: {not_given_text(missing, robot)} "
+        f"({robot.urdf.name} gives no limit or a placeholder, and no [limits] entry sets one); {'; '.join(fixes)}"
     )

@@ -65,7 +65,8 @@ class Limits:
     exclude_pairs: tuple[tuple[str, str], ...] = ()
 
 
-# the checks a plan's limits make, by Limits field: (the check's name, the robot's joints)
+# the checks a plan's limits make, by Limits field (also the [limits] key that sets it):
+# (field, the check's name, the robot's joints)
 CHECKS = (
     ("velocity", "rate", "arm_joints"),
     ("acceleration", "acceleration", "arm_joints"),
@@ -77,12 +78,24 @@ WHEEL_CHECKS = ("wheel torque", "wheel speed")
 
 
 def not_given(limits: Limits, robot, wheels: bool = True) -> dict[str, list[str]]:
-    """The limit checks ``limits`` cannot make: {check: the joints without that limit}.
+    """The limit checks ``limits`` cannot make, and the joints they miss.
 
     A joint has no limit where neither the URDF (none, 0 or a placeholder, see
     :data:`planner.model.robot.PLACEHOLDER_LIMIT`) nor the problem's ``[limits]`` gives a
-    finite one. ``wheels``: include the wheel checks (RW mode). Checks with every joint
-    limited are left out; names in :data:`CHECKS` order.
+    finite one.
+
+    Parameters
+    ----------
+    limits : Limits
+    robot : planner.model.robot.Robot
+    wheels : bool
+        Include the wheel checks (RW mode).
+
+    Returns
+    -------
+    dict
+        {check name: the joints without that limit}, in :data:`CHECKS` order; a check with
+        every joint limited is left out.
     """
     out = {}
     for field, check, joints in CHECKS:
@@ -95,17 +108,36 @@ def not_given(limits: Limits, robot, wheels: bool = True) -> dict[str, list[str]
     return out
 
 
+def _who(check: str, names: list[str], robot) -> str:
+    """A check's joints (or bodies) as a phrase: 'every arm joint', or their names."""
+    if check in WHEEL_CHECKS:
+        return "every wheel" if names == list(robot.wheel_joints) else ", ".join(names)
+    if check in ("rate", "acceleration", "torque") and names == list(robot.arm_joints):
+        return "every arm joint"
+    return ", ".join(names)
+
+
 def not_given_text(missing: dict[str, list[str]], robot) -> str:
-    """``missing`` (:func:`not_given`) as one phrase, e.g. ``acceleration (every arm joint),
-    torque (Joint_2)``."""
+    """Checks and what they miss as one phrase.
 
-    def joints(check, names):
-        group = robot.wheel_joints if check in WHEEL_CHECKS else robot.arm_joints
-        return (
-            f"every {'wheel' if check in WHEEL_CHECKS else 'arm joint'}" if names == list(group) else ", ".join(names)
-        )
+    Parameters
+    ----------
+    missing : dict
+        {check: joints or bodies}, as :func:`not_given` (or
+        :func:`planner.model.validity.not_checked`) gives it.
+    robot : planner.model.robot.Robot
 
-    return ", ".join(f"{check} ({joints(check, names)})" for check, names in missing.items())
+    Returns
+    -------
+    str
+        e.g. ``acceleration (every arm joint), torque (Joint_2), clearance (Link_3)``.
+    """
+    return ", ".join(f"{check} ({_who(check, names, robot)})" for check, names in missing.items())
+
+
+def limit_keys(missing) -> list[str]:
+    """The ``[limits]`` keys that set the checks of ``missing`` (check names)."""
+    return [field for field, check, _ in CHECKS if check in missing]
 
 
 def _tightened(

@@ -11,8 +11,9 @@ import time
 from planner.errors import PlannerError, SolverError
 from planner.info import missing_limits_warning
 from planner.ipopt_options import check_pairs
+from planner.model.collision import CollisionModel
 from planner.model.trajectory import step_count
-from planner.model.validity import ANALYSIS_MODE, check, not_applicable
+from planner.model.validity import ANALYSIS_MODE, check, not_applicable, not_checked
 from planner.options import Options
 from planner.planners.kinds import carries_momentum
 from planner.planners.running import check_finite, run_planner
@@ -42,14 +43,30 @@ def check_wheels(problem, robot, options: Options) -> None:
         raise PlannerError(f"--wheels: RW mode needs reaction wheels; {problem.name}'s robot {robot.name} has none")
 
 
-def limits_warning(problem, planners, options: Options) -> str | None:
-    """The warning line of a solve whose limits leave checks out
-    (:func:`planner.info.missing_limits_warning`); None when none does, or when every planner
-    of ``planners`` is an analysis (no trajectory to check)."""
+def limits_warning(problem, robot, planners, options: Options) -> str | None:
+    """The warning line of a solve whose validity check cannot make every check
+    (:func:`planner.info.missing_limits_warning`).
+
+    Parameters
+    ----------
+    problem : planner.problems.Problem
+    robot : planner.model.robot.Robot
+        The problem's robot.
+    planners : sequence of str
+        The planners to run; None is returned when every one is an analysis (no
+        trajectory to check).
+    options : Options
+        ``wheels``: the wheel checks count.
+
+    Returns
+    -------
+    str or None
+    """
     if all(name in ANALYSES for name in planners):
         return None
-    robot = problem.load_robot()
-    return missing_limits_warning(str(problem.path), problem.resolved_limits(robot), robot, options.wheels)
+    limits = problem.resolved_limits(robot)
+    missing = not_checked(limits, robot, options.wheels, CollisionModel(robot, limits.exclude_pairs))
+    return missing_limits_warning(str(problem.path), missing, robot)
 
 
 def check_momentum(problem, name: str, options: Options) -> None:
@@ -84,8 +101,12 @@ def check_planner(problem, name: str, options: Options):
     return fn
 
 
-def solve(problem, planner: str | None = None, options: Options | None = None) -> dict:
+def solve(problem, planner: str | None = None, options: Options | None = None, warn=None) -> dict:
     """Run one planner on a problem and return its record.
+
+    ``warn``: called with :func:`limits_warning`'s line, once the problem, planner and
+    options are accepted and before the planner runs, when the plan's validity check
+    cannot make every check (None: no warning).
 
     ``solver.solve_time_s`` is the wall time of the whole planner call (planning and
     re-simulation), the same span for every planner. The record's ``validity`` block is
@@ -101,6 +122,8 @@ def solve(problem, planner: str | None = None, options: Options | None = None) -
     check_steps(prob, options)
     robot = prob.load_robot()
     check_wheels(prob, robot, options)
+    if warn is not None and (line := limits_warning(prob, robot, [name], options)):
+        warn(line)
     start = time.perf_counter()
     try:
         record = run_planner(fn, prob, robot, options, str(prob.path), name)

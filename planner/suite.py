@@ -43,6 +43,7 @@ from planner.analysis.sweep import check_scheduler, dask_client
 from planner.config import build, read_toml
 from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
+from planner.model.validity import not_checked_note
 from planner.options import Options
 from planner.planners.frames import frame_positions
 from planner.problems import NAME_PATTERN, PROBLEMS_DIR, Problem, load_problem, named_file, nlp_settings, problem_path
@@ -253,8 +254,7 @@ def result_text(record, error) -> str:
         return f"error: {error}"
     block = record["validity"]
     ok = {True: "valid", False: "invalid"}.get(block.get("valid"), "-")
-    if block.get("not_checked") and block.get("valid") is not None:
-        ok += f" ({', '.join(block['not_checked'])} not checked)"
+    ok += not_checked_note(block) if block.get("valid") is not None else ""
     return f"{peak_deg(record):.3f} deg, {ok}, {record['solver']['solve_time_s']:.1f} s"
 
 

@@ -42,6 +42,7 @@ def placeholder_urdf(tmp_path):
     text = resolve_urdf("orbiter-7dof").read_text()
     text = re.sub(r'velocity="[^"]*"', f'velocity="{PLACEHOLDERS[0]}"', text)
     text = re.sub(r'effort="[^"]*"', f'effort="{PLACEHOLDERS[1]}"', text)
+    text = text.replace('<limit lower="-2.2"', '<limit acceleration="1e9" lower="-2.2"')  # a placeholder too
     path = tmp_path / "my-arm.urdf"
     path.write_text(text)
     return path
@@ -100,6 +101,11 @@ def test_solve_warns_once_and_its_record_lists_the_checks_it_could_not_make(tmp_
     assert block["max_rate_ratio"] is None and block["max_accel_ratio"] is None
     verdict = "yes" if block["valid"] else f"NO ({len(block['violations'])})"
     assert f"{verdict} (rate, acceleration, torque not checked)" in out.stdout
+    # a refused solve is one error line, without the warning
+    for args in (["--planner", "bogus"], ["--wheels"]):
+        refused = run("solve", "my-ptp.toml", *args, cwd=tmp_path)
+        assert refused.returncode == 2 and len(refused.stderr.splitlines()) == 1, refused.stderr
+        assert refused.stderr.startswith("planner: error:")
     # the limits given in [limits]: no warning, every check made
     (tmp_path / "rec.json").unlink()
     out, rec = _solve(tmp_path, "\n[limits]\nvelocity = 1.0\nacceleration = 1.5\neffort = 40.0\n")
@@ -118,8 +124,30 @@ def test_a_body_without_collision_geometry_is_said_not_checked(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "no geometry  ForeArm_Link: no <collision> element, not checked for collision" in out.stdout
     shutil.copy(urdf, tmp_path / "my-arm.urdf")
-    _, rec = _solve(tmp_path, "\n[limits]\nacceleration = 1.5\n")
+    out, rec = _solve(tmp_path, "\n[limits]\nacceleration = 1.5\n")
     assert rec["validity"]["not_checked"] == {"clearance": ["ForeArm_Link"]}
+    warning = out.stderr.splitlines()
+    assert len(warning) == 1 and "not checked: clearance (ForeArm_Link)" in warning[0], out.stderr
+    assert "yes (clearance not checked)" in out.stdout or "(clearance not checked)" in out.stdout
+
+
+def test_info_on_unreadable_collision_geometry_still_lists_the_robot(tmp_path):
+    text = resolve_urdf("orbiter-7dof").read_text()
+    text = re.sub(
+        r"<collision>\s*<geometry>.*?</geometry>",
+        '<collision><geometry><mesh filename="nope/missing.stl"/></geometry>',
+        text,
+        count=1,
+        flags=re.S,
+    )
+    (tmp_path / "mesh.urdf").write_text(text)
+    out = run("info", str(tmp_path / "mesh.urdf"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert any(
+        line.startswith("collision    ") and "cannot read collision geometry" in line
+        for line in out.stdout.splitlines()
+    )
+    assert "M~_w diag" in out.stdout
 
 
 def test_no_acceleration_limit_leaves_the_angle_limits_as_they_are_and_finite():

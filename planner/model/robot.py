@@ -244,9 +244,10 @@ class Robot:
         """Arm joint acceleration limits (n,) [rad/s^2]: the URDF ``<limit acceleration>`` attribute.
 
         URDF has no acceleration limit; this project reads an ``acceleration`` attribute
-        on ``<limit>`` (Pinocchio and urdfdom ignore it). +inf where a joint has none.
+        on ``<limit>`` (Pinocchio and urdfdom ignore it). +inf where a joint has none or a
+        placeholder >= :data:`PLACEHOLDER_LIMIT`.
         """
-        return np.array([self._urdf_acceleration.get(j, np.inf) for j in self.arm_joints])
+        return _unspecified_is_inf([self._urdf_acceleration.get(j, np.inf) for j in self.arm_joints])
 
     @property
     def wheel_effort_limit(self) -> np.ndarray:

@@ -179,12 +179,33 @@ def check_configuration(robot, limits, q, where: str, cmodel: CollisionModel | N
 
 
 def not_checked(limits, robot, wheels: bool, cmodel: CollisionModel) -> dict[str, list[str]]:
-    """The checks :func:`check` could not make: {check: the joints without its limit, or
-    for ``clearance`` the bodies without collision geometry} (:func:`planner.limits.not_given`)."""
+    """The checks :func:`check` cannot make on a robot's plans.
+
+    Parameters
+    ----------
+    limits : planner.limits.Limits
+    robot : planner.model.robot.Robot
+    wheels : bool
+        RW mode: the wheel checks count.
+    cmodel : CollisionModel
+
+    Returns
+    -------
+    dict
+        {check: the joints without its limit (:func:`planner.limits.not_given`), and for
+        ``clearance`` the bodies without collision geometry}; empty when every check is made.
+    """
     out = not_given(limits, robot, wheels)
     if cmodel.bare:
         out["clearance"] = list(cmodel.bare)
     return out
+
+
+def not_checked_note(block: dict | None) -> str:
+    """`` (acceleration, torque not checked)`` for a validity block that could not make those
+    checks (its ``not_checked``), else ``""``."""
+    missing = (block or {}).get("not_checked") or {}
+    return f" ({', '.join(missing)} not checked)" if missing else ""
 
 
 def verdict(block: dict | None) -> str:
@@ -192,9 +213,7 @@ def verdict(block: dict | None) -> str:
     with the checks it could not make, e.g. ``yes (acceleration not checked)``."""
     if not block or block.get("valid") is None:
         return "-"
-    text = "yes" if block["valid"] else f"NO ({len(block['violations'])})"
-    missing = block.get("not_checked") or {}
-    return f"{text} ({', '.join(missing)} not checked)" if missing else text
+    return ("yes" if block["valid"] else f"NO ({len(block['violations'])})") + not_checked_note(block)
 
 
 def clearance_text(block: dict | None) -> str:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from planner.model.validity import clearance_text, verdict
+from planner.model.validity import clearance_text, not_checked_note, verdict
 from planner.report.motion import HEAD as MOTION_HEAD
 from planner.report.motion import group_title, motion_groups, motion_rows
 from planner.report.paper import PaperValue, paper_values
@@ -155,8 +155,11 @@ def _plans_valid(recs: dict[str, dict], planners) -> str:
             bad.append(f"{name} NOT VALID: {block['violations'][0]}" + _more(block["violations"]))
     if bad:
         return "; ".join(bad)
-    known = [(recs.get(n) or {}).get("validity", {}).get("valid") for n in planners]
-    return "yes" if all(k is True for k in known) else "-"
+    blocks = [(recs.get(n) or {}).get("validity") or {} for n in planners]
+    if not all(b.get("valid") is True for b in blocks):
+        return "-"
+    union = {check: [] for b in blocks for check in b.get("not_checked") or {}}
+    return "yes" + not_checked_note({"not_checked": union})
 
 
 def _more(lines: list[str]) -> str:
@@ -169,7 +172,7 @@ def figure_caption(section: Section, fig: Path) -> str:
     for planner, rec in section.records().items():  # the plans the figures draw
         block = rec.get("validity") or {}
         if block.get("valid") is True:
-            plans.append(f"{planner} valid")
+            plans.append(f"{planner} valid{not_checked_note(block)}")
         elif block.get("valid") is False:
             plans.append(f"{planner} NOT VALID ({block['violations'][0]}{_more(block['violations'])})")
     return fig.name + (f"; plans: {'; '.join(plans)}" if plans else "")
