@@ -2,6 +2,7 @@
 warning line of ``planner solve``, listed as not checked in the validity block, and never a
 NaN or infinite bound in the NLP."""
 
+import dataclasses
 import json
 import re
 import shutil
@@ -16,8 +17,10 @@ from planner.errors import PlannerError
 from planner.limits import LimitsTable, not_given, resolve
 from planner.model.paths import resolve_urdf
 from planner.model.robot import load_robot
-from planner.planners.nlp import angle_limits
+from planner.model.trajectory import Trajectory
+from planner.planners.nlp import angle_limits, fallbacks
 from planner.planners.nlp.problem import NLPProblem
+from planner.planners.nlp.settings import ArmSettings
 
 PLACEHOLDERS = ("1e9", "1e10")  # what Pinocchio reads for a joint without <limit>, and another URDF's "unlimited"
 README_PTP = """name = "my-ptp"
@@ -176,3 +179,33 @@ def test_an_nlp_bound_that_is_no_number_is_one_line_naming_its_row():
     nlp.var(y, 0.0, np.inf, np.inf)
     with pytest.raises(PlannerError, match=r"variable 0 has bounds \[inf, inf\]"):
         nlp.assemble(y**2)
+
+
+def test_the_nlp_bounds_rates_and_accelerations_a_urdf_does_not_limit():
+    """A joint without a rate or acceleration limit gets the NLP-only fallback: the warm
+    start's peak flown in the shortest time the duration range allows, times the factor;
+    given limits stay as they are, and a robot with every limit uses none."""
+
+    class Warm:  # a warm start whose joint 0 moves as sin(t) over [0, 2 pi]: peak rate 1, acceleration 1
+        traj = Trajectory.from_samples(
+            np.linspace(0, 2 * np.pi, 400),
+            np.column_stack([np.sin(np.linspace(0, 2 * np.pi, 400)), np.zeros(400)]),
+            np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 400)), np.zeros(400)]),
+        )
+
+    settings = ArmSettings(duration_range=(0.5, 2.0))
+    lim = dataclasses.replace(
+        resolve(load_robot("planar-2dof"), None),
+        velocity=np.array([np.inf, 1.0]),
+        acceleration=np.array([np.inf, np.inf]),
+    )
+    velocity, acceleration, used = fallbacks.nlp_limits(lim, Warm, settings)
+    factor = fallbacks.FALLBACK_FACTOR
+    assert velocity[1] == 1.0 and velocity[0] == pytest.approx(factor * 1.0 / 0.5, rel=1e-3)
+    assert np.allclose(acceleration, factor * 1.0 / 0.5**2, rtol=1e-2)
+    assert set(used) == {"rate_rad_s", "acceleration_rad_s2"}
+    assert np.isinf(lim.velocity[0]) and np.all(np.isinf(lim.acceleration)), "the problem's limits are left as they are"
+    fixed = fallbacks.nlp_limits(lim, Warm, dataclasses.replace(settings, free_durations=False))
+    assert fixed[0][0] == pytest.approx(factor * 1.0, rel=1e-3)
+    ets7 = load_robot("ets7-7dof")
+    assert fallbacks.nlp_limits(resolve(ets7, None), Warm, settings)[2] == {}

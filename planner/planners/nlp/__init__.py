@@ -19,6 +19,7 @@ Modules, from the bottom up:
 - ``capsules``: capsules around the collision elements, the base shape, conservative smooth distances
 - ``clearance``: the conservative clearance rows over the capsule distances (points and intervals)
 - ``angle_limits``: joint angle limits between the evaluation points
+- ``fallbacks``: the bounds the NLP builds where the robot gives no limit (joint rates, accelerations)
 - ``torque``: joint torque limits (free-floating inverse dynamics at the evaluation points)
 - ``wheels``: reaction wheels (``--wheels``): wheel momenta and torques as decision variables
 - ``warm_start``: the RNS plan where it is collision-free, else projected joint interpolation

@@ -31,7 +31,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.model.zero_momentum import base_rates
-from planner.planners.nlp import angle_limits, conventional, reactionless, torque, transcription, wheels
+from planner.planners.nlp import angle_limits, conventional, fallbacks, reactionless, torque, transcription, wheels
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.problem import NLPProblem
 from planner.planners.nlp.transcription import PhaseSpec, Transcription, attitude_defects, attitude_guess, sample_guess
@@ -90,11 +90,12 @@ class Builder:
         self.q_hold = ns.q_hold
         self.ns, self.cl = ns, cl
         d = self.driven
-        self.alim = np.asarray(limits.acceleration, dtype=float)[d, None]
+        velocity, acceleration, self.fallbacks = fallbacks.nlp_limits(limits, ws, settings)
+        self.alim = acceleration[d, None]
         self.limits = {
             "lower": np.asarray(limits.lower, dtype=float)[d, None],
             "upper": np.asarray(limits.upper, dtype=float)[d, None],
-            "velocity": np.asarray(limits.velocity, dtype=float)[d, None] * (1.0 - settings.rate_margin),
+            "velocity": velocity[d, None] * (1.0 - settings.rate_margin),
             "acceleration": np.minimum(self.alim * (1.0 - settings.accel_margin), 1e20),
         }
         self.effort = np.asarray(limits.effort, dtype=float)

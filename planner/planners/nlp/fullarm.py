@@ -174,6 +174,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
         "rl_integration_defect_rad": sol.rl_defect_rad,
         "rl_control_correction_rad_s": sol.control_correction_rad_s,
         "clearance_rows": built.clearance_rows,
+        "nlp_limit_fallbacks": solved.builder.fallbacks,
         "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in solved.builder.cl.certified],
         "nlp_node_t": sol.node_t.tolist(),
         "mesh_history": history,
