@@ -74,7 +74,7 @@ CHECKS = (
     ("wheel_effort", "wheel torque", "wheel_joints"),
     ("wheel_velocity", "wheel speed", "wheel_joints"),
 )
-WHEEL_CHECKS = ("wheel torque", "wheel speed")
+WHEEL_CHECKS = tuple(check for _, check, joints in CHECKS if joints == "wheel_joints")
 
 
 def not_given(limits: Limits, robot, wheels: bool = True) -> dict[str, list[str]]:
@@ -109,11 +109,10 @@ def not_given(limits: Limits, robot, wheels: bool = True) -> dict[str, list[str]
 
 
 def _who(check: str, names: list[str], robot) -> str:
-    """A check's joints (or bodies) as a phrase: 'every arm joint', or their names."""
-    if check in WHEEL_CHECKS:
-        return "every wheel" if names == list(robot.wheel_joints) else ", ".join(names)
-    if check in ("rate", "acceleration", "torque") and names == list(robot.arm_joints):
-        return "every arm joint"
+    """A check's joints (or bodies) as a phrase: 'every arm joint', 'every wheel', or their names."""
+    joints = next((j for _, c, j in CHECKS if c == check), None)  # None: clearance, whose names are bodies
+    if joints is not None and names == list(getattr(robot, joints)):
+        return "every wheel" if joints == "wheel_joints" else "every arm joint"
     return ", ".join(names)
 
 

@@ -6,10 +6,9 @@ inside their limits at the points keep the limits between them too. Where the pl
 or end lies on a limit (deploy-partial starts with joint 2 on its lower one) the variable
 bounds cannot be tightened, and rows on the points do it instead.
 
-A joint without an acceleration limit (none in the URDF or the problem's ``[limits]``) has
-no such bound: its angles are kept within their limits at the points only (a margin of 0,
-never an infinite one), and the validity check finds any excursion between them on the
-executed samples. Continuous joints have no angle limits to keep.
+The planners pass a finite a_max for every joint: where the robot gives none, the NLP's
+fallback bound (:mod:`planner.planners.nlp.fallbacks`). An a_max of inf gives a margin of 0
+(the angles kept at the points only), never an infinite or NaN one.
 """
 
 from __future__ import annotations
