@@ -177,7 +177,6 @@ def _validity_status(records, strict: bool) -> int:
 
 def _refuse_unused(options, planners, what: str) -> None:
     """Refuse a run option that none of ``planners`` takes (``what`` names the problem or suite)."""
-
     for name in given_options(options):
         if not any(name in APPLICABLE[p] for p in planners):
             raise PlannerError(
@@ -223,6 +222,8 @@ def cmd_compare(args) -> int:
         except PlannerError as exc:  # the other planners' rows are still shown
             failed[name] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             records.append(_failed_row(name, failed[name]))
+    if said := dict.fromkeys(filter(None, (solving.picked_line(prob, r) for r in records))):
+        print(*said, sep="\n", file=sys.stderr)  # what the planners picked, once
     print(f"problem {prob.name}")
     print_table(records)
     flush_stdout()

@@ -112,7 +112,8 @@ def build(cls, data: dict, where: str):
     if not isinstance(data, dict):  # e.g. `limits = 5` where a [limits] table belongs
         raise PlannerError(f"{where}: expected a table, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    # a field with metadata {"internal": True} is filled in by the code, never read from a file
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
     values = {}
     for key, raw in data.items():
         name = key[: -len("_deg")] if key.endswith("_deg") and key[: -len("_deg")] in fields else key

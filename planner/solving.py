@@ -15,7 +15,7 @@ from planner.model.collision import CollisionModel
 from planner.model.trajectory import step_count
 from planner.model.validity import ANALYSIS_MODE, check, not_applicable, not_checked
 from planner.options import Options
-from planner.planners.kinds import carries_momentum
+from planner.planners.kinds import carries_momentum, picked_text
 from planner.planners.running import check_finite, run_planner
 from planner.problems import load_problem
 from planner.record import check_sampled
@@ -106,7 +106,8 @@ def solve(problem, planner: str | None = None, options: Options | None = None, w
 
     ``warn``: called with :func:`limits_warning`'s line, once the problem, planner and
     options are accepted and before the planner runs, when the plan's validity check
-    cannot make every check (None: no warning).
+    cannot make every check, and with :func:`picked_line`'s when the planner picked a
+    fold angle or durations the problem left out (None: neither).
 
     ``solver.solve_time_s`` is the wall time of the whole planner call (planning and
     re-simulation), the same span for every planner. The record's ``validity`` block is
@@ -135,7 +136,16 @@ def solve(problem, planner: str | None = None, options: Options | None = None, w
             except Exception:  # noqa: BLE001 (the record is an extra: the SolverError says what failed)
                 exc.record = None
         raise
+    if warn is not None and (line := picked_line(prob, record)):
+        warn(line)
     return _finished(record, prob, robot, options, start)
+
+
+def picked_line(problem, record: dict) -> str | None:
+    """The line saying what ``record``'s planner picked for ``problem`` where its file left
+    the fold angle or the durations out (:func:`planner.planners.kinds.picked_text`); None if nothing."""
+    text = picked_text(record.get("metrics", {}))
+    return f"planner: {problem.path}: {text}" if text else None
 
 
 def _finished(record: dict, prob, robot, options: Options, start: float) -> dict:

@@ -2,6 +2,7 @@
 
 - ``controllers``: velocity laws (eq. 7, inverse/transpose Jacobian), DLS, quintic profiles, joint-space lines
 - ``rns_path``: the reactionless fold path of the positioning subchain (eqs. 10-11)
+- ``fold_scan``: the fold angle and phase durations a problem leaves out, picked by a scan
 - ``frames``: frame poses, the arm polyline and the base box of configurations (numeric)
 - ``kinds``: the ``[params]`` schemas of the maneuvers' problem kinds and their record metrics
 - ``maneuvers``: the paper's maneuvers (inspection, 3-phase PTP, deployment) as planner functions

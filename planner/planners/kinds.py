@@ -24,6 +24,9 @@ from planner.planners.frames import frame_positions
 
 _POS = {"min": 0.0}
 AXIS_MIN_NORM = 1e-12  # a rotation axis shorter than this has no direction
+INTERNAL = {"internal": True}  # a field the planners fill in, not a [params] key (config.build)
+PTP_NOMINAL_DURATIONS = (5.0, 20.0, 5.0)  # [s] phases I, II, III without rate or acceleration limits
+DEPLOY_NOMINAL_DURATIONS = (20.0, 10.0)  # [s] conventional, reactionless phase, likewise
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,67 @@ class DLSSettings:
 
     damping: float = field(default=0.05, metadata=_POS)
     threshold: float = field(default=0.01, metadata=_POS)
+
+
+@dataclass(frozen=True)
+class FoldPick:
+    """What :mod:`planner.planners.fold_scan` picked for a problem that left the fold angle
+    or the durations out.
+
+    fold_angle : the picked fold angle [rad], None when the problem gave it
+    durations : the picked phase durations [s], None when the problem gave them
+    candidates, feasible : fold angles scanned, and those collision-free within the limits
+    peak_deg : the joint-interpolation phase's base rotation at the fold angle, estimated on
+        the scan's samples [deg]
+    fraction : the rates and accelerations of the picked durations are within this
+        fraction of their limits; None when no such limit is given (nominal durations)
+    """
+
+    fold_angle: float | None
+    durations: tuple[float, ...] | None
+    candidates: int
+    feasible: int
+    peak_deg: float
+    fraction: float | None
+
+    def info(self) -> dict:
+        """Record metrics of the pick."""
+        out = {"picked_peak_estimate_deg": self.peak_deg}
+        if self.fold_angle is not None:
+            out |= {"picked_fold_angle_rad": self.fold_angle, "fold_scan_candidates": self.candidates}
+            out |= {"fold_scan_feasible": self.feasible}
+        if self.durations is not None:
+            out |= {"picked_durations_s": list(self.durations), "picked_durations_limit_fraction": self.fraction}
+        return out
+
+
+PICKED_KEYS = ("picked_peak_estimate_deg", "picked_fold_angle_rad", "fold_scan_candidates", "fold_scan_feasible")
+PICKED_KEYS += ("picked_durations_s", "picked_durations_limit_fraction")  # every key FoldPick.info gives
+
+
+def picked_metrics(metrics: dict) -> dict:
+    """The metrics of ``metrics`` that say what was picked (:meth:`FoldPick.info`)."""
+    return {k: metrics[k] for k in PICKED_KEYS if k in metrics}
+
+
+def picked_text(metrics: dict) -> str | None:
+    """What a record's planner picked for its problem (:meth:`FoldPick.info`), in words; None if nothing."""
+    said = []
+    if (theta := metrics.get("picked_fold_angle_rad")) is not None:
+        said.append(
+            f"fold angle {math.degrees(theta):.1f} deg ({metrics['fold_scan_feasible']} of "
+            f"{metrics['fold_scan_candidates']} scanned fold angles clear; joint-interpolation base rotation "
+            f"about {metrics['picked_peak_estimate_deg']:.3g} deg)"
+        )
+    if (durations := metrics.get("picked_durations_s")) is not None:
+        fraction = metrics.get("picked_durations_limit_fraction")
+        how = (
+            "the nominal ones: no rate or acceleration limit given"
+            if fraction is None
+            else f"rates and accelerations within {fraction:.0%} of their limits"
+        )
+        said.append(f"durations {'/'.join(f'{d:.2f}' for d in durations)} s ({how})")
+    return f"picked {' and '.join(said)}; give them in [params] to fix them" if said else None
 
 
 def finite_q(q: tuple, what: str) -> tuple:
@@ -138,8 +202,9 @@ class _EndpointMotion(InitialMomentum):
         finite_q(self.q_f, "q_f")
 
     @property
-    def total_time(self) -> float:
-        return float(sum(self.durations))
+    def total_time(self) -> float | None:
+        """The motion's time [s]; None until the durations are picked (none given)."""
+        return None if self.durations is None else float(sum(self.durations))
 
 
 @dataclass(frozen=True)
@@ -149,21 +214,24 @@ class PTPParams(_EndpointMotion):
     q_i, q_f : initial and final configurations [rad] (``*_deg``)
     target : task-space target of IJ-C / TJ-C [m] (``task_frame`` position, base frame)
     task_frame : the link IJ-C / TJ-C steer ("": the arm's end effector; ``[frames] task``)
-    durations : phases I, II, III [s] (JS-C, IJ-C and TJ-C run over their sum)
-    fold_angle : theta_fold of FA-1 and FA-2 [rad] (``fold_angle_deg``)
+    durations : phases I, II, III [s] (JS-C, IJ-C and TJ-C run over their sum); None:
+        picked from the rate and acceleration limits (:mod:`planner.planners.fold_scan`)
+    fold_angle : theta_fold of FA-1 and FA-2 [rad] (``fold_angle_deg``); None: picked by a scan
+    picked : what was picked (filled in by :func:`planner.planners.maneuvers.validate_params`)
     ij_gain : IJ-C position feedback [1/s]; tj_gain : TJ-C gain [1/(m^2 s)]
     """
 
     q_i: tuple[float, ...]
     q_f: tuple[float, ...]
     target: tuple[float, float, float]
-    durations: tuple[float, float, float] = field(default=(5.0, 20.0, 5.0), metadata={"min": 1e-3})
-    fold_angle: float = -math.pi
+    durations: tuple[float, float, float] | None = field(default=None, metadata={"min": 1e-3})
+    fold_angle: float | None = None
     task_frame: str = ""
     ij_gain: float = field(default=1.0, metadata=_POS)
     tj_gain: float = field(default=20.0, metadata=_POS)
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
     dls: DLSSettings = field(default_factory=DLSSettings)
+    picked: FoldPick | None = field(default=None, metadata=INTERNAL)
 
     def extras(self, robot, sim) -> dict:
         """Final joint error to q_f [rad] (max over joints) and final task-space error [m]."""
@@ -208,15 +276,19 @@ class DeployPartialParams(_EndpointMotion):
     """Kind ``deploy-partial`` (paper 4.3.2).
 
     q_i : stowed configuration [rad]; q_f : final configuration [rad]
-    durations : conventional phase, reactionless phase [s] (joint-interp runs over their sum)
-    fold_angle : fold angle of the switch configuration [rad], reached from q_f along the RNS path
+    durations : conventional phase, reactionless phase [s] (joint-interp runs over their sum);
+        None: picked from the rate and acceleration limits
+    fold_angle : fold angle of the switch configuration [rad], reached from q_f along the RNS
+        path; None: picked by a scan
+    picked : what was picked (as :class:`PTPParams`'s)
     """
 
     q_i: tuple[float, ...]
     q_f: tuple[float, ...]
-    durations: tuple[float, float] = field(default=(20.0, 10.0), metadata={"min": 1e-3})
-    fold_angle: float = -math.pi
+    durations: tuple[float, float] | None = field(default=None, metadata={"min": 1e-3})
+    fold_angle: float | None = None
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+    picked: FoldPick | None = field(default=None, metadata=INTERNAL)
 
     def extras(self, robot, sim) -> dict:
         """Pitch deviation (max |pitch| [deg], the paper's figure of merit) and final joint error [rad]."""

@@ -22,6 +22,7 @@ from planner.model.simulate import simulate
 from planner.model.trajectory import Trajectory, integrate_law
 from planner.model.validity import check_configuration
 from planner.planners import controllers as ctl
+from planner.planners.fold_scan import pick
 from planner.planners.kinds import DeployFullParams, DeployPartialParams, InspectionParams, PTPParams
 from planner.planners.rns_path import FoldPath, fold_index, fold_path
 from planner.record import Phase, make_record, solver_info
@@ -187,7 +188,9 @@ def validate_params(problem, robot):
     """Check the params against the robot: configuration lengths, frame and fold-joint names (file and key named).
 
     Returns the params with every ``*_frame`` resolved to a link of the robot (``""``, the
-    default of task and camera frames, is the arm's end effector).
+    default of task and camera frames, is the arm's end effector), and a fold angle and
+    durations where a ``ptp`` or ``deploy-partial`` problem gave none
+    (:func:`planner.planners.fold_scan.pick`).
     """
     where = f"{problem.path}.params"
     params = problem.params
@@ -214,7 +217,18 @@ def validate_params(problem, robot):
                     f"{where}.{problem.params_key(key)}: {np.rad2deg(value):.1f} deg is outside the fold joint's range "
                     f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
                 )
+    if hasattr(params, "fold_angle"):  # a fold angle or durations left out: picked by a scan
+        try:
+            params = pick(params, robot, limits, cmodel)
+        except FieldError as exc:
+            raise PlannerError(f"{where}.{problem.params_key(exc.key)}: {exc.message}") from None
     return params
+
+
+def picked_info(params) -> dict:
+    """The record metrics of what :func:`validate_params` picked for ``params`` (none: {})."""
+    picked = getattr(params, "picked", None)
+    return picked.info() if picked is not None else {}
 
 
 def make_plan(problem, robot, options, name: str) -> Plan:
@@ -225,11 +239,13 @@ def make_plan(problem, robot, options, name: str) -> Plan:
 
 
 def _call(problem, params, robot, options, name: str) -> Plan:
-    """Planner ``name`` on validated ``params``; a params value it cannot use names the file too."""
+    """Planner ``name`` on validated ``params``, its extra metrics with what was picked for
+    them (:func:`picked_info`); a params value it cannot use names the file too."""
     try:
-        return PLANS[name](params, robot, options)
+        plan = PLANS[name](params, robot, options)
     except FieldError as exc:
         raise PlannerError(f"{problem.path}.{exc.key}: {exc.message}") from None
+    return replace(plan, extra={**plan.extra, **picked_info(params)})
 
 
 def _planner(name: str) -> Callable:

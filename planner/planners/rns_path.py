@@ -103,22 +103,36 @@ def _path_law(robot, k_fold: int, span: float, gain_cap: float) -> ca.Function:
 MOMENTUM_ROWS = 3  # the rows of M~_wm: the angular momentum's components
 
 
-def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, dt: float) -> FoldPath:
-    """Reactionless fold/unfold motion from ``q0`` toward fold angle ``target`` (paper 4.2.2, 4.3).
+@dataclass(frozen=True)
+class FoldTrace:
+    """The geometric RNS path from ``q0`` toward a fold angle, cut where its guards stop it.
 
-    The 1-D reaction null space of the positioning subchain ends where M~_wm,P loses
-    rank (an algorithmic singularity: the null space becomes 2-D and the path
-    branches) and cannot be parametrised by the fold angle where n_f -> 0 (the fold
-    angle turns back). The path is first traced geometrically in the fold angle (step
-    ``trace_step`` [rad]); it is cut at the first node where the smallest singular
-    value of M~_wm,P drops below ``min_singular_value`` [kg m^2] or the gain
-    |n| / |n_f| exceeds ``max_gain``. The time law of eqs. (10)-(11) then drives the fold
-    angle to the reachable end with a quintic profile over ``duration`` [s]. ``rns``: the fold
-    joint, the gain k_p of eq. (11), the guards and ``trace_step`` (``[params.rns]``); ``dt``:
-    the simulation step [s].
+    q : (nodes + 1, n) configurations, uniform in the fold angle from ``q0``'s [rad]
+    min_singular_value, gain : (nodes + 1,) sigma_min(M~_wm,P) [kg m^2] and |n| / |n_fold| per node
+    last : index of the last node before a guard stops the path (``nodes`` if none does)
+    fold : index of the fold joint in the arm
     """
-    fold_joint, k_p, trace_step = rns.fold_joint, rns.k_p, rns.trace_step
-    min_singular_value, max_gain = rns.min_singular_value, rns.max_path_gain
+
+    q: np.ndarray
+    min_singular_value: np.ndarray
+    gain: np.ndarray
+    last: int
+    fold: int
+
+    @property
+    def limited(self) -> bool:
+        """Whether a guard cut the path before the fold angle asked for."""
+        return self.last < len(self.q) - 1
+
+
+def trace_fold(robot, q0, target: float, rns: RNSPathSettings) -> FoldTrace:
+    """The RNS path from ``q0`` toward fold angle ``target`` [rad], traced geometrically in
+    the fold angle (step ``rns.trace_step``) and cut at the first node where
+    sigma_min(M~_wm,P) < ``rns.min_singular_value`` or |n| / |n_f| > ``rns.max_path_gain``.
+
+    The path depends on the fold angle only, not on the target: a trace toward a farther
+    target passes through every nearer one's nodes.
+    """
     q0 = robot.check_q(q0, "initial configuration")
     if len(robot.positioning_index) != MOMENTUM_ROWS + 1:  # else no 1-D null space to follow
         raise FieldError(
@@ -126,42 +140,58 @@ def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, d
             f"the fold path needs {MOMENTUM_ROWS + 1} positioning joints (a 1-D null space of the "
             f"{MOMENTUM_ROWS} x m M~_wm,P), got {len(robot.positioning_index)}",
         )
-    i_fold, k_fold = fold_index(robot, fold_joint)
-    theta0 = float(q0[i_fold])
-    span = target - theta0
+    i_fold, k_fold = fold_index(robot, rns.fold_joint)
+    span = target - float(q0[i_fold])
     if abs(span) < 1e-9:
         raise PlannerError(f"the fold joint is already at its target {np.rad2deg(target):.2f} deg")
-    nodes = max(2, int(np.ceil(abs(span) / trace_step)))
+    nodes = max(2, int(np.ceil(abs(span) / rns.trace_step)))
     if nodes > MAX_SIM_STEPS:
         raise FieldError(
             "params.rns.trace_step_deg",
-            f"{np.rad2deg(trace_step):.3g} deg over the fold's {np.rad2deg(abs(span)):.4g} deg is {nodes:.3g} "
+            f"{np.rad2deg(rns.trace_step):.3g} deg over the fold's {np.rad2deg(abs(span)):.4g} deg is {nodes:.3g} "
             f"trace steps, over the limit of {MAX_SIM_STEPS:.0e}",
         )
-    pre = integrate_law(_path_law(robot, k_fold, span, 10.0 * max_gain), q0, 0.0, 1.0, 1.0 / nodes)
-    sig = np.linspace(0.0, 1.0, nodes + 1)
-    qs, _ = pre.sample(sig)
+    pre = integrate_law(_path_law(robot, k_fold, span, 10.0 * rns.max_path_gain), q0, 0.0, 1.0, 1.0 / nodes)
+    qs, _ = pre.sample(np.linspace(0.0, 1.0, nodes + 1))
     _, mwm = robot.momentum_batch(qs)
     mp = mwm[:, :, robot.positioning_index]
     sv = np.linalg.svd(mp, compute_uv=False)[:, -1]
     nv = cofactor_null_vector(mp)
     gain = np.linalg.norm(nv, axis=1) / np.maximum(np.abs(nv[:, k_fold]), DIV_GUARD)
-    bad = np.flatnonzero((sv < min_singular_value) | (gain > max_gain) | ~np.isfinite(gain))
+    bad = np.flatnonzero((sv < rns.min_singular_value) | (gain > rns.max_path_gain) | ~np.isfinite(gain))
     if bad.size and bad[0] == 0:
         raise PlannerError(
             f"the reactionless path cannot start: sigma_min(M~_wm,P) = {sv[0]:.3g} kg m^2, "
             f"|n|/|n_fold| = {gain[0]:.3g} at the initial configuration"
         )
-    last = bad[0] - 1 if bad.size else nodes
-    reached = float(qs[last, i_fold])
-    law = elbow_law(robot, k_fold, theta0, reached, duration, k_p)
+    return FoldTrace(q=qs, min_singular_value=sv, gain=gain, last=int(bad[0] - 1 if bad.size else nodes), fold=i_fold)
+
+
+def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, dt: float) -> FoldPath:
+    """Reactionless fold/unfold motion from ``q0`` toward fold angle ``target`` (paper 4.2.2, 4.3).
+
+    The 1-D reaction null space of the positioning subchain ends where M~_wm,P loses
+    rank (an algorithmic singularity: the null space becomes 2-D and the path
+    branches) and cannot be parametrised by the fold angle where n_f -> 0 (the fold
+    angle turns back). The path is first traced geometrically (:func:`trace_fold`) and
+    cut where its guards stop it. The time law of eqs. (10)-(11) then drives the fold
+    angle to the reachable end with a quintic profile over ``duration`` [s]. ``rns``: the fold
+    joint, the gain k_p of eq. (11), the guards and ``trace_step`` (``[params.rns]``); ``dt``:
+    the simulation step [s].
+    """
+    q0 = robot.check_q(q0, "initial configuration")
+    trace = trace_fold(robot, q0, target, rns)
+    last, i_fold = trace.last, trace.fold
+    _, k_fold = fold_index(robot, rns.fold_joint)
+    reached = float(trace.q[last, i_fold])
+    law = elbow_law(robot, k_fold, float(q0[i_fold]), reached, duration, rns.k_p)
     traj = integrate_law(law, q0, 0.0, duration, dt)
     return FoldPath(
         traj=traj,
         target=float(target),
         reached=reached,
-        limited=bool(bad.size),
-        min_singular_value=float(sv[: last + 1].min()),
-        max_gain=float(gain[: last + 1].max()),
+        limited=trace.limited,
+        min_singular_value=float(trace.min_singular_value[: last + 1].min()),
+        max_gain=float(trace.gain[: last + 1].max()),
         fold=i_fold,
     )

@@ -181,6 +181,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
         "mesh_change": abs(meshes[-1]["cost"] - meshes[-2]["cost"]) / abs(meshes[-1]["cost"])
         if settings.refine and len(meshes) > 1
         else None,
+        **ws.picked,
     }
 
 

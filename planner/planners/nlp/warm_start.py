@@ -17,7 +17,7 @@ interpolation is.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from planner.errors import PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.trajectory import Trajectory
 from planner.planners.controllers import joint_interpolation, quintic_np, shifted
+from planner.planners.kinds import picked_metrics
 from planner.planners.maneuvers import make_plan
 from planner.planners.nlp import reactionless, retime
 from planner.planners.nlp.reactionless import NullSpace
@@ -44,6 +45,8 @@ class WarmStart:
     name : ``rns-3phase``-like planner name or :data:`PROJECTED`
     reason : why the RNS plan was not used ("" when it was)
     min_clearance_m : the trajectory's smallest clearance (coal, :data:`CHECK_SAMPLES` samples)
+    picked : the record metrics of the fold angle or durations the RNS plan picked for a
+        problem that left them out (:func:`planner.planners.kinds.picked_metrics`)
     """
 
     name: str
@@ -51,13 +54,14 @@ class WarmStart:
     traj: Trajectory
     reason: str = ""
     min_clearance_m: float | None = None
+    picked: dict = field(default_factory=dict)
 
 
 def rns_plan(problem, robot, options, planner_name: str) -> WarmStart:
     """The plan of the RNS planner ``planner_name`` (not simulated: only its geometry is used)."""
     coarse = dataclasses.replace(options, wheels=False, dt=max(options.dt, WARM_DT))
     plan = make_plan(problem, robot, coarse, planner_name)
-    return WarmStart(planner_name, tuple(plan.phases), plan.traj)
+    return WarmStart(planner_name, tuple(plan.phases), plan.traj, picked=picked_metrics(plan.extra))
 
 
 def _projected_phase(ns: NullSpace, q_known, duration: float, rate, backward: bool) -> Trajectory:
@@ -124,7 +128,7 @@ def from_record(path: str, problem, robot, rns: WarmStart, cmodel: CollisionMode
             dataclasses.replace(ph, t0=t0 + scale * (s.t0 - saved[0].t0), t1=t0 + scale * (s.t1 - saved[0].t0))
             for ph, s in zip(rns.phases, saved)
         )
-    ws = WarmStart(label, phases, traj)
+    ws = WarmStart(label, phases, traj, picked=rns.picked)
     return dataclasses.replace(ws, min_clearance_m=min_clearance(ws, cmodel))
 
 
@@ -143,4 +147,5 @@ def choose(problem, robot, options, planner_name: str, driven: np.ndarray, cmode
     ns = NullSpace(robot, driven, np.asarray(p.q_i))
     fallback = projected_interpolation(ns, p.q_i, p.q_f, rns.phases)
     reason = f"{planner_name}'s plan comes {clear:.3f} m close (< {clearance_m:g} m)"
-    return dataclasses.replace(fallback, reason=reason, min_clearance_m=min_clearance(fallback, cmodel))
+    clear = min_clearance(fallback, cmodel)
+    return dataclasses.replace(fallback, reason=reason, min_clearance_m=clear, picked=rns.picked)
