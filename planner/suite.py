@@ -1,10 +1,11 @@
-"""Problem suites: many point-to-point cases from a seeded generator, solved and tabled.
+"""Problem suites: many point-to-point or deployment cases from a seeded generator, solved and tabled.
 
 A suite file ``problems/suites/NAME.toml`` names a base problem (its robot, params,
 ``[nlp]`` and ``[limits]``) and how to draw the cases' start and end configurations::
 
     name = "ptp-random"
-    base = "ptp-3phase"              # a problem of kind ptp
+    base = "ptp-3phase"              # a problem of kind ptp or deploy-partial (a name, or a
+                                     # .toml path from the suite file's directory)
     planners = ["joint-interp", "rns-3phase", "nlp-3phase"]
     description = "..."
     [generate]
@@ -80,7 +81,7 @@ class SuiteFile:
 
 @dataclass(frozen=True)
 class Suite:
-    """A loaded suite: its cases are ptp problems (the base problem with other q_i, q_f)."""
+    """A loaded suite: its cases are the base problem (ptp or deploy-partial) with other q_i, q_f."""
 
     name: str
     description: str
@@ -150,13 +151,17 @@ def draw_cases(robot, cmodel: CollisionModel, gen: Generate, where: str) -> list
     )
 
 
+SUITE_KINDS = ("ptp", "deploy-partial")  # the kinds whose params are a motion q_i -> q_f
+
+
 def _case(base: Problem, robot, name: str, q_i: np.ndarray, q_f: np.ndarray, nlp) -> Problem:
-    """The base problem with q_i, q_f, the task target at q_f's task frame and the ``[nlp]``
-    settings ``nlp`` (None: the base's)."""
-    target = frame_positions(robot, base.params.task_frame, q_f[None, :])[0][0]
-    params = dataclasses.replace(
-        base.params, q_i=tuple(map(float, q_i)), q_f=tuple(map(float, q_f)), target=tuple(map(float, target))
-    )
+    """The base problem with q_i, q_f, a ptp problem's task target at q_f's task frame and
+    the ``[nlp]`` settings ``nlp`` (None: the base's)."""
+    ends = {"q_i": tuple(map(float, q_i)), "q_f": tuple(map(float, q_f))}
+    if hasattr(base.params, "target"):
+        frame = robot.resolve_frame(base.params.task_frame, f"{base.path}.params.task_frame")
+        ends["target"] = tuple(map(float, frame_positions(robot, frame, q_f[None, :])[0][0]))
+    params = dataclasses.replace(base.params, **ends)
     return dataclasses.replace(
         base, name=name, params=params, description=f"{base.name} with drawn q_i, q_f", nlp=nlp or base.nlp
     )
@@ -175,8 +180,11 @@ def load_suite(name_or_path: str | Path) -> Suite:
         base = load_problem(problem_path(spec.base, path))
     except PlannerError as exc:
         raise PlannerError(f"{where}.base: {exc}") from None
-    if base.kind != "ptp":
-        raise PlannerError(f"{where}.base: '{spec.base}' is of kind '{base.kind}'; a suite needs a ptp problem")
+    if base.kind not in SUITE_KINDS:
+        raise PlannerError(
+            f"{where}.base: '{spec.base}' is of kind '{base.kind}'; a suite needs a problem of kind "
+            f"{' or '.join(SUITE_KINDS)}"
+        )
     if not spec.planners:
         raise PlannerError(f"{where}.planners: expected at least one planner")
     twice = sorted({p for p in spec.planners if spec.planners.count(p) > 1})

@@ -110,7 +110,11 @@ def test_the_suites_nlp_table_replaces_the_bases(tmp_path, suite):
     [
         ("cases = 24", "cases = 0", "generate.cases"),
         ("seed = 20261217", "seed = 1.5", "generate.seed"),
-        ('base = "ptp-3phase"', 'base = "deploy-partial"', "s.toml.base: 'deploy-partial' is of kind 'deploy-partial'"),
+        (
+            'base = "ptp-3phase"',
+            'base = "deploy-full"',
+            "s.toml.base: 'deploy-full' is of kind 'deploy-full'; a suite needs",
+        ),
         ('"nlp-3phase"]', '"rns-deploy"]', "planners: 'rns-deploy' does not apply"),
         ("[-150, -20]", "[-150, 200]", "generate.range_deg[3]"),
         ("[-150, -20], ", "", "generate.range_deg: expected 7"),
@@ -203,7 +207,7 @@ def test_cli_writes_every_record_and_a_summary_that_matches_them(tmp_path):
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (("nosuch",), "unknown suite 'nosuch'; known suites: ptp-random"),
+        (("nosuch",), "unknown suite 'nosuch'; known suites: ets7-deploy, ets7-ptp, orbiter-deploy"),
         (("ptp-random", "--planner", "rns-deploy"), "--planner rns-deploy: not a planner of suite ptp-random"),
         (("ptp-random", "--cases", "0"), "--cases: expected 1 to 24"),
         (("ptp-random", "--planner", "joint-interp", "--ipopt", "tol=1e-6"), "--ipopt applies to none of suite"),
