@@ -36,10 +36,16 @@ def quintic_sx(t, t0: float, duration: float):
     return s, sd
 
 
+def quintic_profile(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its first two derivatives in tau, tau in [0, 1]."""
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    return s, 30 * tau**2 * (1 - tau) ** 2, 60 * tau * (1 - tau) * (1 - 2 * tau)
+
+
 def quintic_np(t, t0: float, duration: float):
     """Numeric twin of :func:`quintic_sx`: s (K,) and sdot (K,) [1/s] at times ``t`` (K,)."""
-    tau = np.clip((np.asarray(t, dtype=float) - t0) / duration, 0.0, 1.0)
-    return tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2 / duration
+    s, ds, _ = quintic_profile(np.clip((np.asarray(t, dtype=float) - t0) / duration, 0.0, 1.0))
+    return s, ds / duration
 
 
 def joint_interpolation(q_a, q_b, t0: float, duration: float) -> Trajectory:

@@ -25,6 +25,7 @@ import numpy as np
 
 from planner.errors import FieldError, PlannerError
 from planner.model.attitude import cumulative_product, quat_exp, rotation_angle_deg
+from planner.planners.controllers import quintic_profile
 from planner.planners.kinds import DEPLOY_NOMINAL_DURATIONS, PTP_NOMINAL_DURATIONS, FoldPick, PTPParams
 from planner.planners.rns_path import FoldTrace, fold_index, trace_fold
 
@@ -38,14 +39,6 @@ GIVEN_FRACTION = 0.95  # a candidate in given durations keeps within this fracti
 MIN_DURATION = 1.0  # [s] the shortest picked phase
 TIMING_SAMPLES = 400  # samples of the quintic time law in the retime
 IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def quintic_profile(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its first two derivatives, tau in [0, 1]."""
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
-    return s, ds, dds
 
 
 def phase_duration(q: np.ndarray, velocity, acceleration, fraction: float = RETIME_FRACTION) -> float:
