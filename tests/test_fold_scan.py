@@ -50,6 +50,17 @@ q_f_deg = [-120, 50, 0, -60, 180, 180, 0]
 target = [-1.7, 0.45, 1.7]
 rns = { fold_joint = "joint4" }
 """
+ETS7_DEPLOY_FULL = """name = "my-unfold"
+kind = "deploy-full"
+robot = "ets7-7dof"
+default_planner = "rns-deploy"
+planners = ["rns-deploy"]
+
+[params]
+q0_deg = [90, -90, 0, -180, 180, 180, 0]
+fold_target_deg = -60.0
+rns = { fold_joint = "joint4" }
+"""
 OLD_FOLD = "fold_angle_deg = -180.0\n"  # the fold angle every problem got before the scan
 
 
@@ -119,7 +130,8 @@ def _phase_ratios(rec, velocity: float, acceleration: float) -> list[float]:
 
 
 @pytest.mark.parametrize(
-    ("text", "planner", "phases"), [(ETS7_PTP, "rns-3phase", 3), (ETS7_DEPLOY, "rns-deploy-partial", 2)]
+    ("text", "planner", "phases"),
+    [(ETS7_PTP, "rns-3phase", 3), (ETS7_DEPLOY, "rns-deploy-partial", 2), (ETS7_DEPLOY_FULL, "rns-deploy", 1)],
 )
 def test_picked_durations_are_the_shortest_within_the_limits(tmp_path, text, planner, phases):
     """ets7-7dof's 1 rad/s and 1.5 rad/s^2: every phase of the picked timing reaches
@@ -127,6 +139,7 @@ def test_picked_durations_are_the_shortest_within_the_limits(tmp_path, text, pla
     rec = solving.solve(_problem(tmp_path, text), planner)
     m = rec["metrics"]
     assert len(m["picked_durations_s"]) == phases and m["picked_durations_limit_fraction"] == 0.8
+    assert rec["phases"][-1]["t1"] == pytest.approx(sum(m["picked_durations_s"]))
     assert rec["validity"]["valid"] is True, rec["validity"]["violations"]
     ratios = _phase_ratios(rec, 1.0, 1.5)
     assert ratios == pytest.approx([fold_scan.RETIME_FRACTION] * phases, abs=0.02)

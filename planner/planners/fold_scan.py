@@ -26,7 +26,14 @@ import numpy as np
 from planner.errors import FieldError, PlannerError
 from planner.model.attitude import cumulative_product, quat_exp, rotation_angle_deg
 from planner.planners.controllers import quintic_profile
-from planner.planners.kinds import DEPLOY_NOMINAL_DURATIONS, PTP_NOMINAL_DURATIONS, FoldPick, PTPParams
+from planner.planners.kinds import (
+    DEPLOY_FULL_NOMINAL_DURATION,
+    DEPLOY_NOMINAL_DURATIONS,
+    PTP_NOMINAL_DURATIONS,
+    DeployFullParams,
+    FoldPick,
+    PTPParams,
+)
 from planner.planners.rns_path import FoldTrace, fold_index, trace_fold
 
 FOLD_SCAN_STEP = math.radians(5.0)  # [rad] candidate fold angles this far apart
@@ -214,10 +221,23 @@ def timed(paths, limits, nominal) -> tuple[tuple[float, ...], float | None]:
     return tuple(durations), RETIME_FRACTION
 
 
+def _pick_full(params: DeployFullParams, robot, limits):
+    """``params`` with the duration of its fold path to ``fold_target`` where it gave none."""
+    if params.duration is not None:
+        return params
+    trace = _for_end("q0", trace_fold, robot, params.q0, params.fold_target, params.rns)
+    (duration,), fraction = timed([trace.q[: trace.last + 1]], limits, (DEPLOY_FULL_NOMINAL_DURATION,))
+    picked = FoldPick(None, (duration,), 0, 0, None, fraction)
+    return replace(params, duration=duration, picked=picked)
+
+
 def pick(params, robot, limits, cmodel):
-    """``params`` (:class:`PTPParams` or ``DeployPartialParams``) with a fold angle and
-    durations where it gave none, and ``picked`` saying what was picked; unchanged when it
-    gave both. A params value the scan cannot use raises FieldError naming its key."""
+    """``params`` (:class:`PTPParams`, ``DeployPartialParams`` or :class:`DeployFullParams`)
+    with a fold angle and durations where it gave none, and ``picked`` saying what was
+    picked; unchanged when it gave them. A params value the scan cannot use raises
+    FieldError naming its key."""
+    if isinstance(params, DeployFullParams):
+        return _pick_full(params, robot, limits)
     if params.fold_angle is not None and params.durations is not None:
         return params
     ptp = isinstance(params, PTPParams)

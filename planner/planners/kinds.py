@@ -27,6 +27,7 @@ AXIS_MIN_NORM = 1e-12  # a rotation axis shorter than this has no direction
 INTERNAL = {"internal": True}  # a field the planners fill in, not a [params] key (config.build)
 PTP_NOMINAL_DURATIONS = (5.0, 20.0, 5.0)  # [s] phases I, II, III without rate or acceleration limits
 DEPLOY_NOMINAL_DURATIONS = (20.0, 10.0)  # [s] conventional, reactionless phase, likewise
+DEPLOY_FULL_NOMINAL_DURATION = 60.0  # [s] a full reactionless deployment, likewise
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,7 @@ class FoldPick:
     durations : the picked phase durations [s], None when the problem gave them
     candidates, feasible : fold angles scanned, and those collision-free within the limits
     peak_deg : the joint-interpolation phase's base rotation at the fold angle, estimated on
-        the scan's samples [deg]
+        the scan's samples [deg]; None for a motion without one (``deploy-full``)
     fraction : the rates and accelerations of the picked durations are within this
         fraction of their limits; None when no such limit is given (nominal durations)
     """
@@ -73,12 +74,12 @@ class FoldPick:
     durations: tuple[float, ...] | None
     candidates: int
     feasible: int
-    peak_deg: float
+    peak_deg: float | None
     fraction: float | None
 
     def info(self) -> dict:
         """Record metrics of the pick."""
-        out = {"picked_peak_estimate_deg": self.peak_deg}
+        out = {} if self.peak_deg is None else {"picked_peak_estimate_deg": self.peak_deg}
         if self.fold_angle is not None:
             out |= {"picked_fold_angle_rad": self.fold_angle, "fold_scan_candidates": self.candidates}
             out |= {"fold_scan_feasible": self.feasible}
@@ -112,7 +113,8 @@ def picked_text(metrics: dict) -> str | None:
             if fraction is None
             else f"rates and accelerations within {fraction:.0%} of their limits"
         )
-        said.append(f"durations {'/'.join(f'{d:.2f}' for d in durations)} s ({how})")
+        word = "duration" if len(durations) == 1 else "durations"
+        said.append(f"{word} {'/'.join(f'{d:.2f}' for d in durations)} s ({how})")
     return f"picked {' and '.join(said)}; give them in [params] to fix them" if said else None
 
 
@@ -247,27 +249,33 @@ class DeployFullParams(InitialMomentum):
     """Kind ``deploy-full`` (paper 4.3.1).
 
     q0 : stowed configuration [rad]; fold_target : fold angle to unfold toward [rad]
-    duration : motion time [s]; report_time : time of the reported configuration [s] (Fig. 10)
+    duration : motion time [s]; None: the shortest within the rate and acceleration limits
+        (:mod:`planner.planners.fold_scan`)
+    report_time : time of the reported configuration [s] (Fig. 10); None: the motion's midpoint
+    picked : what was picked (as :class:`PTPParams`'s)
     """
 
     q0: tuple[float, ...]
     fold_target: float
-    duration: float = field(default=60.0, metadata={"min": 1e-3})
-    report_time: float = field(default=30.0, metadata=_POS)
+    duration: float | None = field(default=None, metadata={"min": 1e-3})
+    report_time: float | None = field(default=None, metadata=_POS)
     rns: RNSPathSettings = field(default_factory=RNSPathSettings)
+    picked: FoldPick | None = field(default=None, metadata=INTERNAL)
 
     def __post_init__(self):
         super().__post_init__()
         finite_q(self.q0, "q0")
-        if self.report_time > self.duration:
+        if None not in (self.report_time, self.duration) and self.report_time > self.duration:
             raise FieldError("report_time", f"{self.report_time} s is after the end of the motion ({self.duration} s)")
 
     @property
-    def total_time(self) -> float:
+    def total_time(self) -> float | None:
+        """The motion's time [s]; None until the duration is picked (none given)."""
         return self.duration
 
     def extras(self, robot, sim) -> dict:
-        k = int(np.argmin(np.abs(sim.t - self.report_time)))
+        when = self.duration / 2 if self.report_time is None else self.report_time
+        k = int(np.argmin(np.abs(sim.t - when)))
         return {"report_time_s": float(sim.t[k]), "q_at_report_rad": sim.q[k].tolist()}
 
 

@@ -217,7 +217,7 @@ def validate_params(problem, robot):
                     f"{where}.{problem.params_key(key)}: {np.rad2deg(value):.1f} deg is outside the fold joint's range "
                     f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
                 )
-    if hasattr(params, "fold_angle"):  # a fold angle or durations left out: picked by a scan
+    if hasattr(params, "picked"):  # a fold angle or durations left out: picked by a scan
         try:
             params = pick(params, robot, limits, cmodel)
         except FieldError as exc:
