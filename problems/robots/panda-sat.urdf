@@ -12,8 +12,10 @@
 
   What this project changed (an industrial/service arm made a free-floating space robot):
   * a root link `satellite`: a 0.7 m cube of 100 kg (inertia m a^2 / 6 = 8.1667 kg m^2 about
-    each axis, the CoM at its centre) with the cube as its collision box; the arm's
-    panda_link0 is fixed on its +z face (joint `satellite_mount`, z = 0.35 m). Arm and hand
+    each axis, the CoM at its centre) with the cube as its collision box; the arm's foot
+    panda_link0 is recessed into its +z face (joint `satellite_mount` at z = 0.2 m, 0.15 m
+    below the face: joint 1 sits 0.183 m above it), so that link0's collision spheres and
+    cylinder lie inside the box: they are removed (the base is the one box); arm and hand
     weigh 19.6 kg: a mass ratio of about 5, against ETS-VII's 10 and SPART's 19;
   * the two fingers (prismatic joints, one a mimic) left out: 30 g in all, and the planner's
     arm is revolute joints only;
@@ -43,7 +45,7 @@
         </collision>
     </link>
     <joint name="satellite_mount" type="fixed">
-        <origin rpy="0 0 0" xyz="0 0 0.35"/>
+        <origin rpy="0 0 0" xyz="0 0 0.2"/>
         <parent link="satellite"/>
         <child link="panda_link0"/>
     </joint>
@@ -53,24 +55,6 @@
                 <mesh filename="package://example-robot-data/robots/panda_description/meshes/visual/link0.dae" />
             </geometry>
         </visual>
-        <collision>
-            <origin rpy="0 1.5707963267948966 0" xyz="-0.075 0 0.06"/>
-            <geometry>
-                <cylinder length="0.03" radius="0.09"/>
-            </geometry>
-        </collision>
-        <collision>
-            <origin xyz="-0.06 0 0.06"/>
-            <geometry>
-                <sphere radius="0.09"/>
-            </geometry>
-        </collision>
-        <collision>
-            <origin xyz="-0.09 0 0.06"/>
-            <geometry>
-                <sphere radius="0.09"/>
-            </geometry>
-        </collision>
         <inertial>
             <origin rpy="0 0 0" xyz="-0.041018 -0.00014 0.049974"/>
             <mass value="0.629769"/>
