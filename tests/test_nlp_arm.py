@@ -16,9 +16,11 @@ from test_nlp import _check_derivatives, _check_point_function
 
 from planner import cli
 from planner.errors import PlannerError
+from planner.limits import default_clearance
 from planner.model.collision import CollisionModel
 from planner.model.momentum import free_floating_torque
 from planner.model.rns import relative_residual
+from planner.model.robot import load_robot
 from planner.model.validity import inverse_dynamics
 from planner.options import Options
 from planner.planners.nlp import angle_limits, capsules, clearance, conventional, reactionless, torque
@@ -245,6 +247,30 @@ def test_capsules_are_conservative_against_coal(name, request):
     # and not uselessly loose (measured medians: 0.057 m on link pairs, where a capsule's
     # caps reach a radius beyond its cylinder's ends; 0.058 m against the base box)
     assert np.median(true[separated] - caps[separated]) < 0.08
+
+
+@pytest.mark.parametrize("name", ["ets7-7dof", "orbiter-7dof", "spart-7dof", "panda-sat"])
+def test_flat_ends_stay_conservative_and_only_tighten_the_bound(name):
+    """``flat_ends`` (each cylinder's end planes bound its distances too): the NLP's
+    clearance still never exceeds coal's distance, is never below the capsules' alone,
+    and on SPART's URDF clears Link_2 and Link_4, whose capsules' caps overlap at every
+    configuration although the cylinders keep 4.2 cm apart (their rows could not be met)."""
+    robot = load_robot(name)
+    cm = CollisionModel(robot)
+    Q = random_q(robot, np.random.default_rng(11), 300)
+    plain, flat = (
+        clearance.ClearanceModel(robot, cm, np.arange(robot.n), Q[0], 0.0, flat_ends=f) for f in (False, True)
+    )
+    assert plain.pairs == flat.pairs
+    true = cm.pair_distances(Q)[:, flat.pairs]
+    caps_plain, caps_flat = (c.clearance(Q.T).T + clearance.CONTACT_MARGIN_M for c in (plain, flat))
+    separated = true > 0
+    assert np.all(caps_flat[separated] <= true[separated] + 1e-9)
+    assert np.all(caps_flat >= caps_plain - 1e-9)
+    if name == "spart-7dof":
+        row = next(r for r, k in enumerate(flat.pairs) if {cm.pairs[k].a, cm.pairs[k].b} == {"Link_2", "Link_4"})
+        needed = default_clearance(robot)  # 3.1 cm
+        assert caps_plain[:, row].max() < needed < caps_flat[:, row].min()
 
 
 @pytest.mark.parametrize("name", ["ets7", "orbiter"])

@@ -10,7 +10,11 @@ coal. The base keeps its faces. A box: the lower bound of a segment's distance t
 the minimum of the max), with smooth absolute values placed so that the bound stays
 conservative. A cylinder (radius R, half-height h along its z): ``max(min over the segment
 of the distance from the axis - R, min |z| - h)``, the first the exact distance from the
-axis line to the segment, by the same argument.
+axis line to the segment, by the same argument. With ``[nlp] flat_ends``, an arm's
+cylinder gets the same slab bound against every other capsule: the distance of two
+elements is then at least the largest of their capsules' distance and each one's distance
+to the other cylinder's slab less its radius, which removes most of the hemispherical caps'
+excess where cylinders meet end to end.
 """
 
 from __future__ import annotations
@@ -38,10 +42,15 @@ class Capsule:
     a: np.ndarray
     b: np.ndarray
     radius: float
+    flat: bool = False  # a cylinder's: the element lies within the slab between its end planes
 
     @property
     def is_point(self) -> bool:
         return bool(np.allclose(self.a, self.b))
+
+    @property
+    def half_length(self) -> float:
+        return float(np.linalg.norm(self.b - self.a)) / 2
 
 
 def element_capsules(body: str, go) -> list[Capsule]:
@@ -50,7 +59,8 @@ def element_capsules(body: str, go) -> list[Capsule]:
     R, p = np.asarray(place.rotation), np.asarray(place.translation)
     if isinstance(geo, (coal.Cylinder, coal.Capsule)):
         half, r = float(geo.halfLength), float(geo.radius)
-        return [Capsule(body, go.parentJoint, p - R[:, 2] * half, p + R[:, 2] * half, r)]
+        flat = isinstance(geo, coal.Cylinder) and half > 0
+        return [Capsule(body, go.parentJoint, p - R[:, 2] * half, p + R[:, 2] * half, r, flat)]
     if isinstance(geo, coal.Sphere):
         return [Capsule(body, go.parentJoint, p.copy(), p.copy(), float(geo.radius))]
     if isinstance(geo, coal.Box):
@@ -115,9 +125,24 @@ def segment_distance(p1, q1, p2, q2, point1: bool, point2: bool):
     return _norm(p1 + s * d1 - (p2 + t * d2))
 
 
+def _min_abs(za, zb):
+    """A lower bound (smooth) of min |z| over a segment whose ends have z = za, zb."""
+    return (_abs_lower(za) + _abs_lower(zb) - _abs_upper(za - zb)) / 2
+
+
 def _axis_min_abs(a, b, i):
     """A lower bound (smooth) of min over segment a-b of |x_i|."""
-    return (_abs_lower(a[i]) + _abs_lower(b[i]) - _abs_upper(a[i] - b[i])) / 2
+    return _min_abs(a[i], b[i])
+
+
+def slab_distance_bound(a, b, c1, c2, half_length: float):
+    """A lower bound of the distance from segment a-b (a = b: a point) to the slab between
+    the end planes of the cylinder with axis c1-c2 (SX (3,) each; ``half_length`` [m] its
+    half length): min over the segment of |z| - half_length, z along the axis from its middle.
+    A cylinder lies inside its slab, so this bounds the distance to the cylinder too."""
+    u = (c2 - c1) / (2 * half_length)
+    mid = (c1 + c2) / 2
+    return _min_abs(ca.dot(a - mid, u), ca.dot(b - mid, u)) - half_length
 
 
 def box_distance_bound(a, b, half):

@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from planner.model.collision import ROOT_JOINT, CollisionModel
-from planner.planners.nlp.capsules import BaseShape, element_capsules, segment_distance
+from planner.planners.nlp.capsules import BaseShape, element_capsules, segment_distance, slab_distance_bound
 from planner.planners.nlp.problem import NLPProblem, PointSpec, compile_points
 from planner.planners.nlp.reactionless import embed
 
@@ -33,6 +33,8 @@ CONTACT_MARGIN_M = 5e-4  # [m] asked beyond the clearance: IPOPT meets rows to i
 RATE_SMOOTHING = 0.01  # [rad/s] smooth |qdot| in the margin (sqrt(v^2 + eps^2) >= |v|)
 KS_RHO_PER_M = 500.0  # [1/m] soft minimum over a body pair's capsule rows (log(4)/500 = 3 mm below the min)
 RELAX_EXTRA_M = 1e-3  # [m] a relaxed row starts this far inside its bound
+KIND_ORDER = "psc"  # a capsule pair's kind letters in this order: point, segment, flat-ended cylinder
+ENTRIES = {"p": 3, "s": 6, "c": 9}  # endpoint-function entries per kind letter (a cylinder's: + radius, half length)
 
 
 @dataclass(frozen=True)
@@ -62,12 +64,16 @@ class ClearanceModel:
         clearance_m: float,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         rate_smoothing: float = RATE_SMOOTHING,
+        flat_ends: bool = False,
     ):
         """``bounds``: the arm's joint angle limits (lower, upper) (n,) [rad]; given, a pair that
         keeps the clearance at every configuration within them (the held joints at
         ``q_hold``) gets no rows (:meth:`CollisionModel.always_clear`, :attr:`certified`).
-        ``rate_smoothing`` [rad/s]: eps of the margins' smooth |qdot| (:meth:`travel_margins`)."""
+        ``rate_smoothing`` [rad/s]: eps of the margins' smooth |qdot| (:meth:`travel_margins`).
+        ``flat_ends``: the arm's cylinders also bound distances by their end planes
+        (:func:`planner.planners.nlp.capsules.slab_distance_bound`)."""
         self.rate_smoothing = float(rate_smoothing)
+        self.flat_ends = bool(flat_ends)
         self.robot, self.cmodel, self.driven, self.q_hold = robot, cmodel, np.asarray(driven), q_hold
         self.clearance_m = float(clearance_m)
         arm = set(robot.arm_ids)
@@ -123,16 +129,26 @@ class ClearanceModel:
             pts = (cap.a,) if cap.is_point else (cap.a, cap.b)
             index[c] = list(range(3 * len(ends), 3 * (len(ends) + len(pts))))
             ends += [R @ ca.DM(pt) + p for pt in pts]
+            if self._flat(c):  # its radius and half length, as a constant entry after its ends
+                index[c] += list(range(3 * len(ends), 3 * len(ends) + 3))
+                ends.append(ca.DM([cap.radius, cap.half_length, 0.0]))
         return ca.Function("cl_endpoints", [qa], [ca.vertcat(*ends)]), index
 
+    def _flat(self, c: int) -> bool:
+        """Whether capsule ``c`` is a cylinder whose end planes bound distances (``flat_ends``)."""
+        return self.flat_ends and self.capsules[c].flat
+
+    def _letter(self, c: int) -> str:
+        """A capsule's kind letter: 'p' a point, 's' a segment, 'c' a flat-ended cylinder."""
+        return "p" if self.capsules[c].is_point else "c" if self._flat(c) else "s"
+
     def _kind(self, cp: CapsulePair) -> tuple[str, tuple[int, ...]]:
-        """The distance kind of a capsule pair ('bp', 'bs', 'pp', 'ps', 'ss') and its capsules in that order."""
-        ci = self.capsules[cp.i]
+        """The distance kind of a capsule pair ('bp', 'bs'; 'pp', 'ps', 'pc', 'ss', 'sc', 'cc')
+        and its capsules in that order."""
         if cp.j < 0:
-            return ("bp" if ci.is_point else "bs"), (cp.i,)
-        cj = self.capsules[cp.j]
-        kinds = "".join("p" if c.is_point else "s" for c in (ci, cj))
-        return ("ps", (cp.j, cp.i)) if kinds == "sp" else (kinds, (cp.i, cp.j))
+            return ("bp" if self.capsules[cp.i].is_point else "bs"), (cp.i,)
+        order = tuple(sorted((cp.i, cp.j), key=lambda c: KIND_ORDER.index(self._letter(c))))
+        return "".join(self._letter(c) for c in order), order
 
     def _distance_function(self, kind: str) -> ca.Function:
         """The axis distance of one kind, its input the endpoints (3 per point, 6 per segment)."""
@@ -140,11 +156,20 @@ class ClearanceModel:
             n = 3 if kind[1] == "p" else 6
             x = ca.SX.sym("x", n)
             return ca.Function(f"cl_{kind}", [x], [self.base.distance_bound(x[:3], x[n - 3 :], n == 3)])
-        n1, n2 = (3 if k == "p" else 6 for k in kind)
+        n1, n2 = (ENTRIES[k] for k in kind)
         x = ca.SX.sym("x", n1 + n2)
-        p1, q1 = x[:3], x[n1 - 3 : n1]
-        p2, q2 = x[n1 : n1 + 3], x[n1 + n2 - 3 :]
-        return ca.Function(f"cl_{kind}", [x], [segment_distance(p1, q1, p2, q2, n1 == 3, n2 == 3)])
+        ends = [
+            (x[:3], x[3:6] if kind[0] != "p" else x[:3]),
+            (x[n1 : n1 + 3], x[n1 + 3 : n1 + 6] if kind[1] != "p" else x[n1 : n1 + 3]),
+        ]
+        (p1, q1), (p2, q2) = ends
+        d = segment_distance(p1, q1, p2, q2, kind[0] == "p", kind[1] == "p")
+        for own, other, start in ((1, 0, n1), (0, 1, 0)):
+            if kind[own] == "c":  # the other capsule against this cylinder's slab, less its radius
+                c1, c2 = ends[own]
+                r, h = x[start + 6], x[start + 7]
+                d = ca.fmax(d, slab_distance_bound(*ends[other], c1, c2, h) + r)
+        return ca.Function(f"cl_{kind}", [x], [d])
 
     def _clearance_function(self) -> ca.Function:
         """q (m,) -> clearance (rows,) [m]: per body pair, the soft minimum of its capsule pairs' slack.
@@ -160,7 +185,8 @@ class ClearanceModel:
         groups: dict[str, list] = {}
         for r, cp in enumerate(self.capsule_pairs):
             kind, order = self._kind(cp)
-            groups.setdefault(kind, []).append((r, sum((index[c] for c in order), [])))
+            width = ENTRIES[kind[1]] if kind[0] == "b" else None  # the base's: ends only
+            groups.setdefault(kind, []).append((r, sum((index[c][:width] for c in order), [])))
         slack = [None] * len(self.capsule_pairs)
         for kind, items in groups.items():
             n = len(items[0][1])

@@ -124,7 +124,9 @@ def make_builder(
     q_hold = ws.traj.sample(np.array([ws.traj.t0]))[0][0]
     ns = NullSpace(robot, driven, q_hold)
     bounds = (limits.lower, limits.upper)
-    cl = ClearanceModel(robot, cmodel, driven, q_hold, limits.clearance_m, bounds, settings.rate_smoothing)
+    cl = ClearanceModel(
+        robot, cmodel, driven, q_hold, limits.clearance_m, bounds, settings.rate_smoothing, settings.flat_ends
+    )
     specs = {"momentum": PointSpec(momentum_value(robot, driven, q_hold)), **cl.point_specs()}
     if settings.objective == "energy":
         specs["energy"] = PointSpec(energy_value(robot, driven, q_hold))

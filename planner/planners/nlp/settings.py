@@ -127,6 +127,11 @@ class ArmSettings:
         clearance rows' travel margins: it adds Lipschitz x eps x step / 2 per joint even at
         rest, which on long RK4 steps (nlp-reactionless: 0.375 s) can exceed a start's own
         clearance margin
+    flat_ends : the clearance rows bound each arm cylinder's distances by its end planes
+        too (:func:`planner.planners.nlp.capsules.slab_distance_bound`): where cylinders
+        meet end to end their capsules' caps overlap although the cylinders do not
+        (benchmarks/capsule_gap.py). Off by default: the named problems' optima were found
+        without it
     torque_margin : fraction by which the torque limits are tightened at the torque rows'
         points (:mod:`planner.planners.nlp.torque`)
     torque_eighths : torque rows also half-way between a conventional interval's points
@@ -159,6 +164,7 @@ class ArmSettings:
     rate_margin: float = field(default=0.03, metadata={"min": 0.0, "max": 0.5})
     accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
     rate_smoothing: float = field(default=0.01, metadata={"min": 1e-6})
+    flat_ends: bool = False
     torque_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 0.5})
     torque_eighths: bool = False
     torque_reactionless: bool = False
