@@ -3,7 +3,8 @@
 Run: ``.venv/bin/python benchmarks/capsule_gap.py [ROBOT ...] [--samples 4000] [--near 0.1]``
 
 ROBOT is a name under ``problems/robots/`` or a URDF path (default: ets7-7dof and
-orbiter-7dof); ``--flat-ends`` measures the NLP's geometry with ``[nlp] flat_ends``. For seeded configurations within the joint limits (continuous joints
+orbiter-7dof); ``--flat-ends`` and ``--tight-base`` measure the NLP's geometry with
+``[nlp] flat_ends`` and ``tight_base``. For seeded configurations within the joint limits (continuous joints
 within +-pi) it compares, per checked body pair, coal's distance of the collision
 geometry (:meth:`planner.model.collision.CollisionModel.pair_distances`, what the
 validity check measures) with the NLP's
@@ -33,11 +34,15 @@ SEED = 0
 CLEARANCE_M = 0.0  # the rows' own margin left out: the gap is of the geometry alone
 
 
-def pair_gaps(robot, samples: int, near: float, flat_ends: bool = False) -> list[tuple[str, int, float, float, float]]:
+def pair_gaps(
+    robot, samples: int, near: float, flat_ends: bool = False, tight_base: bool = False
+) -> list[tuple[str, int, float, float, float]]:
     """Per body pair with rows: (pair, samples near, median, largest and smallest gap [m]);
-    ``flat_ends``: the NLP's cylinders bounded by their end planes too (``[nlp] flat_ends``)."""
+    ``flat_ends``, ``tight_base``: the NLP's ``[nlp]`` options of those names."""
     cmodel = CollisionModel(robot)
-    cl = ClearanceModel(robot, cmodel, np.arange(robot.n), np.zeros(robot.n), CLEARANCE_M, flat_ends=flat_ends)
+    cl = ClearanceModel(
+        robot, cmodel, np.arange(robot.n), np.zeros(robot.n), CLEARANCE_M, flat_ends=flat_ends, tight_base=tight_base
+    )
     rng = np.random.default_rng(SEED)
     lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
     Q = rng.uniform(lo, hi, (samples, robot.n))
@@ -65,11 +70,12 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=4000)
     ap.add_argument("--near", type=float, default=0.1, help="coal distance below which a sample counts [m]")
     ap.add_argument("--flat-ends", action="store_true", help="the NLP's [nlp] flat_ends bound")
+    ap.add_argument("--tight-base", action="store_true", help="the NLP's [nlp] tight_base bound")
     args = ap.parse_args(argv)
     failed = False
     for name in args.robots:
         robot = load_robot(name)
-        rows = pair_gaps(robot, args.samples, args.near, args.flat_ends)
+        rows = pair_gaps(robot, args.samples, args.near, args.flat_ends, args.tight_base)
         print(f"{robot.name} ({name}): {args.samples} configurations, gap where 0 <= coal's distance < {args.near} m")
         print(f"  {'pair':40s} {'near':>6s} {'median':>8s} {'max':>8s} {'min':>8s}  [m]")
         for pair, n, med, big, small in sorted(rows, key=lambda r: -np.nan_to_num(r[3], nan=-1)):

@@ -251,7 +251,8 @@ def test_capsules_are_conservative_against_coal(name, request):
 
 @pytest.mark.parametrize("name", ["ets7-7dof", "orbiter-7dof", "spart-7dof", "panda-sat"])
 def test_flat_ends_stay_conservative_and_only_tighten_the_bound(name):
-    """``flat_ends`` (each cylinder's end planes bound its distances too): the NLP's
+    """``flat_ends`` (each cylinder's end planes bound its distances too) and ``tight_base``
+    (a base box's 26 normals over 4 pieces of each segment): the NLP's
     clearance still never exceeds coal's distance, is never below the capsules' alone,
     and on SPART's URDF clears Link_2 and Link_4, whose capsules' caps overlap at every
     configuration although the cylinders keep 4.2 cm apart (their rows could not be met)."""
@@ -259,7 +260,8 @@ def test_flat_ends_stay_conservative_and_only_tighten_the_bound(name):
     cm = CollisionModel(robot)
     Q = random_q(robot, np.random.default_rng(11), 300)
     plain, flat = (
-        clearance.ClearanceModel(robot, cm, np.arange(robot.n), Q[0], 0.0, flat_ends=f) for f in (False, True)
+        clearance.ClearanceModel(robot, cm, np.arange(robot.n), Q[0], 0.0, flat_ends=f, tight_base=f)
+        for f in (False, True)
     )
     assert plain.pairs == flat.pairs
     true = cm.pair_distances(Q)[:, flat.pairs]
@@ -271,6 +273,11 @@ def test_flat_ends_stay_conservative_and_only_tighten_the_bound(name):
         row = next(r for r, k in enumerate(flat.pairs) if {cm.pairs[k].a, cm.pairs[k].b} == {"Link_2", "Link_4"})
         needed = default_clearance(robot)  # 3.1 cm
         assert caps_plain[:, row].max() < needed < caps_flat[:, row].min()
+    # a base box's bound within 8 cm of coal's distance where they are near (0.44 m without, spart-7dof)
+    base = np.array([cm.body_name[1] in (cm.pairs[k].a, cm.pairs[k].b) for k in flat.pairs])
+    near = separated & (true < 0.1) & base
+    if near.any() and name != "orbiter-7dof":  # orbiter's base is a cylinder
+        assert (true - caps_flat)[near].max() < 0.08
 
 
 @pytest.mark.parametrize("name", ["ets7", "orbiter"])

@@ -150,6 +150,38 @@ def box_distance_bound(a, b, half):
     return ca.mmax(ca.vertcat(*[_axis_min_abs(a, b, i) - half[i] for i in range(3)]))
 
 
+BOX_DIRECTIONS = (
+    np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], dtype=float) - 1.0
+)  # the 26 face, edge and corner directions of a box (unnormalised)
+BOX_PIECES = 4  # a segment is split into this many pieces against the base box (tight bound)
+
+
+def _smooth_min(x, y):
+    """A lower bound (smooth) of min(x, y)."""
+    return (x + y - _abs_upper(x - y)) / 2
+
+
+def box_distance_bound_tight(a, b, half, pieces: int = BOX_PIECES):
+    """A tighter lower bound of the distance from segment a-b to the box |x_i| <= half_i:
+    the segment in ``pieces`` pieces, each bounded by its separation along the box's 26 face,
+    edge and corner normals n (min over the piece of n . p less the box's support h . |n|);
+    the minimum over the pieces. Any direction separates a lower bound; the edge and
+    corner normals recover most of what the faces' per-axis bound loses near edges and
+    corners, and the pieces what it loses where the per-axis minima lie far apart; and
+    never below :func:`box_distance_bound`."""
+    out = None
+    for k in range(pieces):
+        p, q = a + (b - a) * (k / pieces), a + (b - a) * ((k + 1) / pieces)
+        bounds = []
+        for d in BOX_DIRECTIONS:
+            n = d / np.linalg.norm(d)
+            support = float(np.abs(n) @ np.asarray(half, dtype=float))
+            bounds.append(_smooth_min(ca.dot(ca.DM(n), p), ca.dot(ca.DM(n), q)) - support)
+        piece = ca.mmax(ca.vertcat(*bounds))
+        out = piece if out is None else _smooth_min(out, piece)
+    return ca.fmax(out, box_distance_bound(a, b, half))  # never below the faces' bound
+
+
 def cylinder_distance_bound(a, b, radius: float, half_length: float, point: bool):
     """A lower bound (conservative) of the distance from segment a-b to the solid cylinder
     x^2 + y^2 <= radius^2, |z| <= half_length; ``point``: a = b is a sphere's centre."""
@@ -188,8 +220,11 @@ class BaseShape:
             f"{robot.urdf.name}: the NLP's clearance needs the base as one box or one cylinder (got {got})"
         )
 
-    def distance_bound(self, a, b, point: bool):
-        """Conservative smooth lower bound of the distance from segment a-b (element frame) to the shape."""
+    def distance_bound(self, a, b, point: bool, tight: bool = False):
+        """Conservative smooth lower bound of the distance from segment a-b (element frame) to
+        the shape; ``tight``: a box's by :func:`box_distance_bound_tight`."""
         if self.kind == "box":
+            if tight:
+                return box_distance_bound_tight(a, b, self.half, 1 if point else BOX_PIECES)
             return box_distance_bound(a, b, self.half)
         return cylinder_distance_bound(a, b, self.half[0], self.half[2], point)

@@ -65,15 +65,17 @@ class ClearanceModel:
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         rate_smoothing: float = RATE_SMOOTHING,
         flat_ends: bool = False,
+        tight_base: bool = False,
     ):
         """``bounds``: the arm's joint angle limits (lower, upper) (n,) [rad]; given, a pair that
         keeps the clearance at every configuration within them (the held joints at
         ``q_hold``) gets no rows (:meth:`CollisionModel.always_clear`, :attr:`certified`).
         ``rate_smoothing`` [rad/s]: eps of the margins' smooth |qdot| (:meth:`travel_margins`).
         ``flat_ends``: the arm's cylinders also bound distances by their end planes
-        (:func:`planner.planners.nlp.capsules.slab_distance_bound`)."""
+        (:func:`planner.planners.nlp.capsules.slab_distance_bound`). ``tight_base``: a base
+        box's bound by :func:`planner.planners.nlp.capsules.box_distance_bound_tight`."""
         self.rate_smoothing = float(rate_smoothing)
-        self.flat_ends = bool(flat_ends)
+        self.flat_ends, self.tight_base = bool(flat_ends), bool(tight_base)
         self.robot, self.cmodel, self.driven, self.q_hold = robot, cmodel, np.asarray(driven), q_hold
         self.clearance_m = float(clearance_m)
         arm = set(robot.arm_ids)
@@ -155,7 +157,8 @@ class ClearanceModel:
         if kind[0] == "b":
             n = 3 if kind[1] == "p" else 6
             x = ca.SX.sym("x", n)
-            return ca.Function(f"cl_{kind}", [x], [self.base.distance_bound(x[:3], x[n - 3 :], n == 3)])
+            bound = self.base.distance_bound(x[:3], x[n - 3 :], n == 3, self.tight_base)
+            return ca.Function(f"cl_{kind}", [x], [bound])
         n1, n2 = (ENTRIES[k] for k in kind)
         x = ca.SX.sym("x", n1 + n2)
         ends = [

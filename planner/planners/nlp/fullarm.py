@@ -125,7 +125,15 @@ def make_builder(
     ns = NullSpace(robot, driven, q_hold)
     bounds = (limits.lower, limits.upper)
     cl = ClearanceModel(
-        robot, cmodel, driven, q_hold, limits.clearance_m, bounds, settings.rate_smoothing, settings.flat_ends
+        robot,
+        cmodel,
+        driven,
+        q_hold,
+        limits.clearance_m,
+        bounds,
+        settings.rate_smoothing,
+        settings.flat_ends,
+        settings.tight_base,
     )
     specs = {"momentum": PointSpec(momentum_value(robot, driven, q_hold)), **cl.point_specs()}
     if settings.objective == "energy":

@@ -132,6 +132,11 @@ class ArmSettings:
         meet end to end their capsules' caps overlap although the cylinders do not
         (benchmarks/capsule_gap.py). Off by default: the named problems' optima were found
         without it
+    tight_base : the rows against a base box bound each capsule by the box's 26 face, edge
+        and corner normals over 4 pieces of its segment
+        (:func:`planner.planners.nlp.capsules.box_distance_bound_tight`) instead of the
+        faces' per-axis bound, which lies up to 0.44 m inside coal's distance near the box's
+        edges (spart-7dof); off by default, for the same reason
     torque_margin : fraction by which the torque limits are tightened at the torque rows'
         points (:mod:`planner.planners.nlp.torque`)
     torque_eighths : torque rows also half-way between a conventional interval's points
@@ -165,6 +170,7 @@ class ArmSettings:
     accel_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
     rate_smoothing: float = field(default=0.01, metadata={"min": 1e-6})
     flat_ends: bool = False
+    tight_base: bool = False
     torque_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 0.5})
     torque_eighths: bool = False
     torque_reactionless: bool = False
