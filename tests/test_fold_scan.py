@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from planner import solving
+from planner.errors import PlannerError
 from planner.model.attitude import rotation_angle_deg
 from planner.planners import fold_scan
 from planner.planners.kinds import DeployPartialParams, PTPParams
@@ -211,3 +212,14 @@ def test_params_without_fold_or_durations_have_no_total_time_until_picked():
     assert p.fold_angle is None and p.durations is None and p.total_time is None
     d = DeployPartialParams(q_i=(0.0,) * 7, q_f=(0.1,) * 7, durations=(1.0, 2.0))
     assert d.total_time == 3.0
+
+
+def test_a_scan_that_cannot_trace_names_the_key_from_the_files_top(tmp_path):
+    singular = _problem(
+        tmp_path, ETS7_PTP.replace('"joint4" }', '"joint4", min_singular_value = 100.0 }'), name="s.toml"
+    )
+    with pytest.raises(PlannerError, match=r"s\.toml\.params\.q_i_deg: the reactionless path cannot start"):
+        solving.solve(singular, "rns-3phase")
+    three = ETS7_PTP.replace('"joint4" }', '"joint3" }') + '\n[joints]\npositioning = ["joint1", "joint2", "joint3"]\n'
+    with pytest.raises(PlannerError, match=r"t\.toml\.joints\.positioning: the fold path needs 4 positioning joints"):
+        solving.solve(_problem(tmp_path, three, name="t.toml"), "rns-3phase")

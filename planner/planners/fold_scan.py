@@ -138,13 +138,14 @@ def scan_window(robot, limits, rns, ends) -> tuple[float, float]:
 
 
 def _for_end(key: str, fn, *args):
-    """``fn(*args)`` for the path from params configuration ``key``; a path that cannot start names it."""
+    """``fn(*args)`` for the path from params configuration ``key``; a path that cannot start
+    names it (``params.KEY``; a FieldError of its own keeps its key, ``joints.positioning``)."""
     try:
         return fn(*args)
     except FieldError:
         raise
     except PlannerError as exc:
-        raise FieldError(key, f"{exc} (params.rns: min_singular_value, max_path_gain)") from None
+        raise FieldError(f"params.{key}", f"{exc} (params.rns: min_singular_value, max_path_gain)") from None
 
 
 def _phases(paths: list[np.ndarray], start) -> list[np.ndarray]:
@@ -171,7 +172,7 @@ def scan_fold(robot, limits, cmodel, rns, ends, start=None, durations=None) -> t
     ``durations`` [s], a candidate must also meet the rate and acceleration limits in them
     (:data:`GIVEN_FRACTION`); without, any speed can (the picked durations). Returns the
     fold angle [rad], the phases' geometric paths in the plan's order (:func:`_phases`) and
-    the number of candidates and of feasible ones. Raises FieldError (``fold_angle_deg``)
+    the number of candidates and of feasible ones. Raises FieldError (``params.fold_angle_deg``)
     when none is clear.
     """
     need = limits.clearance_m + SCAN_CLEARANCE_MARGIN
@@ -193,7 +194,7 @@ def scan_fold(robot, limits, cmodel, rns, ends, start=None, durations=None) -> t
             best = (peak, float(theta), phases)
     if best is None:
         raise FieldError(
-            "fold_angle_deg",
+            "params.fold_angle_deg",
             f"not given, and no fold angle in [{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] deg (every "
             f"{math.degrees(FOLD_SCAN_STEP):g} deg) gives reactionless paths and a joint interpolation "
             f"{limits.clearance_m:.3g} m clear within the joint limits{' and durations' if durations else ''} "
@@ -234,8 +235,8 @@ def _pick_full(params: DeployFullParams, robot, limits):
 def pick(params, robot, limits, cmodel):
     """``params`` (:class:`PTPParams`, ``DeployPartialParams`` or :class:`DeployFullParams`)
     with a fold angle and durations where it gave none, and ``picked`` saying what was
-    picked; unchanged when it gave them. A params value the scan cannot use raises
-    FieldError naming its key."""
+    picked; unchanged when it gave them. A value the scan cannot use raises FieldError
+    naming its key from the file's top (``params.q_i``, ``joints.positioning``)."""
     if isinstance(params, DeployFullParams):
         return _pick_full(params, robot, limits)
     if params.fold_angle is not None and params.durations is not None:

@@ -220,8 +220,10 @@ def validate_params(problem, robot):
     if hasattr(params, "picked"):  # a fold angle or durations left out: picked by a scan
         try:
             params = pick(params, robot, limits, cmodel)
-        except FieldError as exc:
-            raise PlannerError(f"{where}.{problem.params_key(exc.key)}: {exc.message}") from None
+        except FieldError as exc:  # a params key as the file wrote it (q_i or q_i_deg)
+            head, _, name = exc.key.partition(".")
+            key = f"params.{problem.params_key(name)}" if head == "params" else exc.key
+            raise PlannerError(f"{problem.path}.{key}: {exc.message}") from None
     return params
 
 
