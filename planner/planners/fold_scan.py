@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.errors import FieldError, PlannerError
+from planner.errors import FieldError
 from planner.model.attitude import cumulative_product, quat_exp, rotation_angle_deg
 from planner.planners.controllers import quintic_profile
 from planner.planners.kinds import (
@@ -34,7 +34,7 @@ from planner.planners.kinds import (
     FoldPick,
     PTPParams,
 )
-from planner.planners.rns_path import FoldTrace, fold_index, trace_fold
+from planner.planners.rns_path import FoldTrace, fold_index, path_from, trace_fold
 
 FOLD_SCAN_STEP = math.radians(5.0)  # [rad] candidate fold angles this far apart
 MIN_FOLD_TRAVEL = math.radians(1.0)  # [rad] a candidate's fold travel from either path's start, at least
@@ -124,8 +124,9 @@ class _Leg:
         return None
 
 
-def _interp_clear(cmodel, a, b, need: float) -> bool:
-    return not len(cmodel.pairs) or bool(cmodel.clearance(interp_path(a, b))[0].min() >= need)
+def _clear(cmodel, path: np.ndarray, need: float) -> bool:
+    """Whether every configuration of ``path`` (N, n) is ``need`` [m] clear."""
+    return not len(cmodel.pairs) or bool(cmodel.clearance(path)[0].min() >= need)
 
 
 def scan_window(robot, limits, rns, ends) -> tuple[float, float]:
@@ -135,17 +136,6 @@ def scan_window(robot, limits, rns, ends) -> tuple[float, float]:
     thetas = [float(q[fold]) for q in ends]
     lo, hi = float(limits.lower[fold]), float(limits.upper[fold])
     return (lo if math.isfinite(lo) else min(thetas) - math.pi), (hi if math.isfinite(hi) else max(thetas) + math.pi)
-
-
-def _for_end(key: str, fn, *args):
-    """``fn(*args)`` for the path from params configuration ``key``; a path that cannot start
-    names it (``params.KEY``; a FieldError of its own keeps its key, ``joints.positioning``)."""
-    try:
-        return fn(*args)
-    except FieldError:
-        raise
-    except PlannerError as exc:
-        raise FieldError(f"params.{key}", f"{exc} (params.rns: min_singular_value, max_path_gain)") from None
 
 
 def _phases(paths: list[np.ndarray], start) -> list[np.ndarray]:
@@ -163,7 +153,9 @@ def _in_time(phases, durations, limits) -> bool:
     )
 
 
-def scan_fold(robot, limits, cmodel, rns, ends, start=None, durations=None) -> tuple[float, list[np.ndarray], int, int]:
+def scan_fold(
+    robot, limits, cmodel, rns, ends, start=None, durations=None
+) -> tuple[float, list[np.ndarray], float, int, int]:
     """The fold angle whose plan is clear and turns the base least in its joint-interpolation phase.
 
     ``ends``: the params keys and configurations (n,) the reactionless paths start from
@@ -171,13 +163,14 @@ def scan_fold(robot, limits, cmodel, rns, ends, start=None, durations=None) -> t
     ``start`` (None: the first path's fold configuration) to the last path's. With given
     ``durations`` [s], a candidate must also meet the rate and acceleration limits in them
     (:data:`GIVEN_FRACTION`); without, any speed can (the picked durations). Returns the
-    fold angle [rad], the phases' geometric paths in the plan's order (:func:`_phases`) and
-    the number of candidates and of feasible ones. Raises FieldError (``params.fold_angle_deg``)
+    fold angle [rad], the phases' geometric paths in the plan's order (:func:`_phases`), the
+    joint interpolation's peak base rotation [deg] and the number of candidates and of
+    feasible ones. Raises FieldError (``params.fold_angle_deg``)
     when none is clear.
     """
     need = limits.clearance_m + SCAN_CLEARANCE_MARGIN
     lo, hi = scan_window(robot, limits, rns, ends.values())
-    legs = [_for_end(key, _Leg, robot, q, limits, cmodel, rns, need, (lo, hi)) for key, q in ends.items()]
+    legs = [path_from(key, rns, _Leg, robot, q, limits, cmodel, rns, need, (lo, hi)) for key, q in ends.items()]
     grid = np.arange(math.ceil(lo / FOLD_SCAN_STEP), math.floor(hi / FOLD_SCAN_STEP) + 1) * FOLD_SCAN_STEP
     best, feasible = None, 0
     for theta in grid:
@@ -186,7 +179,7 @@ def scan_fold(robot, limits, cmodel, rns, ends, start=None, durations=None) -> t
             continue
         phases = _phases(paths, start)
         middle = phases[-2]
-        if not (_in_time(phases, durations, limits) and _interp_clear(cmodel, middle[0], middle[-1], need)):
+        if not (_in_time(phases, durations, limits) and _clear(cmodel, middle, need)):
             continue
         feasible += 1
         peak = float(base_rotation_deg(robot, middle).max())
@@ -200,14 +193,15 @@ def scan_fold(robot, limits, cmodel, rns, ends, start=None, durations=None) -> t
             f"{limits.clearance_m:.3g} m clear within the joint limits{' and durations' if durations else ''} "
             "and the RNS guards; give fold_angle_deg",
         )
-    return best[1], best[2], len(grid), feasible
+    peak, theta, phases = best
+    return theta, phases, peak, len(grid), feasible
 
 
 def given_paths(robot, rns, ends, theta: float, start=None) -> list[np.ndarray]:
     """The phases' geometric paths (as :func:`scan_fold`'s) at the given fold angle ``theta`` [rad]."""
     paths = []
     for key, q in ends.items():
-        trace = _for_end(key, trace_fold, robot, q, theta, rns)
+        trace = path_from(key, rns, trace_fold, robot, q, theta, rns)
         paths.append(trace.q[: trace.last + 1])
     return _phases(paths, start)
 
@@ -226,7 +220,7 @@ def _pick_full(params: DeployFullParams, robot, limits):
     """``params`` with the duration of its fold path to ``fold_target`` where it gave none."""
     if params.duration is not None:
         return params
-    trace = _for_end("q0", trace_fold, robot, params.q0, params.fold_target, params.rns)
+    trace = path_from("q0", params.rns, trace_fold, robot, params.q0, params.fold_target, params.rns)
     (duration,), fraction = timed([trace.q[: trace.last + 1]], limits, (DEPLOY_FULL_NOMINAL_DURATION,))
     picked = FoldPick(None, (duration,), 0, 0, None, fraction)
     return replace(params, duration=duration, picked=picked)
@@ -246,10 +240,11 @@ def pick(params, robot, limits, cmodel):
     start = None if ptp else np.asarray(params.q_i, dtype=float)
     if params.fold_angle is None:
         scan = scan_fold(robot, limits, cmodel, params.rns, ends, start, params.durations)
-        theta, phases, candidates, feasible = scan
+        theta, phases, peak, candidates, feasible = scan
     else:
         theta, candidates, feasible = params.fold_angle, 0, 0
         phases = given_paths(robot, params.rns, ends, theta, start)
+        peak = float(base_rotation_deg(robot, phases[-2]).max())
     nominal = PTP_NOMINAL_DURATIONS if ptp else DEPLOY_NOMINAL_DURATIONS
     durations, fraction = (params.durations, None) if params.durations is not None else timed(phases, limits, nominal)
     picked = FoldPick(
@@ -257,7 +252,7 @@ def pick(params, robot, limits, cmodel):
         durations=None if params.durations is not None else durations,
         candidates=candidates,
         feasible=feasible,
-        peak_deg=float(base_rotation_deg(robot, phases[-2]).max()),
+        peak_deg=peak,
         fraction=fraction,
     )
     return replace(params, fold_angle=theta, durations=durations, picked=picked)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields, replace
 import casadi as ca
 import numpy as np
 
-from planner.errors import CacheError, FieldError, PlannerError
+from planner.errors import FieldError, PlannerError
 from planner.model.collision import CollisionModel
 from planner.model.simulate import simulate
 from planner.model.trajectory import Trajectory, integrate_law
@@ -24,7 +24,7 @@ from planner.model.validity import check_configuration
 from planner.planners import controllers as ctl
 from planner.planners.fold_scan import pick
 from planner.planners.kinds import DeployFullParams, DeployPartialParams, InspectionParams, PTPParams
-from planner.planners.rns_path import FoldPath, fold_index, fold_path
+from planner.planners.rns_path import FoldPath, fold_index, fold_path, path_from
 from planner.record import Phase, make_record, solver_info
 
 KINDS = {
@@ -55,17 +55,8 @@ class Plan:
 
 def _fold_path(robot, params, q0, target, duration, dt, key: str) -> FoldPath:
     """The RNS fold path from ``q0`` (the params field ``key``); a path that cannot start
-    names that field and the guards that stopped it."""
-    r = params.rns
-    try:
-        return fold_path(robot, q0, target, duration, r, dt)
-    except (FieldError, CacheError):  # a key of its own (joints.positioning, ...), or the cache's
-        raise
-    except PlannerError as exc:
-        raise FieldError(
-            f"params.{key}",
-            f"{exc} (params.rns: min_singular_value {r.min_singular_value:g} kg m^2, max_path_gain {r.max_path_gain:g})",
-        ) from None
+    names that field and the guards that stopped it (:func:`path_from`)."""
+    return path_from(key, params.rns, fold_path, robot, q0, target, duration, params.rns, dt)
 
 
 def rns_inspection_law(params: InspectionParams, robot) -> ca.Function:
@@ -220,11 +211,16 @@ def validate_params(problem, robot):
     if hasattr(params, "picked"):  # a fold angle or durations left out: picked by a scan
         try:
             params = pick(params, robot, limits, cmodel)
-        except FieldError as exc:  # a params key as the file wrote it (q_i or q_i_deg)
-            head, _, name = exc.key.partition(".")
-            key = f"params.{problem.params_key(name)}" if head == "params" else exc.key
-            raise PlannerError(f"{problem.path}.{key}: {exc.message}") from None
+        except FieldError as exc:
+            raise PlannerError(f"{problem.path}.{file_key(problem, exc.key)}: {exc.message}") from None
     return params
+
+
+def file_key(problem, key: str) -> str:
+    """``key`` (from the file's top: ``params.q_i``, ``joints.positioning``) with a params
+    key as the file wrote it (``params.q_i_deg`` for a configuration given in degrees)."""
+    head, _, name = key.partition(".")
+    return f"params.{problem.params_key(name)}" if head == "params" else key
 
 
 def picked_info(params) -> dict:
@@ -246,7 +242,7 @@ def _call(problem, params, robot, options, name: str) -> Plan:
     try:
         plan = PLANS[name](params, robot, options)
     except FieldError as exc:
-        raise PlannerError(f"{problem.path}.{exc.key}: {exc.message}") from None
+        raise PlannerError(f"{problem.path}.{file_key(problem, exc.key)}: {exc.message}") from None
     return replace(plan, extra={**plan.extra, **picked_info(params)})
 
 

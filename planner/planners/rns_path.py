@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planner.errors import FieldError, PlannerError
+from planner.errors import CacheError, FieldError, PlannerError
 from planner.model.guards import DIV_GUARD
 from planner.model.rns import cofactor_null_vector
 from planner.model.trajectory import MAX_SIM_STEPS, Trajectory, integrate_law
@@ -195,3 +195,19 @@ def fold_path(robot, q0, target: float, duration: float, rns: RNSPathSettings, d
         max_gain=float(trace.gain[: last + 1].max()),
         fold=i_fold,
     )
+
+
+def path_from(key: str, rns: RNSPathSettings, fn, *args):
+    """``fn(*args)``, a path traced from the params configuration ``key``: a path that cannot
+    start raises FieldError naming ``params.KEY`` and the guards that stopped it; a
+    FieldError with a key of its own (``joints.positioning``) and a CacheError pass as they are."""
+    try:
+        return fn(*args)
+    except (FieldError, CacheError):
+        raise
+    except PlannerError as exc:
+        raise FieldError(
+            f"params.{key}",
+            f"{exc} (params.rns: min_singular_value {rns.min_singular_value:g} kg m^2, "
+            f"max_path_gain {rns.max_path_gain:g})",
+        ) from None

@@ -147,5 +147,5 @@ def choose(problem, robot, options, planner_name: str, driven: np.ndarray, cmode
     ns = NullSpace(robot, driven, np.asarray(p.q_i))
     fallback = projected_interpolation(ns, p.q_i, p.q_f, rns.phases)
     reason = f"{planner_name}'s plan comes {clear:.3f} m close (< {clearance_m:g} m)"
-    clear = min_clearance(fallback, cmodel)
-    return dataclasses.replace(fallback, reason=reason, min_clearance_m=clear, picked=rns.picked)
+    fallback_clear = min_clearance(fallback, cmodel)
+    return dataclasses.replace(fallback, reason=reason, min_clearance_m=fallback_clear, picked=rns.picked)
