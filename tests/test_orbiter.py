@@ -140,12 +140,12 @@ def test_nlp_plan_is_valid_reactionless_and_far_below_rns(run, orbiter, problem)
 
 def test_a_start_where_the_rns_path_cannot_begin_names_the_file_and_key(tmp_path, capsys):
     """Elbow at -5 deg: sigma_min(M~_wm,P) 0.235 kg m^2 < the problem's 0.5 at q_i; one line naming
-    FILE.params.q_i and the guard."""
+    FILE.params.q_i_deg (the key as the file writes it) and the guard."""
     src = load_problem("ptp-orbiter").path.read_text()
     path = tmp_path / "ptp-orbiter-bad.toml"
     path.write_text(src.replace("q_i_deg = [-171, 35, 151, -56,", "q_i_deg = [-171, 35, 151, -5,", 1))
     code = cli.main(["solve", str(path), "--planner", "rns-3phase", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert err[0].startswith(f"planner: error: {path}.params.q_i: the reactionless path cannot start")
+    assert err[0].startswith(f"planner: error: {path}.params.q_i_deg: the reactionless path cannot start")
     assert "min_singular_value 0.5 kg m^2" in err[0]
