@@ -48,9 +48,14 @@ def invalid_advice(record: dict) -> str:
     )
 
 
+def row_values(nlp: dict, bounds: dict, x: np.ndarray) -> np.ndarray:
+    """g at ``x`` (and the parameters ``bounds['p']``), (ng,)."""
+    return np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(x, bounds["p"])).ravel()
+
+
 def violations(nlp: dict, bounds: dict, x: np.ndarray) -> np.ndarray:
     """Per row of g, how far ``x`` lies outside its bounds (0 within)."""
-    g = np.array(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(x, bounds["p"])).ravel()
+    g = row_values(nlp, bounds, x)
     return np.maximum(np.maximum(bounds["lbg"] - g, g - bounds["ubg"]), 0.0)
 
 
@@ -88,6 +93,18 @@ def best_x(res) -> np.ndarray:
     return res.best.x if res.best is not None and res.best.x is not None else res.x
 
 
+def elastic_text(entries) -> str:
+    """What an elastic phase (its ``elastic`` entries, see
+    :func:`planner.planners.nlp.elastic.recover`) left: '' without one."""
+    if not entries:
+        return ""
+    last = entries[-1]
+    return (
+        f"; an elastic phase from the start, {len(entries)} weight(s) up to {last['weight']:g} on its "
+        f"{last['rows']} violated rows, left a slack of {last['max_slack']:.3g} ({last['return_status']})"
+    )
+
+
 def solver_error(name: str, built, res, parameter: str) -> SolverError:
     """The SolverError of a failed solve ``res`` of ``built`` (see
     :func:`planner.planners.nlp.fullarm.solve`): IPOPT's status, iterations, primal
@@ -105,7 +122,7 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
     exc = SolverError(
         f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
         f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
-        f"{res.inf_pr:.3g}; {at} {worst}; to change: {advice(res.status, label)})",
+        f"{res.inf_pr:.3g}; {at} {worst}{elastic_text(res.elastic)}; to change: {advice(res.status, label)})",
         res.status,
     )
     exc.result = res

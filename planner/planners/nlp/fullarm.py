@@ -25,6 +25,7 @@ from planner.planners.nlp import repair
 from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_value
+from planner.planners.nlp.elastic import ELASTIC_STATUSES, recover
 from planner.planners.nlp.failure import best_result, solver_error
 from planner.planners.nlp.monitor import Monitor, quiet
 from planner.planners.nlp.problem import PointSpec, compile_points
@@ -90,12 +91,30 @@ def monitor_of(options, name: str) -> Monitor:
     return Monitor(name, progress=options.solver_progress, verbose=options.verbose)
 
 
-def solve(built, ipopt: dict, homotopy: tuple[float, ...], parameter: str, name: str, monitor: Monitor | None = None):
+def solve(
+    built,
+    ipopt: dict,
+    homotopy: tuple[float, ...],
+    parameter: str,
+    name: str,
+    monitor: Monitor | None = None,
+    *,
+    elastic: str = "fallback",
+):
     """IPOPT on the built NLP after a continuation in ``parameter`` (see
-    :func:`planner.planners.nlp.solver.solve_nlp`); SolverError, with IPOPT's status, the most
-    violated constraint group and what to change, if a stage fails. The error carries the
-    solve's result (``result``; its x the last iterate) for a record of its best iterate."""
-    res = solve_nlp(built, ipopt, homotopy, parameter, monitor)
+    :func:`planner.planners.nlp.solver.solve_nlp`), with an elastic phase as ``elastic``
+    says (``[nlp] elastic``; :func:`planner.planners.nlp.elastic.recover`); SolverError,
+    with IPOPT's status, the most violated constraint group and what to change, if it
+    fails. The error carries the solve's result (``result``; its x the last iterate) for a
+    record of its best iterate."""
+    monitor = monitor if monitor is not None else quiet()
+    res = None
+    if elastic == "first":
+        res = recover(built, ipopt, parameter, monitor)
+    if res is None:
+        res = solve_nlp(built, ipopt, homotopy, parameter, monitor)
+    if not res.success and elastic == "fallback" and res.status in ELASTIC_STATUSES:
+        res = recover(built, ipopt, parameter, monitor, res) or res
     if not res.success:
         raise solver_error(name, built, res, parameter)
     return res
@@ -232,6 +251,7 @@ def history_entry(mesh, controls, res, **extra) -> dict:
         "cost": res.cost,
         "iterations": res.iterations,
         "ipopt_time_s": res.ipopt_time_s,
+        **({"elastic": list(res.elastic)} if res.elastic else {}),
         **extra,
     }
 
@@ -254,7 +274,13 @@ def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solve
         setup.monitor.note(f"mesh {list(mesh)}")
         try:
             res = solve(
-                built, opts, settings.clearance_homotopy, "relax", f"{label} (mesh {list(mesh)})", setup.monitor
+                built,
+                opts,
+                settings.clearance_homotopy,
+                "relax",
+                f"{label} (mesh {list(mesh)})",
+                setup.monitor,
+                elastic=settings.elastic,
             )
         except SolverError as exc:
             failed = Solved(builder, built, exc.result, history)
@@ -290,7 +316,13 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         setup.monitor.note(f"limit repair {k + 1}")
         try:
             res = solve(
-                built, ipopt, (), "relax", f"{setup.name} on {problem.name} (limit repair {k + 1})", setup.monitor
+                built,
+                ipopt,
+                (),
+                "relax",
+                f"{setup.name} on {problem.name} (limit repair {k + 1})",
+                setup.monitor,
+                elastic=tightened.elastic,
             )
         except SolverError as exc:
             repairs[-1]["failed"] = exc.status

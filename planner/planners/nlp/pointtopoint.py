@@ -202,7 +202,9 @@ def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> d
     ipopt = {**ipopt_options(settings, options), **ipopt, **dict(options.ipopt)}
     setup = dataclasses.replace(setup, ws=ws)
     try:
-        res = solve(built, ipopt, homotopy, parameter, f"{name} on {problem.name}", setup.monitor)
+        res = solve(
+            built, ipopt, homotopy, parameter, f"{name} on {problem.name}", setup.monitor, elastic=settings.elastic
+        )
     except SolverError as exc:  # the best iterate as it is, not landed: its record says how far it ends
         attach_failed_record(
             exc, problem, robot, options, setup, Solved(builder, built, exc.result, []), (intervals,) * 2

@@ -69,6 +69,7 @@ def ipopt_options(settings, options) -> dict:
 
 # the objectives of the 3-phase and deployment NLPs (``--objective``), and all of [nlp] objective
 ARM_OBJECTIVES = ("attitude", "energy")
+ELASTIC_MODES = ("fallback", "first", "off")
 OBJECTIVES = (*ARM_OBJECTIVES, "motion")  # motion: nlp-reactionless (least joint motion)
 
 
@@ -112,6 +113,11 @@ class ArmSettings:
         from the previous optimum, as fractions of each row's violation at the initial
         guess (1: the guess is feasible); then the rows as they are; () (the default)
         for one solve: the step from a relaxed optimum to the exact rows tends to stall
+    elastic : when an elastic phase runs (:mod:`planner.planners.nlp.elastic`: the rows the
+        start violates relaxed by slacks under an l1 penalty driven to zero, then the NLP
+        from that point): "fallback" (the default) after a solve IPOPT ends infeasible
+        (Infeasible_Problem_Detected, Restoration_Failed); "first" instead of the first solve
+        whenever the start violates a row; "off" never
     refine : mesh doublings after the first solve, each in the first mesh's control space
         (reactionless controls linear and the quintic one polynomial over each of its
         intervals; twice the RK4 steps, evaluation points and attitude steps): the cost's
@@ -162,6 +168,7 @@ class ArmSettings:
     peak_norm: int = field(default=4, metadata={"min": 0, "max": 16})
     quarter_points: bool = False
     clearance_homotopy: tuple[float, ...] = ()
+    elastic: Literal[ELASTIC_MODES] = "fallback"
     refine: int = field(default=0, metadata={"min": 0, "max": 3})
     free_durations: bool = True
     duration_range: tuple[float, float] = (0.5, 2.0)

@@ -40,6 +40,9 @@ class SolveResult:
     stages : per stage, the jerk weight and IPOPT's iterations, cost and status
     best : the last stage's best iterate (:class:`~planner.planners.nlp.monitor.BestIterate`):
         what a failed solve has to show
+    elastic : per solve of an elastic phase before this one
+        (:func:`planner.planners.nlp.elastic.recover`), its weight, rows, iterations,
+        status and largest slack left; () without one
     """
 
     x: np.ndarray
@@ -52,6 +55,7 @@ class SolveResult:
     ipopt_time_s: float
     stages: tuple[dict, ...]
     best: BestIterate | None = None
+    elastic: tuple[dict, ...] = ()
 
 
 def _stage_options(ipopt: dict, k: int, stages: int) -> dict:
