@@ -9,12 +9,18 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import pytest
+from test_nlp import _check_derivatives
+from test_nlp_arm import _collision_model
 
 from planner.errors import SolverError
+from planner.options import Options
 from planner.planners.nlp import elastic
-from planner.planners.nlp.fullarm import solve
+from planner.planners.nlp.fullarm import make_builder, solve
 from planner.planners.nlp.monitor import quiet
+from planner.planners.nlp.settings import ArmSettings
 from planner.planners.nlp.solver import solve_nlp
+from planner.planners.nlp.warm_start import rns_plan
+from planner.problems import load_problem
 
 QUIET = {"print_level": 0, "sb": "yes"}
 
@@ -111,12 +117,12 @@ def test_from_an_infeasible_start_the_elastic_phase_ends_at_the_nlp_s_optimum(cu
     built = toy(disc, [-np.inf, 0.2], [1.0, 0.2], [2.0, 2.0], custom)
     ref = solve_nlp(toy(disc, [-np.inf, 0.2], [1.0, 0.2], [0.1, -0.1], custom), QUIET, (), "relax")
     assert ref.success
-    res = elastic.recover(built, QUIET, "relax", quiet(), ref)
+    res = elastic.recover(built, QUIET, "relax", quiet())
     assert res.success and res.elastic
-    assert res.elastic[-1]["max_slack"] <= elastic.DEFAULT_VIOLATION_TOL
+    assert res.elastic[-1]["max_slack"] <= elastic.SLACK_GATE and not res.elastic[-1]["slack_left"]
     assert res.elastic[-1]["rows"] == 2
     np.testing.assert_allclose(res.x, ref.x, atol=1e-6)
-    assert res.iterations == ref.iterations + sum(e["iterations"] for e in res.elastic) + res.stages[-1]["iterations"]
+    assert res.iterations == sum(e["iterations"] for e in res.elastic) + res.stages[-1]["iterations"]
 
 
 def test_rows_that_cannot_be_met_end_in_a_failure_that_says_the_elastic_phase_left_them():
@@ -129,9 +135,14 @@ def test_rows_that_cannot_be_met_end_in_a_failure_that_says_the_elastic_phase_le
     assert err.value.status in elastic.ELASTIC_STATUSES and not res.success
     assert len(res.elastic) == len(elastic.ELASTIC_WEIGHTS)
     assert res.elastic[-1]["max_slack"] > 0.1
-    assert "an elastic phase from the start" in str(err.value)
-    # its point is the elastic phase's: the least violation the penalty allows, reported as the NLP's
-    assert res.inf_pr == pytest.approx(max(np.sum(res.x**2) - 1.0, 2.0 - res.x[0]), rel=1e-6)
+    assert "an elastic phase from the start" in str(err.value) and "left a slack" in str(err.value)
+    # its point is the elastic phase's (the least violation the penalty allows), with the
+    # NLP's own cost and violation there, and every solve's iterations
+    x = res.x
+    assert res.inf_pr == pytest.approx(max(np.sum(x**2) - 1.0, 2.0 - x[0]), rel=1e-6)
+    assert res.cost == pytest.approx((x[0] - 2) ** 2 + (x[1] - 1) ** 2, rel=1e-9)
+    assert res.iterations == res.stages[0]["iterations"] + sum(e["iterations"] for e in res.elastic)
+    assert f"after {res.iterations} iterations in all" in str(err.value)
 
 
 def test_without_elastic_the_infeasible_solve_fails_at_once():
@@ -172,3 +183,70 @@ def test_where_ipopt_s_restoration_ends_infeasible_the_elastic_phase_finds_the_f
     assert res.success and res.elastic and res.elastic[-1]["max_slack"] <= elastic.DEFAULT_VIOLATION_TOL
     root = max(np.roots([1.0, 0.0, -3.0, -3.0]).real)
     assert res.x[0] == pytest.approx(root, abs=1e-6) and res.x[1] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_failed_continuation_stage_is_mended_at_its_value_and_the_continuation_goes_on():
+    """The cubic's stage at relax 0.5 ends infeasible; the elastic phase runs at 0.5 and the
+    continuation goes on from its point to the NLP's own value 0: every stage is in the result."""
+    built = toy(cubic, [0.0], [0.0], [-1.5, 0.0], target=(3.0, 0.0), scale=10.0)
+    res = solve(built, QUIET, (0.5,), "relax", "toy")
+    assert res.success and res.elastic
+    assert [st["relax"] for st in res.stages] == [0.5, 0.5, 0.0]
+    assert res.stages[0]["return_status"] == "Infeasible_Problem_Detected"
+    root = max(np.roots([1.0, 0.0, -3.0, -3.0]).real)
+    assert res.x[0] == pytest.approx(root, abs=1e-6)
+
+
+def test_first_falls_back_to_the_plain_solve_when_the_elastic_phase_fails():
+    built = toy(lambda x: [x[0] ** 2 + x[1] ** 2, x[0]], [-np.inf, 2.0], [1.0, np.inf], [0.0, 0.0])
+    with pytest.raises(SolverError) as err:
+        solve(built, QUIET, (), "relax", "toy", elastic="first")
+    res = err.value.result
+    # IPOPT's status of the plain solve, not one the elastic phase made up
+    assert err.value.status == "Infeasible_Problem_Detected" != elastic.ELASTIC_STATUS
+    assert len(res.elastic) == len(elastic.ELASTIC_WEIGHTS) and res.elastic[-1]["slack_left"]
+    assert res.iterations == res.stages[-1]["iterations"] + sum(e["iterations"] for e in res.elastic)
+
+
+def test_the_elastic_derivatives_of_a_planner_s_nlp_wrap_its_compiled_ones():
+    """ptp-3phase's NLP on a small mesh (compiled point functions behind memos): the elastic
+    functions at (x, s) are the NLP's plus the slacks' linear terms, and consistent with
+    finite differences."""
+    problem = load_problem("ptp-3phase")
+    robot = problem.load_robot()
+    settings = ArmSettings(intervals=(2, 3, 2), substeps=1)
+    ws = rns_plan(problem, robot, Options(), "rns-3phase")
+    built = make_builder(problem, robot, settings, ws, _collision_model(problem, robot)).build(settings.intervals)
+    x0 = built.bounds["x0"]
+    rows, signs, viol = elastic.violated_rows(built, x0, 1e-6)
+    assert len(rows) > 0  # the warm start's RK4 rows at least
+    el = elastic.elastic_nlp(built, rows, signs, 10.0, x0, viol)
+    nx, ng, p = len(x0), built.nlp["g"].numel(), built.bounds["p"]
+    xs = el.bounds["x0"]
+    f, grad = (np.array(v).ravel() for v in built.functions["grad_f"](x0, p))
+    g, jac = built.functions["jac_g"](x0, p)
+    fe, grad_e = (np.array(v).ravel() for v in el.functions["grad_f"](xs, p))
+    ge, jac_e = el.functions["jac_g"](xs, p)
+    assert fe[0] == pytest.approx(f[0] + 10.0 * viol.sum(), rel=1e-12)
+    np.testing.assert_array_equal(grad_e[:nx], grad)
+    np.testing.assert_array_equal(grad_e[nx:], 10.0)
+    shifted = np.array(g).ravel()
+    shifted[rows] += signs * viol
+    np.testing.assert_allclose(np.array(ge).ravel(), shifted, rtol=0, atol=1e-12)
+    # the start is feasible in the relaxed rows: each sits on the bound it violated
+    bound = np.where(signs > 0, built.bounds["lbg"][rows], built.bounds["ubg"][rows])
+    np.testing.assert_allclose(np.array(ge).ravel()[rows], bound, atol=1e-9)
+    jac_e = np.array(ca.densify(jac_e))
+    np.testing.assert_array_equal(jac_e[:, :nx], np.array(ca.densify(jac)))
+    expected = np.zeros((ng, len(rows)))
+    expected[rows, np.arange(len(rows))] = signs
+    np.testing.assert_array_equal(jac_e[:, nx:], expected)
+    uncurved = np.array(["torque limit" in lab for lab in built.labels])
+    _check_derivatives(el.functions, el.bounds, ng, uncurved)
+
+
+def test_first_is_for_a_plan_s_first_solve_only():
+    """A finer mesh and a limit repair start from an optimum: "first" falls back there."""
+    first, off = ArmSettings(elastic="first"), ArmSettings(elastic="off")
+    assert (elastic.elastic_mode(first, True), elastic.elastic_mode(first, False)) == ("first", "fallback")
+    assert elastic.elastic_mode(off, False) == "off" and elastic.elastic_mode(ArmSettings(), True) == "fallback"

@@ -15,7 +15,7 @@ above ubg), each started at that row's violation: the start is feasible, and the
 keeps the plan's shape while the penalty pulls it onto the rows. With rho above the rows'
 largest multiplier the l1 penalty is exact: the elastic optimum has s = 0 and is a KKT
 point of the NLP. rho is raised through :data:`ELASTIC_WEIGHTS` until every slack is within
-IPOPT's ``constr_viol_tol``; the NLP itself is then solved from that point.
+:data:`SLACK_GATE`; the NLP itself is then solved from that point.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 
 from planner.planners.nlp.failure import row_values, violations
 from planner.planners.nlp.monitor import Monitor
-from planner.planners.nlp.repair import WARM_IPOPT
+from planner.planners.nlp.repair import warm_ipopt
 from planner.planners.nlp.solver import SolveResult, solve_nlp
 
 # the statuses after which the elastic phase runs: IPOPT's restoration phase ended at a
@@ -37,7 +37,14 @@ ELASTIC_STATUSES = frozenset({"Infeasible_Problem_Detected", "Restoration_Failed
 # penalty weights rho tried in turn, each from the last one's optimum (in the units of the
 # cost per unit of row violation)
 ELASTIC_WEIGHTS = (1e1, 1e3, 1e5)
-DEFAULT_VIOLATION_TOL = 1e-4  # IPOPT's constr_viol_tol default: a slack within it is zero
+DEFAULT_VIOLATION_TOL = 1e-4  # IPOPT's constr_viol_tol default: rows violated beyond it get a slack
+# a largest slack within this ends the phase: the NLP's own solve from that point closes
+# the rest (an interior point leaves slacks of about mu / (rho - |lambda|), not zero)
+SLACK_GATE = 1e-4
+# the elastic solves keep their start's slacks: IPOPT's default push of 1e-2 into the
+# bounds' interior would move every slack smaller than that, and its row off its bound
+ELASTIC_IPOPT = {"bound_push": 1e-6, "bound_frac": 1e-6}
+ELASTIC_STATUS = "Elastic_Slack_Left"  # a failure of an elastic phase run without a solve before it
 
 
 @dataclass(frozen=True)
@@ -109,68 +116,141 @@ def elastic_nlp(built, rows: np.ndarray, signs: np.ndarray, weight: float, x: np
 
 
 def _entry(res: SolveResult, weight: float, nx: int, rows: np.ndarray) -> dict:
-    """One ``elastic`` entry of a solve: the weight, the rows relaxed, IPOPT's result and the largest slack left."""
+    """One ``elastic`` entry of a solve: the weight, the rows relaxed, IPOPT's result, the
+    largest slack left and whether it is beyond :data:`SLACK_GATE`."""
     return {
         "weight": weight,
         "rows": int(len(rows)),
         "iterations": res.iterations,
         "return_status": res.status,
         "max_slack": float(np.max(res.x[nx:], initial=0.0)),
+        "slack_left": bool(np.max(res.x[nx:], initial=0.0) > SLACK_GATE),
     }
 
 
-def recover(
-    built, ipopt: dict, parameter: str, monitor: Monitor, failed: SolveResult | None = None
-) -> SolveResult | None:
-    """The NLP ``built`` solved by an elastic phase from its start (``parameter`` at the
-    NLP's own value: no continuation), after the solve ``failed`` ended in one of
-    :data:`ELASTIC_STATUSES`, or in its place (``failed`` None); None when the start
-    violates no row (the elastic phase has nothing to relax).
+def _cost(built, x: np.ndarray) -> float:
+    """The NLP's cost at ``x`` (its own f, not the elastic one)."""
+    return float(ca.Function("f", [built.nlp["x"], built.nlp["p"]], [built.nlp["f"]])(x, built.bounds["p"]))
 
-    Returns the final solve's SolveResult, with every solve's iterations and time summed
-    (``failed``'s included) and ``elastic``: per elastic solve, its weight, rows,
-    iterations, status and largest slack left. When IPOPT does not solve an elastic
-    solve, or the last weight leaves a slack, the result is a failure at the elastic
-    phase's last point (its ``inf_pr`` the NLP's largest row violation there) with that
-    solve's status, or ``failed``'s (else Infeasible_Problem_Detected) when only the slacks
-    are left."""
-    tol = float(ipopt.get("constr_viol_tol", DEFAULT_VIOLATION_TOL))
+
+def at_value(built, parameter: str, value: float):
+    """``built`` with its parameter ``parameter`` set to ``value``."""
+    p = np.array(built.bounds["p"], dtype=float)
+    p[list(built.param_names).index(parameter)] = value
+    return dataclasses.replace(built, bounds={**built.bounds, "p": p})
+
+
+@dataclass(frozen=True)
+class Phase:
+    """What an elastic phase ran: per weight an entry (see :func:`_entry`), the summed
+    iterations and IPOPT time, the last point's x (nx,) and the largest slack left there."""
+
+    entries: tuple[dict, ...]
+    iterations: int
+    time_s: float
+    x: np.ndarray
+    slack: float
+    last: SolveResult
+
+
+def elastic_phase(built, ipopt: dict, parameter: str, monitor: Monitor, why: str = "") -> Phase | None:
+    """The elastic solves of ``built`` from its start, the weights of :data:`ELASTIC_WEIGHTS`
+    in turn until the largest slack is within :data:`SLACK_GATE` or IPOPT does not solve
+    one; None when the start violates no row by more than IPOPT's ``constr_viol_tol``.
+    ``why`` starts the progress note."""
     x = np.asarray(built.bounds["x0"], dtype=float)
-    rows, signs, s = violated_rows(built, x, tol)
+    rows, signs, s = violated_rows(built, x, float(ipopt.get("constr_viol_tol", DEFAULT_VIOLATION_TOL)))
     if not len(rows):
         return None
-    entries = []
-    spent = (failed.iterations, failed.ipopt_time_s) if failed is not None else (0, 0.0)
-    why = f"IPOPT stopped with {failed.status}: " if failed is not None else ""
     monitor.note(f"{why}an elastic phase from the start, which violates {len(rows)} rows by up to {s.max():.3g}")
+    entries, iterations, time_s = [], 0, 0.0
     for weight in ELASTIC_WEIGHTS:
         monitor.note(f"elastic phase, weight {weight:g}")
         el = elastic_nlp(built, rows, signs, weight, x, s)
-        res = solve_nlp(el, ipopt, (), parameter, monitor)
+        res = solve_nlp(el, {**ipopt, **ELASTIC_IPOPT}, (), parameter, monitor)
         entries.append(_entry(res, weight, el.nx, rows))
-        spent = (spent[0] + res.iterations, spent[1] + res.ipopt_time_s)
+        iterations, time_s = iterations + res.iterations, time_s + res.ipopt_time_s
         x, s = res.x[: el.nx], res.x[el.nx :]
-        if not res.success or entries[-1]["max_slack"] <= tol:
+        if not res.success or entries[-1]["max_slack"] <= SLACK_GATE:
             break
-    if not res.success or entries[-1]["max_slack"] > tol:
-        # no weight drove the slacks to zero: near this start the rows cannot all be met;
-        # the elastic optimum is the point to show (the least violation the cost allows)
-        viol = float(violations(built.nlp, built.bounds, x).max())
-        status = res.status if not res.success else failed.status if failed else "Infeasible_Problem_Detected"
-        return dataclasses.replace(
-            res,
-            x=x,
-            success=False,
-            status=status,
-            inf_pr=viol,
-            best=None,
-            iterations=spent[0],
-            ipopt_time_s=spent[1],
-            elastic=tuple(entries),
-        )
-    monitor.note("the NLP from the elastic phase's optimum")
-    start = dataclasses.replace(built, bounds={**built.bounds, "x0": x})
-    res = solve_nlp(start, {**ipopt, **WARM_IPOPT}, (), parameter, monitor)
-    return dataclasses.replace(
-        res, iterations=spent[0] + res.iterations, ipopt_time_s=spent[1] + res.ipopt_time_s, elastic=tuple(entries)
+    return Phase(tuple(entries), iterations, time_s, x, entries[-1]["max_slack"], res)
+
+
+def recover(
+    built,
+    ipopt: dict,
+    parameter: str,
+    monitor: Monitor,
+    failed: SolveResult | None = None,
+    homotopy: tuple[float, ...] = (),
+    user_ipopt: tuple = (),
+) -> SolveResult | None:
+    """The NLP ``built`` solved by an elastic phase from its start, after the solve
+    ``failed`` (of the continuation ``homotopy`` in ``parameter``) ended in one of
+    :data:`ELASTIC_STATUSES`, or in its place (``failed`` None); None when the start
+    violates no row (the elastic phase has nothing to relax).
+
+    The phase runs at the parameter value of the stage that failed (the NLP's own without
+    ``failed``); from its point the continuation goes on from that stage, warm
+    (:func:`planner.planners.nlp.repair.warm_ipopt`; ``user_ipopt``: the run's ``--ipopt``
+    pairs, over its options). ``ipopt``'s iteration and time limits hold for each solve.
+
+    Returns the last solve's SolveResult, with every solve's iterations and time summed
+    (``failed``'s included), ``failed``'s stages before its own, and ``elastic``: per
+    elastic solve its weight, rows, iterations, status and largest slack left. When the
+    slacks stay (beyond :data:`SLACK_GATE`) or IPOPT does not solve an elastic solve, the
+    result is a failure at the less violated of the elastic phase's last point and
+    ``failed``'s best iterate, with the NLP's cost and largest row violation there and
+    ``failed``'s status (:data:`ELASTIC_STATUS` without one)."""
+    values = (*homotopy, float(built.bounds["p"][list(built.param_names).index(parameter)]))
+    k = len(failed.stages) - 1 if failed is not None else len(homotopy)
+    staged = at_value(built, parameter, values[k])
+    why = f"IPOPT stopped with {failed.status}: " if failed is not None else ""
+    phase = elastic_phase(staged, ipopt, parameter, monitor, why)
+    if phase is None:
+        return None
+    before = failed.stages if failed is not None else ()
+    spent = (
+        phase.iterations + (failed.iterations if failed else 0),
+        phase.time_s + (failed.ipopt_time_s if failed else 0.0),
     )
+    if phase.slack > SLACK_GATE or not phase.last.success:
+        return _left(staged, phase, failed, spent)
+    monitor.note("the NLP from the elastic phase's point")
+    start = dataclasses.replace(built, bounds={**built.bounds, "x0": phase.x})
+    res = solve_nlp(start, warm_ipopt(ipopt, user_ipopt), values[k:-1], parameter, monitor)
+    return dataclasses.replace(
+        res,
+        iterations=spent[0] + res.iterations,
+        ipopt_time_s=spent[1] + res.ipopt_time_s,
+        stages=(*before, *res.stages),
+        elastic=phase.entries,
+    )
+
+
+def _left(staged, phase: Phase, failed: SolveResult | None, spent: tuple[int, float]) -> SolveResult:
+    """The failure of an elastic phase that left slacks (see :func:`recover`)."""
+    x, viol = phase.x, float(violations(staged.nlp, staged.bounds, phase.x).max())
+    if failed is not None and failed.best is not None and failed.best.x is not None and failed.best.violation < viol:
+        x, viol = failed.best.x, failed.best.violation
+    return dataclasses.replace(
+        phase.last,
+        x=x,
+        cost=_cost(staged, x),
+        success=False,
+        status=failed.status if failed is not None else ELASTIC_STATUS,
+        inf_pr=viol,
+        inf_du=float("nan"),
+        best=None,
+        iterations=spent[0],
+        ipopt_time_s=spent[1],
+        stages=(*(failed.stages if failed is not None else ()), *phase.last.stages),
+        elastic=phase.entries,
+    )
+
+
+def elastic_mode(settings, first_solve: bool) -> str:
+    """The elastic mode of a solve: ``[nlp] elastic``, but "first" only for a plan's first
+    solve (a finer mesh or a limit repair starts from an optimum, where an elastic phase
+    would relax the rows it tightened on purpose; those fall back as "fallback")."""
+    return "fallback" if settings.elastic == "first" and not first_solve else settings.elastic

@@ -95,14 +95,14 @@ def best_x(res) -> np.ndarray:
 
 def elastic_text(entries) -> str:
     """What an elastic phase (its ``elastic`` entries, see
-    :func:`planner.planners.nlp.elastic.recover`) left: '' without one."""
+    :func:`planner.planners.nlp.elastic.recover`) did: '' without one."""
     if not entries:
         return ""
     last = entries[-1]
-    return (
-        f"; an elastic phase from the start, {len(entries)} weight(s) up to {last['weight']:g} on its "
-        f"{last['rows']} violated rows, left a slack of {last['max_slack']:.3g} ({last['return_status']})"
-    )
+    ran = f"; an elastic phase from the start ({len(entries)} weight(s) up to {last['weight']:g} on {last['rows']} violated rows)"
+    if last["slack_left"]:
+        return f"{ran} left a slack of {last['max_slack']:.3g} ({last['return_status']})"
+    return f"{ran} met the rows, and the NLP's solve from its point stopped"
 
 
 def solver_error(name: str, built, res, parameter: str) -> SolverError:
@@ -119,9 +119,10 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
         if res.best is not None and res.best.x is not None
         else "there"
     )
+    count = f"{res.iterations} iterations in all" if res.elastic else f"{stage['iterations']} iterations"
     exc = SolverError(
         f"{name} ({parameter} {stage[parameter]:g}, {built.clearance_rows} clearance rows): IPOPT "
-        f"stopped with {res.status} after {stage['iterations']} iterations (primal infeasibility "
+        f"stopped with {res.status} after {count} (primal infeasibility "
         f"{res.inf_pr:.3g}; {at} {worst}{elastic_text(res.elastic)}; to change: {advice(res.status, label)})",
         res.status,
     )

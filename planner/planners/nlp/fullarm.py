@@ -25,7 +25,7 @@ from planner.planners.nlp import repair
 from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_value
-from planner.planners.nlp.elastic import ELASTIC_STATUSES, recover
+from planner.planners.nlp.elastic import ELASTIC_STATUSES, elastic_mode, recover
 from planner.planners.nlp.failure import best_result, solver_error
 from planner.planners.nlp.monitor import Monitor, quiet
 from planner.planners.nlp.problem import PointSpec, compile_points
@@ -100,21 +100,33 @@ def solve(
     monitor: Monitor | None = None,
     *,
     elastic: str = "fallback",
+    user_ipopt: tuple = (),
 ):
     """IPOPT on the built NLP after a continuation in ``parameter`` (see
     :func:`planner.planners.nlp.solver.solve_nlp`), with an elastic phase as ``elastic``
-    says (``[nlp] elastic``; :func:`planner.planners.nlp.elastic.recover`); SolverError,
-    with IPOPT's status, the most violated constraint group and what to change, if it
-    fails. The error carries the solve's result (``result``; its x the last iterate) for a
-    record of its best iterate."""
+    says (``[nlp] elastic``; :func:`planner.planners.nlp.elastic.recover`; ``user_ipopt``:
+    the run's ``--ipopt`` pairs, over its warm options); SolverError, with IPOPT's status,
+    the most violated constraint group and what to change, if it fails. The error carries
+    the solve's result (``result``: the last iterate, or the point an elastic phase
+    ended at) for a record of its best iterate."""
     monitor = monitor if monitor is not None else quiet()
-    res = None
-    if elastic == "first":
-        res = recover(built, ipopt, parameter, monitor)
-    if res is None:
-        res = solve_nlp(built, ipopt, homotopy, parameter, monitor)
-    if not res.success and elastic == "fallback" and res.status in ELASTIC_STATUSES:
-        res = recover(built, ipopt, parameter, monitor, res) or res
+    first = (
+        recover(built, ipopt, parameter, monitor, homotopy=homotopy, user_ipopt=user_ipopt)
+        if elastic == "first"
+        else None
+    )
+    if first is not None and first.success:
+        return first
+    res = solve_nlp(built, ipopt, homotopy, parameter, monitor)
+    if first is not None:  # the elastic phase failed: the plain solve, and what the phase cost
+        res = dataclasses.replace(
+            res,
+            iterations=res.iterations + first.iterations,
+            ipopt_time_s=res.ipopt_time_s + first.ipopt_time_s,
+            elastic=first.elastic,
+        )
+    elif not res.success and elastic == "fallback" and res.status in ELASTIC_STATUSES:
+        res = recover(built, ipopt, parameter, monitor, res, homotopy, user_ipopt) or res
     if not res.success:
         raise solver_error(name, built, res, parameter)
     return res
@@ -270,7 +282,7 @@ def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solve
         setup.monitor.note(f"building the NLP on mesh {list(mesh)}")
         built = builder.build(mesh, intervals, start)
         # from a coarser optimum IPOPT's default push into the bounds' interior moves the start away
-        opts = repair.warm_ipopt(ipopt, options) if level else ipopt
+        opts = repair.warm_ipopt(ipopt, options.ipopt) if level else ipopt
         setup.monitor.note(f"mesh {list(mesh)}")
         try:
             res = solve(
@@ -280,7 +292,8 @@ def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solve
                 "relax",
                 f"{label} (mesh {list(mesh)})",
                 setup.monitor,
-                elastic=settings.elastic,
+                elastic=elastic_mode(settings, level == 0),
+                user_ipopt=options.ipopt,
             )
         except SolverError as exc:
             failed = Solved(builder, built, exc.result, history)
@@ -312,7 +325,7 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
         built = builder.build(mesh, controls)
         lo, hi = built.bounds["lbx"], built.bounds["ubx"]
         built = dataclasses.replace(built, bounds={**built.bounds, "x0": np.clip(solved.res.x, lo, hi)})
-        ipopt = repair.warm_ipopt(ipopt_options(tightened, options), options)
+        ipopt = repair.warm_ipopt(ipopt_options(tightened, options), options.ipopt)
         setup.monitor.note(f"limit repair {k + 1}")
         try:
             res = solve(
@@ -322,7 +335,8 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
                 "relax",
                 f"{setup.name} on {problem.name} (limit repair {k + 1})",
                 setup.monitor,
-                elastic=tightened.elastic,
+                elastic=elastic_mode(tightened, False),
+                user_ipopt=options.ipopt,
             )
         except SolverError as exc:
             repairs[-1]["failed"] = exc.status

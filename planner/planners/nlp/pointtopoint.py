@@ -203,7 +203,14 @@ def _solved(problem, robot, options, setup: PlanSetup, ipopt: dict, driven) -> d
     setup = dataclasses.replace(setup, ws=ws)
     try:
         res = solve(
-            built, ipopt, homotopy, parameter, f"{name} on {problem.name}", setup.monitor, elastic=settings.elastic
+            built,
+            ipopt,
+            homotopy,
+            parameter,
+            f"{name} on {problem.name}",
+            setup.monitor,
+            elastic=settings.elastic,
+            user_ipopt=options.ipopt,
         )
     except SolverError as exc:  # the best iterate as it is, not landed: its record says how far it ends
         attach_failed_record(

@@ -27,10 +27,10 @@ MARGIN_KEYS = ("rate_margin", "accel_margin", "torque_margin")  # in the order o
 WARM_IPOPT = {"mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
 
 
-def warm_ipopt(ipopt: dict, options) -> dict:
+def warm_ipopt(ipopt: dict, user_ipopt=()) -> dict:
     """IPOPT options ``ipopt`` for a solve from an earlier optimum: :data:`WARM_IPOPT`
-    over them, the run's ``--ipopt`` pairs over both."""
-    return {**ipopt, **WARM_IPOPT, **dict(options.ipopt)}
+    over them, the run's ``--ipopt`` pairs (``user_ipopt``, (key, value) pairs) over both."""
+    return {**ipopt, **WARM_IPOPT, **dict(user_ipopt)}
 
 
 def limit_ratios(record: dict, limits, robot=None) -> tuple[float, ...]:

@@ -115,9 +115,11 @@ class ArmSettings:
         for one solve: the step from a relaxed optimum to the exact rows tends to stall
     elastic : when an elastic phase runs (:mod:`planner.planners.nlp.elastic`: the rows the
         start violates relaxed by slacks under an l1 penalty driven to zero, then the NLP
-        from that point): "fallback" (the default) after a solve IPOPT ends infeasible
-        (Infeasible_Problem_Detected, Restoration_Failed); "first" instead of the first solve
-        whenever the start violates a row; "off" never
+        from that point, the continuation going on from the stage that failed): "fallback"
+        (the default) after a solve IPOPT ends infeasible (Infeasible_Problem_Detected,
+        Restoration_Failed); "first" in place of a plan's first solve whenever its start
+        violates a row (the plain solve still runs if the phase leaves slacks; finer meshes
+        and limit repairs fall back as "fallback"); "off" never
     refine : mesh doublings after the first solve, each in the first mesh's control space
         (reactionless controls linear and the quintic one polynomial over each of its
         intervals; twice the RK4 steps, evaluation points and attitude steps): the cost's

@@ -40,9 +40,9 @@ class SolveResult:
     stages : per stage, the jerk weight and IPOPT's iterations, cost and status
     best : the last stage's best iterate (:class:`~planner.planners.nlp.monitor.BestIterate`):
         what a failed solve has to show
-    elastic : per solve of an elastic phase before this one
-        (:func:`planner.planners.nlp.elastic.recover`), its weight, rows, iterations,
-        status and largest slack left; () without one
+    elastic : per solve of an elastic phase (:func:`planner.planners.nlp.elastic.recover`)
+        that this solve followed, or, on a failure, ended with: its weight, rows,
+        iterations, status and largest slack left; () without one
     """
 
     x: np.ndarray
