@@ -13,7 +13,11 @@ from planner.errors import SolverError
 # the row groups (their labels contain the key) and what a user changes when one stays
 # violated; the first key found in a label wins
 ROW_ADVICE = (
-    ("clearance", "start from a collision-free plan, or lower [limits] clearance_m"),
+    (
+        "clearance",
+        "start from a collision-free plan, bound the collision geometry tighter ([nlp] flat_ends = true, "
+        "and tight_base = true on a box base), or lower [limits] clearance_m",
+    ),
     ("torque limit", "lengthen [params] durations, or raise [limits] effort"),
     ("acceleration limit", "lengthen [params] durations, or raise [limits] acceleration"),
     ("angle limit", "move q_i or q_f away from the joint limits, or widen [limits] lower/upper"),
