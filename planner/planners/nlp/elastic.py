@@ -28,8 +28,8 @@ import numpy as np
 
 from planner.planners.nlp.failure import row_values, violations
 from planner.planners.nlp.monitor import Monitor
-from planner.planners.nlp.repair import warm_ipopt
-from planner.planners.nlp.solver import SolveResult, solve_nlp
+from planner.planners.nlp.repair import WARM_IPOPT, warm_ipopt
+from planner.planners.nlp.solver import SolveResult, at_value, solve_nlp
 
 # the statuses after which the elastic phase runs: IPOPT's restoration phase ended at a
 # point it could not make feasible
@@ -43,7 +43,7 @@ DEFAULT_VIOLATION_TOL = 1e-4  # IPOPT's constr_viol_tol default: rows violated b
 SLACK_GATE = 1e-4
 # the elastic solves keep their start's slacks: IPOPT's default push of 1e-2 into the
 # bounds' interior would move every slack smaller than that, and its row off its bound
-ELASTIC_IPOPT = {"bound_push": 1e-6, "bound_frac": 1e-6}
+ELASTIC_IPOPT = {key: WARM_IPOPT[key] for key in ("bound_push", "bound_frac")}
 ELASTIC_STATUS = "Elastic_Slack_Left"  # a failure of an elastic phase run without a solve before it
 
 
@@ -118,26 +118,20 @@ def elastic_nlp(built, rows: np.ndarray, signs: np.ndarray, weight: float, x: np
 def _entry(res: SolveResult, weight: float, nx: int, rows: np.ndarray) -> dict:
     """One ``elastic`` entry of a solve: the weight, the rows relaxed, IPOPT's result, the
     largest slack left and whether it is beyond :data:`SLACK_GATE`."""
+    slack = float(np.max(res.x[nx:], initial=0.0))
     return {
         "weight": weight,
         "rows": int(len(rows)),
         "iterations": res.iterations,
         "return_status": res.status,
-        "max_slack": float(np.max(res.x[nx:], initial=0.0)),
-        "slack_left": bool(np.max(res.x[nx:], initial=0.0) > SLACK_GATE),
+        "max_slack": slack,
+        "slack_left": slack > SLACK_GATE,
     }
 
 
 def _cost(built, x: np.ndarray) -> float:
     """The NLP's cost at ``x`` (its own f, not the elastic one)."""
     return float(ca.Function("f", [built.nlp["x"], built.nlp["p"]], [built.nlp["f"]])(x, built.bounds["p"]))
-
-
-def at_value(built, parameter: str, value: float):
-    """``built`` with its parameter ``parameter`` set to ``value``."""
-    p = np.array(built.bounds["p"], dtype=float)
-    p[list(built.param_names).index(parameter)] = value
-    return dataclasses.replace(built, bounds={**built.bounds, "p": p})
 
 
 @dataclass(frozen=True)
@@ -215,7 +209,7 @@ def recover(
         phase.time_s + (failed.ipopt_time_s if failed else 0.0),
     )
     if phase.slack > SLACK_GATE or not phase.last.success:
-        return _left(staged, phase, failed, spent)
+        return _left(staged, phase, failed, before, spent)
     monitor.note("the NLP from the elastic phase's point")
     start = dataclasses.replace(built, bounds={**built.bounds, "x0": phase.x})
     res = solve_nlp(start, warm_ipopt(ipopt, user_ipopt), values[k:-1], parameter, monitor)
@@ -228,8 +222,9 @@ def recover(
     )
 
 
-def _left(staged, phase: Phase, failed: SolveResult | None, spent: tuple[int, float]) -> SolveResult:
-    """The failure of an elastic phase that left slacks (see :func:`recover`)."""
+def _left(staged, phase: Phase, failed: SolveResult | None, before: tuple, spent: tuple[int, float]) -> SolveResult:
+    """The failure of an elastic phase that left slacks (see :func:`recover`; ``before``:
+    ``failed``'s stages, ``spent``: the iterations and time of every solve)."""
     x, viol = phase.x, float(violations(staged.nlp, staged.bounds, phase.x).max())
     if failed is not None and failed.best is not None and failed.best.x is not None and failed.best.violation < viol:
         x, viol = failed.best.x, failed.best.violation
@@ -244,7 +239,7 @@ def _left(staged, phase: Phase, failed: SolveResult | None, spent: tuple[int, fl
         best=None,
         iterations=spent[0],
         ipopt_time_s=spent[1],
-        stages=(*(failed.stages if failed is not None else ()), *phase.last.stages),
+        stages=(*before, *phase.last.stages),
         elastic=phase.entries,
     )
 

@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import SolverError
+from planner.planners.nlp.solver import at_value
 
 # the row groups (their labels contain the key) and what a user changes when one stays
 # violated; the first key found in a label wins
@@ -115,9 +116,8 @@ def solver_error(name: str, built, res, parameter: str) -> SolverError:
     infeasibility, the most violated row group at its best iterate (:func:`best_x`), and
     what to change; its ``result`` is ``res``."""
     stage = res.stages[-1]
-    p = np.array(built.bounds["p"], dtype=float)
-    p[built.param_names.index(parameter)] = stage[parameter]
-    label, worst = worst_violation(built.nlp, {**built.bounds, "p": p}, built.labels, best_x(res))
+    staged = at_value(built, parameter, stage[parameter])
+    label, worst = worst_violation(built.nlp, staged.bounds, built.labels, best_x(res))
     at = (
         f"at its best iterate (iteration {res.best.iteration}),"
         if res.best is not None and res.best.x is not None

@@ -5,6 +5,7 @@ one solve, or a continuation in one NLP parameter, watched by a
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +57,14 @@ class SolveResult:
     stages: tuple[dict, ...]
     best: BestIterate | None = None
     elastic: tuple[dict, ...] = ()
+
+
+def at_value(built, parameter: str, value: float):
+    """``built`` (a frozen dataclass with ``bounds`` and ``param_names``) with its NLP
+    parameter ``parameter`` set to ``value`` in ``bounds['p']``."""
+    p = np.array(built.bounds["p"], dtype=float)
+    p[list(built.param_names).index(parameter)] = value
+    return dataclasses.replace(built, bounds={**built.bounds, "p": p})
 
 
 def _stage_options(ipopt: dict, k: int, stages: int) -> dict:
