@@ -250,3 +250,20 @@ def test_first_is_for_a_plan_s_first_solve_only():
     first, off = ArmSettings(elastic="first"), ArmSettings(elastic="off")
     assert (elastic.elastic_mode(first, True), elastic.elastic_mode(first, False)) == ("first", "fallback")
     assert elastic.elastic_mode(off, False) == "off" and elastic.elastic_mode(ArmSettings(), True) == "fallback"
+
+
+def test_the_run_s_ipopt_pairs_go_over_the_elastic_solves_options(monkeypatch):
+    """A user's ``--ipopt bound_push=...`` reaches the elastic solves as well as the NLP's
+    solve after them (each over the options the phase sets itself)."""
+    seen = []
+
+    def spy(built, ipopt, *args, **kwargs):
+        seen.append(dict(ipopt))
+        return solve_nlp(built, ipopt, *args, **kwargs)
+
+    monkeypatch.setattr(elastic, "solve_nlp", spy)
+    built = toy(disc, [-np.inf, 0.2], [1.0, 0.2], [2.0, 2.0])
+    res = elastic.recover(built, QUIET, "relax", quiet(), user_ipopt=(("bound_push", 0.01),))
+    assert res.success and len(seen) == len(res.elastic) + 1
+    assert all(opts["bound_push"] == 0.01 for opts in seen)
+    assert all(opts["bound_frac"] == elastic.ELASTIC_IPOPT["bound_frac"] for opts in seen)

@@ -147,11 +147,14 @@ class Phase:
     last: SolveResult
 
 
-def elastic_phase(built, ipopt: dict, parameter: str, monitor: Monitor, why: str = "") -> Phase | None:
+def elastic_phase(
+    built, ipopt: dict, parameter: str, monitor: Monitor, why: str = "", user_ipopt: tuple = ()
+) -> Phase | None:
     """The elastic solves of ``built`` from its start, the weights of :data:`ELASTIC_WEIGHTS`
     in turn until the largest slack is within :data:`SLACK_GATE` or IPOPT does not solve
     one; None when the start violates no row by more than IPOPT's ``constr_viol_tol``.
-    ``why`` starts the progress note."""
+    ``why`` starts the progress note; ``user_ipopt``, the run's ``--ipopt`` pairs, go over
+    :data:`ELASTIC_IPOPT` as over ``ipopt``."""
     x = np.asarray(built.bounds["x0"], dtype=float)
     rows, signs, s = violated_rows(built, x, float(ipopt.get("constr_viol_tol", DEFAULT_VIOLATION_TOL)))
     if not len(rows):
@@ -161,7 +164,7 @@ def elastic_phase(built, ipopt: dict, parameter: str, monitor: Monitor, why: str
     for weight in ELASTIC_WEIGHTS:
         monitor.note(f"elastic phase, weight {weight:g}")
         el = elastic_nlp(built, rows, signs, weight, x, s)
-        res = solve_nlp(el, {**ipopt, **ELASTIC_IPOPT}, (), parameter, monitor)
+        res = solve_nlp(el, {**ipopt, **ELASTIC_IPOPT, **dict(user_ipopt)}, (), parameter, monitor)
         entries.append(_entry(res, weight, el.nx, rows))
         iterations, time_s = iterations + res.iterations, time_s + res.ipopt_time_s
         x, s = res.x[: el.nx], res.x[el.nx :]
@@ -200,7 +203,7 @@ def recover(
     k = len(failed.stages) - 1 if failed is not None else len(homotopy)
     staged = at_value(built, parameter, values[k])
     why = f"IPOPT stopped with {failed.status}: " if failed is not None else ""
-    phase = elastic_phase(staged, ipopt, parameter, monitor, why)
+    phase = elastic_phase(staged, ipopt, parameter, monitor, why, user_ipopt)
     if phase is None:
         return None
     before = failed.stages if failed is not None else ()
