@@ -38,6 +38,10 @@ class Options:
     progress : show progress bars
     solver_progress : a progress line of each IPOPT solve on stderr (iteration, objective,
         infeasibilities, elapsed time; see :mod:`planner.planners.nlp.monitor`)
+    free_floating_plan : RW mode of the NLP planners (no flag): the record of the same
+        problem's free-floating run of the same planner and options, which the plan with
+        wheels starts from instead of solving it again (the report passes its own run's);
+        the plan is the same either way
     """
 
     wheels: bool = False
@@ -50,12 +54,17 @@ class Options:
     verbose: bool = False
     progress: bool = False
     solver_progress: bool = False
+    free_floating_plan: dict | None = None
 
     def __post_init__(self):
         if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not math.isfinite(self.dt):
             raise PlannerError(f"Options.dt: expected a finite step [s], got {self.dt!r}")
         if self.dt <= 0:
             raise PlannerError(f"Options.dt: expected a positive step [s], got {self.dt!r}")
+        if self.free_floating_plan is not None and not isinstance(self.free_floating_plan, dict):
+            raise PlannerError(
+                f"Options.free_floating_plan: expected a record (dict), got {self.free_floating_plan!r:.60}"
+            )
         if self.grid is not None and (isinstance(self.grid, bool) or not isinstance(self.grid, int)):
             raise PlannerError(f"--grid: expected an integer, got {self.grid!r}")
         if self.warm_start is not None and (not isinstance(self.warm_start, str) or not self.warm_start):

@@ -49,6 +49,8 @@ APPLICABLE: dict[str, frozenset] = {
     "nlp-reactionless": frozenset({"ipopt", "verbose", "warm_start"}),
 }
 
+# the planners whose RW mode starts from their free-floating plan (Options.free_floating_plan)
+FREE_FLOATING_START = frozenset(fullarm.PLANNERS)
 # the planners that simulate a start with angular momentum ([params] momentum, free-floating
 # mode): the closed-form ones; the NLP's dynamics are those of zero momentum
 DRIFTING = frozenset(maneuvers.PLANNERS)
@@ -65,6 +67,10 @@ def takers(option: str) -> list[str]:
 
 def check_applicable(planner: str, options: Options) -> None:
     """Refuse a run option given to a planner it does not apply to (one line naming both)."""
+    if options.free_floating_plan is not None and planner not in fullarm.PLANNERS:
+        raise PlannerError(
+            f"planner '{planner}' does not take a free-floating plan (it applies to: {', '.join(fullarm.PLANNERS)})"
+        )
     for name in given_options(options):
         if name not in APPLICABLE.get(planner, ()):
             raise PlannerError(

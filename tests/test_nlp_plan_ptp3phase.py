@@ -2,6 +2,8 @@
 better than rns-3phase and at its reference optimum (the tests of tests/nlp_plans.py); its record read
 back by plot, export and animate; with ``-m slow``, the RW-mode plan too."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from nlp_plans import (  # noqa: F401 (the test_* functions are collected here with this file's plan)
@@ -17,7 +19,7 @@ from planner import cli
 from planner.options import Options
 from planner.record import write_record
 from planner.report import reference as ref
-from planner.report.reference_update import solve_entry
+from planner.report.reference_update import entry_options
 from planner.solving import solve
 
 
@@ -27,9 +29,11 @@ def plan():
 
 
 @pytest.fixture(scope="module")
-def wheel_plan():
-    """nlp-3phase --wheels on ptp-3phase, solved as its reference entry's run."""
-    return solve_entry(entry("ptp-3phase", "nlp-3phase", "wheels"))
+def wheel_plan(plan):
+    """nlp-3phase --wheels on ptp-3phase, its reference entry's run, given the free-floating
+    plan's record (as the report gives its free-floating run's) instead of solving it again."""
+    wheels = entry("ptp-3phase", "nlp-3phase", "wheels")
+    return solve(wheels.problem, wheels.planner, replace(entry_options(wheels.options), free_floating_plan=plan.rec))
 
 
 @pytest.mark.slow  # the RW-mode solve of the wheel test
@@ -47,6 +51,11 @@ def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plan, wh
     rec = wheel_plan
     js = solve(problem, "joint-interp", Options(wheels=True))
     assert rec["mode"] == "rw" and rec["solver"]["return_status"] == "Solve_Succeeded"
+    # started from the free-floating plan, which the wheels then improve in fewer iterations
+    first, last = rec["metrics"]["mesh_history"][0], rec["metrics"]["mesh_history"][-1]
+    assert first["free_floating"] == "Solve_Succeeded" and "free_floating" not in last
+    assert first["cost"] == pytest.approx(free["solver"]["cost"], rel=1e-9)
+    assert last["iterations"] < first["iterations"]
     block = rec["validity"]
     assert block["valid"], block["violations"]
     assert block["max_rw_torque_ratio"] <= 1.0 and block["max_rw_speed_ratio"] <= 1.0

@@ -2,9 +2,10 @@
 
 Entries whose solve took longer than ``planner.report.reference_update.SLOW_S`` at update time are
 marked ``slow``; CI runs ``pytest -m "not slow"``. ``planner reference update`` rewrites
-the data (the only writer). The slow NLP entries of ptp-3phase and deploy-partial are
-compared in CI all the same, by tests/test_nlp_plan_ptp3phase.py and
-tests/test_nlp_plan_deploy.py, against the plans they solve for their own checks.
+the data (the only writer). The slow NLP entries of ptp-3phase and deploy-partial, and
+deploy-partial's RW-mode one, are compared in CI all the same, by
+tests/test_nlp_plan_ptp3phase.py and tests/test_nlp_plan_deploy.py, against the plans they
+solve for their own checks.
 """
 
 import dataclasses

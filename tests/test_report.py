@@ -427,3 +427,48 @@ def test_full_only_must_name_the_problems_planners(tmp_path):
     path.write_text(src.replace('full_only = ["nlp-reactionless"]', 'full_only = ["rns-3phase"]', 1))
     with pytest.raises(PlannerError, match=r"p\.toml\.full_only\[0\]: 'rns-3phase' is not listed in planners"):
         load_problem(path)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_job_that_waits_starts_after_its_prerequisite_as_prepared_from_its_outcome(monkeypatch, workers):
+    """``waits``: job 1 (the most expensive, so first without the wait) starts once job 0 has
+    ended, as ``prepare`` makes it from job 0's outcome; on one worker and on two."""
+    from planner.options import Options
+    from planner.report import pool as report_pool
+
+    monkeypatch.setattr(report_pool, "worker_count", lambda jobs: workers)
+    ptp, deploy = (str(load_problem(name).path) for name in ("ptp-3phase", "deploy-full"))
+    jobs = [(ptp, "joint-interp", Options()), (deploy, "no-such-planner", Options())]
+    seen, order = {}, []
+
+    def prepare(outcome):
+        seen["prerequisite"] = outcome
+        return deploy, "rns-deploy", Options()
+
+    report_pool.solve_all(jobs, [0.0, 99.0], lambda k, outcome: order.append((k, outcome)), waits={1: (0, prepare)})
+    assert [k for k, _ in order] == [0, 1]
+    assert seen["prerequisite"].record["planner"] == "joint-interp"
+    assert order[1][1].error is None and order[1][1].record["planner"] == "rns-deploy"
+
+
+def test_an_rw_nlp_run_of_the_report_starts_from_its_free_floating_run():
+    """The report's RW run of an NLP planner gets the free-floating run's record: at once when
+    that run is cached; else it waits for that run and gets its record, or runs as it was
+    when that run failed; the record's cache key is the run's without it."""
+    from planner.options import Options
+    from planner.report.sections import Run, Section, _with_free_floating_plan
+
+    prob = load_problem("ptp-3phase")
+    free, rw = Run(prob, "nlp-3phase"), Run(prob, "nlp-3phase", wheels=True)
+    section = Section(prob, [free, rw])
+    job = (str(prob.path), "nlp-3phase", Options(wheels=True))
+    free.record = {"planner": "nlp-3phase", "q": [[0.0]]}
+    waits = {}
+    path, planner, options = _with_free_floating_plan(section, rw, job, {}, waits, 3)
+    assert options.free_floating_plan is free.record and not waits and (path, planner) == job[:2]
+    free.record = None
+    assert _with_free_floating_plan(section, rw, job, {(prob.name, "nlp-3phase"): 1}, waits, 3) == job
+    prerequisite, prepare = waits[3]
+    assert prerequisite == 1 and prepare(None) == job  # the free-floating run failed: as it was
+    free.record = {"planner": "nlp-3phase"}
+    assert prepare(None)[2].free_floating_plan is free.record

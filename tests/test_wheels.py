@@ -9,9 +9,9 @@ interpolated linearly between samples. The record's own attitude must agree with
 
 import numpy as np
 import pytest
-from conftest import crba_base_rates
+from conftest import crba_base_rates, small_nlp_problem
 
-from planner.errors import PlannerError
+from planner.errors import PlannerError, SolverError
 from planner.model import zero_momentum
 from planner.model.attitude import deviation_deg
 from planner.model.simulate import simulate
@@ -189,3 +189,33 @@ def test_the_compiled_tracking_takes_the_numpy_steps(monkeypatch):
     assert np.array_equal(np.isnan(tc), np.isnan(tn)) and np.isnan(tc[1499:, 1]).all()
     with pytest.raises(ValueError, match="expected G"):
         zero_momentum.saturated_momenta(demand, G[:-1], g, h, effort, speed)
+
+
+def test_rw_mode_of_the_nlp_starts_from_the_free_floating_plan_or_says_why_not(tmp_path):
+    """RW mode solves the free-floating NLP first and starts the NLP with wheels from its
+    optimum; when IPOPT does not solve the free-floating NLP (here: three iterations), the
+    record's first mesh history entry keeps its status and the NLP with wheels starts from the
+    warm start."""
+    problem = load_problem(small_nlp_problem(tmp_path, "ptp-rw-start", 3))
+    with pytest.raises(SolverError) as err:
+        solve(problem, "nlp-3phase", Options(wheels=True))
+    history = err.value.record["metrics"]["mesh_history"]
+    assert [h.get("free_floating") for h in history] == ["Maximum_Iterations_Exceeded", None]
+    assert [h["iterations"] for h in history] == [3, 3] and err.value.record["solver"]["iterations"] == 6
+    assert err.value.record["metrics"]["warm_start"] == "rns-3phase"
+
+
+def test_a_free_floating_plan_is_refused_where_it_is_no_start():
+    """Options.free_floating_plan (the report's): only for the NLP planners' RW mode, and only
+    the free-floating record of the same planner and problem; each refusal one line, before
+    any solve."""
+    record = {"problem": "ptp-3phase", "planner": "nlp-3phase", "mode": "free-floating"}
+    with pytest.raises(PlannerError, match=r"^Options.free_floating_plan: expected a record \(dict\)"):
+        Options(free_floating_plan="r.json")
+    with pytest.raises(PlannerError, match=r"planner 'joint-interp' does not take a free-floating plan"):
+        solve("ptp-3phase", "joint-interp", Options(wheels=True, free_floating_plan=record))
+    with pytest.raises(PlannerError, match=r"is the start of RW mode \(--wheels\)"):
+        solve("ptp-3phase", "nlp-3phase", Options(free_floating_plan=record))
+    other = {**record, "mode": "rw"}
+    with pytest.raises(PlannerError, match=r"expected the free-floating plan of nlp-3phase on ptp-3phase, got"):
+        solve("ptp-3phase", "nlp-3phase", Options(wheels=True, free_floating_plan=other))

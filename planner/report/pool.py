@@ -14,7 +14,7 @@ import os
 import time
 import traceback
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
 from planner.errors import PlannerError
@@ -61,25 +61,44 @@ def solve_all(
     costs: list[float],
     on_done: Callable[[int, Outcome], None],
     worker: Callable[..., Outcome] = solve_one,
+    waits: dict[int, tuple[int, Callable[[Outcome], tuple]]] | None = None,
 ) -> None:
     """Solve ``jobs`` (problem file, planner, options), calling ``on_done(index, outcome)`` as each ends.
 
     ``costs`` (expected seconds per job) order the work longest first, so that the long
     NLP solves do not end up one after another at the end. ``worker`` (a module-level
-    function, sent to the worker processes by name) runs one job. An exception here
-    (SIGTERM, Ctrl-C) cancels the queued jobs and ends the workers at once.
+    function, sent to the worker processes by name) runs one job. ``waits``: job j -> (k,
+    ``prepare``): job j starts once job k has ended, as ``prepare(k's outcome)`` (its
+    problem file, planner and options). An exception here (SIGTERM, Ctrl-C) cancels the
+    queued jobs and ends the workers at once.
     """
-    workers = worker_count(len(jobs))
-    order = sorted(range(len(jobs)), key=lambda k: -costs[k])
-    if workers == 1:
-        for i in order:
-            on_done(i, worker(*jobs[i]))
+    waits = waits or {}
+    after: dict[int, list[int]] = {}
+    for j, (k, _) in waits.items():
+        after.setdefault(k, []).append(j)
+    order = sorted((k for k in range(len(jobs)) if k not in waits), key=lambda k: -costs[k])
+    if worker_count(len(jobs)) == 1:
+        queue = list(order)
+        while queue:
+            i = queue.pop(0)
+            outcome = worker(*jobs[i])
+            on_done(i, outcome)
+            for j in after.get(i, ()):
+                jobs[j] = waits[j][1](outcome)
+                queue.insert(0, j)
         return
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(worker_count(len(jobs)), mp_context=multiprocessing.get_context("spawn"))
     try:
-        futures = {pool.submit(worker, *jobs[i]): i for i in order}
-        for future in as_completed(futures):
-            on_done(futures[future], future.result())
+        running = {pool.submit(worker, *jobs[i]): i for i in order}
+        while running:
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                i = running.pop(future)
+                outcome = future.result()
+                on_done(i, outcome)
+                for j in after.get(i, ()):
+                    jobs[j] = waits[j][1](outcome)
+                    running[pool.submit(worker, *jobs[j])] = j
     except BaseException:  # SIGTERM, Ctrl-C, a failed callback: stop now, not after the queue
         # the running solves would go on for minutes and the executor has no public way to
         # stop them: its processes (which shutdown() forgets) are ended here

@@ -27,6 +27,7 @@ Modules, from the bottom up:
 - ``repair``: limit repairs, a plan re-solved with the margins of the limits its samples exceed
 - ``elastic``: an elastic phase, the rows a start violates relaxed under an l1 penalty driven
   to zero, after IPOPT's restoration ends a solve infeasible
+- ``plan_record``: the record of a solved NLP plan (and of a failed solve's best iterate)
 - ``fullarm``: the planner functions ``nlp-3phase`` and ``nlp-deploy``
 - ``endpoint``: Newton steps that land an exactly integrated reactionless phase on its end
 - ``retime``: a solved plan re-timed, the warm start of another duration (``--warm-start``)

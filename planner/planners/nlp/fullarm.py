@@ -13,21 +13,20 @@ driven joints (all arm joints unless ``[nlp] joints`` says otherwise).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
 
 from planner.errors import PlannerError, SolverError
 from planner.model.collision import CollisionModel
-from planner.model.simulate import simulate
 from planner.planners.nlp import repair
 from planner.planners.nlp.assembly import Builder
 from planner.planners.nlp.clearance import ClearanceModel
 from planner.planners.nlp.conventional import energy_value
 from planner.planners.nlp.elastic import ELASTIC_STATUSES, elastic_mode, recover
-from planner.planners.nlp.failure import best_result, solver_error
+from planner.planners.nlp.failure import solver_error
 from planner.planners.nlp.monitor import Monitor, quiet
+from planner.planners.nlp.plan_record import PlanSetup, Solved, attach_failed_record, history_entry, record_of
 from planner.planners.nlp.problem import PointSpec, compile_points
 from planner.planners.nlp.reactionless import NullSpace, momentum_value
 from planner.planners.nlp.readback import read_solution
@@ -35,9 +34,10 @@ from planner.planners.nlp.settings import ARM_OBJECTIVES, ArmSettings, ipopt_opt
 from planner.planners.nlp.solver import solve_nlp
 from planner.planners.nlp.torque import needed as torque_needed
 from planner.planners.nlp.torque import torque_spec
-from planner.planners.nlp.warm_start import WarmStart, choose
+from planner.planners.nlp.warm_start import WarmStart, choose, record_start
 from planner.planners.nlp.wheels import WheelModel
-from planner.record import make_record, solver_info
+
+FREE_FLOATING_START = "the free-floating plan"  # the start's name in RW mode
 
 
 def _settings(settings: ArmSettings, options) -> ArmSettings:
@@ -175,59 +175,10 @@ def make_builder(
     return Builder(robot, ws, settings, limits, functions, ns, cl, driven, wheels)
 
 
-@dataclass(frozen=True)
-class PlanSetup:
-    """What an NLP plan is solved with: the record's planner ``name``, the ``[nlp]``
-    settings, the warm start, the problem's collision model, the planned wheels (None:
-    free-floating) and what its solves show (:func:`monitor_of`; default: nothing)."""
-
-    name: str
-    settings: ArmSettings
-    ws: WarmStart
-    cmodel: CollisionModel
-    wheels: WheelModel | None = None
-    monitor: Monitor = field(default_factory=quiet)
-
-
-@dataclass(frozen=True)
-class Solved:
-    """An NLP solve's outcome: the builder, the NLP it built, IPOPT's result of the last
-    mesh and the mesh history (per mesh: 'intervals', 'cost', 'iterations', 'ipopt_time_s')."""
-
-    builder: Builder
-    built: object
-    res: object
-    history: list
-
-
-def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
-    """The record's NLP metrics: warm start, switches, clearance rows, mesh history."""
-    settings, ws, cmodel, built, history = setup.settings, setup.ws, setup.cmodel, solved.built, solved.history
-    meshes = [h for h in history if "limit_repair" not in h and "best_iterate" not in h]  # solved meshes
-    return {
-        "objective": settings.objective,
-        "warm_start": ws.name,
-        "warm_start_reason": ws.reason,
-        "warm_start_min_clearance_m": ws.min_clearance_m,
-        "driven_joints": [robot.arm_joints[i] for i in built.driven],
-        "switch_configurations_rad": sol.switches,
-        "switch_mismatch_rad": sol.switch_mismatch_rad,
-        "rl_integration_defect_rad": sol.rl_defect_rad,
-        "rl_control_correction_rad_s": sol.control_correction_rad_s,
-        "clearance_rows": built.clearance_rows,
-        "nlp_limit_fallbacks": solved.builder.fallbacks,
-        "clearance_certified_pairs": [[cmodel.pairs[k].a, cmodel.pairs[k].b] for k in solved.builder.cl.certified],
-        "nlp_node_t": sol.node_t.tolist(),
-        "mesh_history": history,
-        "mesh_change": abs(meshes[-1]["cost"] - meshes[-2]["cost"]) / abs(meshes[-1]["cost"])
-        if settings.refine and len(meshes) > 1
-        else None,
-        **ws.picked,
-    }
-
-
 def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
-    """Full-arm NLP plan: warm start from ``warm``, optimise, integrate and re-simulate.
+    """Full-arm NLP plan: warm start from ``warm``, optimise, integrate and re-simulate; in
+    RW mode the NLP with wheels starts from the free-floating NLP's optimum
+    (:func:`free_floating_start`).
 
     Parameters
     ----------
@@ -242,6 +193,7 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     if settings is None:
         settings = problem.nlp if problem.nlp is not None else ArmSettings()
     settings = _settings(settings, options)
+    check_free_floating_plan(problem, options, name)
     limits = problem.resolved_limits(robot)
     cmodel = CollisionModel(robot, limits.exclude_pairs)
     driven = driven_joints(robot, settings, str(problem.path))
@@ -250,33 +202,69 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     ws = choose(problem, robot, dataclasses.replace(options, wheels=False), warm, driven, cmodel, limits.clearance_m)
     check_guard(problem, robot, settings, ws, driven)
     setup = PlanSetup(name, settings, ws, cmodel, wheels, monitor_of(options, f"{name} on {problem.name}"))
-    solved = _solve_meshes(problem, robot, options, setup, mesh_intervals(settings, ws.phases, str(problem.path)))
+    intervals = mesh_intervals(settings, ws.phases, str(problem.path))
+    start, history = free_floating_start(problem, robot, options, setup, warm, intervals)
+    solved = _solve_meshes(problem, robot, options, setup, intervals, start, history)
     return _repaired(problem, robot, options, setup, solved, limits)
 
 
-def history_entry(mesh, controls, res, **extra) -> dict:
-    """One ``mesh_history`` entry: the mesh, its control intervals, IPOPT's cost, iterations
-    and time (and ``extra``)."""
-    return {
-        "intervals": list(mesh),
-        "control_intervals": list(controls),
-        "cost": res.cost,
-        "iterations": res.iterations,
-        "ipopt_time_s": res.ipopt_time_s,
-        **({"elastic": list(res.elastic)} if res.elastic else {}),
-        **extra,
-    }
+def check_free_floating_plan(problem, options, name: str) -> None:
+    """Refuse ``options.free_floating_plan`` outside RW mode, or when it is not a free-floating
+    record of ``name`` on ``problem`` (one line)."""
+    rec = options.free_floating_plan
+    if rec is None:
+        return
+    if not options.wheels or options.warm_start is not None:
+        raise PlannerError(f"{name}: a free-floating plan is the start of RW mode (--wheels) without --warm-start")
+    got = (rec.get("problem"), rec.get("planner"), rec.get("mode"))
+    if got != (problem.name, name, "free-floating"):
+        raise PlannerError(f"{name}: expected the free-floating plan of {name} on {problem.name}, got {got}")
 
 
-def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals) -> Solved:
+def free_floating_start(
+    problem, robot, options, setup: PlanSetup, warm: str, intervals
+) -> tuple[WarmStart | None, list]:
+    """In RW mode, the start of the NLP with wheels: the free-floating plan (:func:`plan`
+    without wheels, on the same settings), and its ``mesh_history`` entries, marked
+    ``free_floating`` with its IPOPT status.
+
+    That plan, the wheels at rest, meets every row of the NLP with wheels, which then only
+    moves it where the wheels help instead of the whole path from the warm start. (None, [])
+    in free-floating mode or with the user's ``--warm-start``; (None, its entries) when IPOPT
+    does not solve the free-floating NLP: the NLP with wheels then
+    starts from the warm start.
+    """
+    if setup.wheels is None or options.warm_start is not None:
+        return None, []
+    record = options.free_floating_plan
+    try:
+        if record is None:
+            setup.monitor.note("the free-floating plan first: the plan with wheels starts from it")
+            free = dataclasses.replace(options, wheels=False)
+            record = plan(problem, robot, free, name=setup.name, warm=warm, settings=setup.settings)
+    except SolverError as exc:
+        setup.monitor.note(
+            f"the free-floating plan stopped with {exc.status}: the plan with wheels starts from {setup.ws.name}"
+        )
+        failed = (
+            exc.record["metrics"]["mesh_history"] if exc.record else [history_entry(intervals, intervals, exc.result)]
+        )
+        return None, [{**h, "free_floating": exc.status} for h in failed]
+    status = record["solver"]["return_status"]
+    start = record_start(record, FREE_FLOATING_START, problem, robot, setup.ws, setup.cmodel, FREE_FLOATING_START)
+    return start, [{**h, "free_floating": status} for h in record["metrics"]["mesh_history"]]
+
+
+def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals, start=None, history=()) -> Solved:
     """The NLP solved on ``intervals``, then on each of ``refine`` doublings of it in the
     same control space (:meth:`planner.planners.nlp.assembly.Builder.build`): what the
     doublings change is the transcription's error and its margins between points, so the
-    cost's change measures them."""
+    cost's change measures them. ``start``: the first mesh's start (default the warm
+    start); ``history``: the mesh history entries before this NLP's."""
     settings = setup.settings
     builder = make_builder(problem, robot, settings, setup.ws, setup.cmodel, setup.wheels)
     ipopt = ipopt_options(settings, options)
-    history, label, start = [], f"{setup.name} on {problem.name}", setup.ws
+    history, label, start = list(history), f"{setup.name} on {problem.name}", start or setup.ws
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
         setup.monitor.note(f"building the NLP on mesh {list(mesh)}")
@@ -350,44 +338,6 @@ def _repaired(problem, robot, options, setup: PlanSetup, solved: Solved, limits)
     record["metrics"]["limit_repairs"] = repairs
     record["metrics"]["limit_repair_kept"] = f"solve {kept + 1} of {len(records)}"
     return record
-
-
-def attach_failed_record(exc: SolverError, problem, robot, options, setup: PlanSetup, solved: Solved, meshes) -> None:
-    """``exc.record``: the record of the failed solve's best iterate (``solver.success``
-    False; its plan read back and simulated as any other), for ``planner solve --out`` to
-    write; None when even that iterate cannot be simulated (the error line still says why).
-    ``meshes``: the failed solve's (mesh, control intervals)."""
-    res = best_result(solved.res)
-    best = solved.res.best.iteration if solved.res.best is not None else None
-    history = [*solved.history, history_entry(*meshes, res, best_iterate=best)]
-    try:
-        exc.record = record_of(problem, robot, options, setup, dataclasses.replace(solved, res=res, history=history))
-    except Exception:  # noqa: BLE001 (the record is an extra: the SolverError says what failed)
-        exc.record = None
-
-
-def record_of(problem, robot, options, setup: PlanSetup, solved: Solved) -> dict:
-    """The SPEC record of a solved NLP: the plan read back (the reactionless phases
-    integrated again at ``options.dt``), simulated, with the solver block and NLP metrics."""
-    built, res, history, wheels = solved.built, solved.res, solved.history, setup.wheels
-    sol = read_solution(built, solved.builder.ns, res.x, options.dt)
-    sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
-    solver = solver_info(
-        status="success" if res.success else "failed",
-        return_status=res.status,
-        iterations=sum(h["iterations"] for h in history),
-        cost=res.cost,
-        primal_infeasibility=res.inf_pr,
-        dual_infeasibility=res.inf_du,
-        ipopt_time_s=sum(h["ipopt_time_s"] for h in history),
-        nodes=int(len(sol.node_t)),
-        variables=int(built.nlp["x"].numel()),
-        constraints=int(built.nlp["g"].numel()),
-    )
-    extra = _extra(setup, robot, solved, sol)
-    if sol.node_quat is not None:
-        extra["nlp_base_quat"] = sol.node_quat.tolist()
-    return make_record(problem.name, setup.name, robot, sim, sol.phases, solver, extra)
 
 
 PLANNERS = {

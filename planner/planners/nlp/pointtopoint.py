@@ -39,18 +39,8 @@ from planner.planners.controllers import joint_interpolation
 from planner.planners.kinds import final_joint_error, finite_q
 from planner.planners.maneuvers import validate_params
 from planner.planners.nlp import endpoint, repair, retime
-from planner.planners.nlp.fullarm import (
-    PlanSetup,
-    Solved,
-    attach_failed_record,
-    check_guard,
-    driven_joints,
-    history_entry,
-    make_builder,
-    monitor_of,
-    record_of,
-    solve,
-)
+from planner.planners.nlp.fullarm import check_guard, driven_joints, make_builder, monitor_of, solve
+from planner.planners.nlp.plan_record import PlanSetup, Solved, attach_failed_record, history_entry, record_of
 from planner.planners.nlp.settings import ArmSettings, ipopt_options, mesh_intervals
 from planner.planners.nlp.warm_start import WarmStart, min_clearance
 from planner.record import Phase

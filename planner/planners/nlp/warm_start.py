@@ -107,13 +107,19 @@ def min_clearance(ws: WarmStart, cmodel: CollisionModel) -> float:
 
 
 def from_record(path: str, problem, robot, rns: WarmStart, cmodel: CollisionModel) -> WarmStart:
-    """A start of the user's own (``--warm-start RECORD``): the record's joint path re-timed
-    to the RNS plan's total time (:func:`planner.planners.nlp.retime.retimed_plan`), on
-    the record's phases when they have the RNS plan's structure (the same reactionless
-    flags in the same order; their durations scaled to the total), else the RNS plan's."""
+    """A start of the user's own (``--warm-start RECORD``): :func:`record_start` of the record
+    at ``path``."""
+    return record_start(load_record(path, "--warm-start"), path, problem, robot, rns, cmodel)
+
+
+def record_start(record: dict, path: str, problem, robot, rns: WarmStart, cmodel: CollisionModel, name=None):
+    """A start from a record's plan: its joint path re-timed to the RNS plan's total time
+    (:func:`planner.planners.nlp.retime.retimed_plan`; ``path`` names the record in errors
+    and, without ``name``, in the start's name), on the record's phases when they have the
+    RNS plan's structure (the same reactionless flags in the same order; their durations
+    scaled to the total), else the RNS plan's."""
     p = problem.params
     t0, t1 = rns.phases[0].t0, rns.phases[-1].t1
-    record = load_record(path, "--warm-start")
     traj, label = retime.retimed_plan(record, path, robot.arm_joints, p.q_i, p.q_f, t1 - t0)
     traj = shifted(traj, t0)
     phases = rns.phases
@@ -128,7 +134,7 @@ def from_record(path: str, problem, robot, rns: WarmStart, cmodel: CollisionMode
             dataclasses.replace(ph, t0=t0 + scale * (s.t0 - saved[0].t0), t1=t0 + scale * (s.t1 - saved[0].t0))
             for ph, s in zip(rns.phases, saved)
         )
-    ws = WarmStart(label, phases, traj, picked=rns.picked)
+    ws = WarmStart(name or label, phases, traj, picked=rns.picked)
     return dataclasses.replace(ws, min_clearance_m=min_clearance(ws, cmodel))
 
 
