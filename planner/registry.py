@@ -50,7 +50,7 @@ APPLICABLE: dict[str, frozenset] = {
 }
 
 # the planners whose RW mode starts from their free-floating plan (Options.free_floating_plan)
-FREE_FLOATING_START = frozenset(fullarm.PLANNERS)
+RW_FROM_FREE_FLOATING = frozenset(fullarm.PLANNERS)
 # the planners that simulate a start with angular momentum ([params] momentum, free-floating
 # mode): the closed-form ones; the NLP's dynamics are those of zero momentum
 DRIFTING = frozenset(maneuvers.PLANNERS)
@@ -67,9 +67,9 @@ def takers(option: str) -> list[str]:
 
 def check_applicable(planner: str, options: Options) -> None:
     """Refuse a run option given to a planner it does not apply to (one line naming both)."""
-    if options.free_floating_plan is not None and planner not in fullarm.PLANNERS:
+    if options.free_floating_plan is not None and planner not in RW_FROM_FREE_FLOATING:
         raise PlannerError(
-            f"planner '{planner}' does not take a free-floating plan (it applies to: {', '.join(fullarm.PLANNERS)})"
+            f"planner '{planner}' does not take Options.free_floating_plan (it applies to: {', '.join(sorted(RW_FROM_FREE_FLOATING))})"
         )
     for name in given_options(options):
         if name not in APPLICABLE.get(planner, ()):

@@ -50,7 +50,9 @@ def test_wheel_plan_starts_from_the_free_floating_plan_and_reproduces_its_refere
     history = wheel_plan["metrics"]["mesh_history"]
     assert history[0]["free_floating"] == "Solve_Succeeded" and "free_floating" not in history[-1]
     assert history[0]["cost"] == plan.rec["solver"]["cost"]
-    assert history[-1]["iterations"] < history[0]["iterations"]
+    assert history[-1]["iterations"] < history[0]["iterations"] == plan.rec["solver"]["iterations"]
+    assert wheel_plan["solver"]["iterations"] == history[-1]["iterations"]  # its own solve's
+    assert wheel_plan["metrics"]["nlp_start"] == fullarm.FREE_FLOATING_START
     assert wheel_plan["mode"] == "rw" and wheel_plan["validity"]["valid"], wheel_plan["validity"]["violations"]
     t, tau = np.asarray(wheel_plan["t"]), np.asarray(wheel_plan["rw_torque"])
     for p in (p for p in wheel_plan["phases"] if p["reactionless"]):

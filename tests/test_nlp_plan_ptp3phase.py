@@ -55,7 +55,7 @@ def test_wheel_plan_is_valid_and_beats_free_floating_and_saturated_js_c(plan, wh
     first, last = rec["metrics"]["mesh_history"][0], rec["metrics"]["mesh_history"][-1]
     assert first["free_floating"] == "Solve_Succeeded" and "free_floating" not in last
     assert first["cost"] == pytest.approx(free["solver"]["cost"], rel=1e-9)
-    assert last["iterations"] < first["iterations"]
+    assert last["iterations"] < first["iterations"] and rec["solver"]["iterations"] == last["iterations"]
     block = rec["validity"]
     assert block["valid"], block["violations"]
     assert block["max_rw_torque_ratio"] <= 1.0 and block["max_rw_speed_ratio"] <= 1.0

@@ -19,16 +19,19 @@ import pytest
 
 from planner.errors import PlannerError
 from planner.model.validity import verdict
+from planner.options import Options
 from planner.problems import list_problems, load_problem
 from planner.record import read_record
 from planner.report import build as report
 from planner.report import grid, paper
+from planner.report import pool as report_pool
 from planner.report.cache import cache_key, input_files, source_hash
 from planner.report.reference import load_entries
 from planner.report.render import section_notes
 from planner.report.rows import claim_rows, figure_caption, main_rows
-from planner.report.sections import Run, Section, plan_sections
+from planner.report.sections import Run, Section, _with_free_floating_plan, plan_sections
 from planner.report.tables import RESIDUAL_NOTE, ROTATION_NOTE, cell
+from planner.solving import solve
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -243,7 +246,6 @@ def test_changed_problem_file_reruns_only_that_problem(built, copied, tmp_path):
 
 def test_failed_run_is_reported_and_raised(copied, tmp_path):
     """A run that fails (here: its robot URDF does not parse) is a table row; the report is written, then raises."""
-    from planner.errors import PlannerError
 
     src = copied[0]
     (tmp_path / "broken.urdf").write_text("<robot name='broken'><link")
@@ -289,7 +291,6 @@ def test_reduced_sweep_is_announced():
 
 
 def test_cache_key_changes_with_inputs(copied):
-    from planner.options import Options
 
     prob = load_problem(copied[0])
     code = source_hash()
@@ -387,9 +388,6 @@ def test_rw_planners_must_take_the_wheels(tmp_path):
 def test_pool_solves_in_worker_processes_like_this_one():
     """Two runs on two spawned workers give the records a solve in this process gives; a
     failure comes back as its one line, not as an exception."""
-    from planner.options import Options
-    from planner.report import pool as report_pool
-    from planner.solving import solve
 
     jobs = [
         (str(load_problem("ptp-3phase").path), "joint-interp", Options()),
@@ -433,9 +431,6 @@ def test_full_only_must_name_the_problems_planners(tmp_path):
 def test_a_job_that_waits_starts_after_its_prerequisite_as_prepared_from_its_outcome(monkeypatch, workers):
     """``waits``: job 1 (the most expensive, so first without the wait) starts once job 0 has
     ended, as ``prepare`` makes it from job 0's outcome; on one worker and on two."""
-    from planner.options import Options
-    from planner.report import pool as report_pool
-
     monkeypatch.setattr(report_pool, "worker_count", lambda jobs: workers)
     ptp, deploy = (str(load_problem(name).path) for name in ("ptp-3phase", "deploy-full"))
     jobs = [(ptp, "joint-interp", Options()), (deploy, "no-such-planner", Options())]
@@ -449,15 +444,17 @@ def test_a_job_that_waits_starts_after_its_prerequisite_as_prepared_from_its_out
     assert [k for k, _ in order] == [0, 1]
     assert seen["prerequisite"].record["planner"] == "joint-interp"
     assert order[1][1].error is None and order[1][1].record["planner"] == "rns-deploy"
+    assert jobs[1][1] == "no-such-planner"  # the caller's list is not changed
+    # a wait that could never run is refused before any job starts
+    for waits in ({1: (5, prepare)}, {0: (1, prepare), 1: (0, prepare)}, {1: (1, prepare)}):
+        with pytest.raises(ValueError, match="solve_all: job"):
+            report_pool.solve_all(jobs, [0.0, 0.0], lambda k, outcome: pytest.fail("ran"), waits=waits)
 
 
 def test_an_rw_nlp_run_of_the_report_starts_from_its_free_floating_run():
     """The report's RW run of an NLP planner gets the free-floating run's record: at once when
     that run is cached; else it waits for that run and gets its record, or runs as it was
     when that run failed; the record's cache key is the run's without it."""
-    from planner.options import Options
-    from planner.report.sections import Run, Section, _with_free_floating_plan
-
     prob = load_problem("ptp-3phase")
     free, rw = Run(prob, "nlp-3phase"), Run(prob, "nlp-3phase", wheels=True)
     section = Section(prob, [free, rw])

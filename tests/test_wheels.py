@@ -201,21 +201,27 @@ def test_rw_mode_of_the_nlp_starts_from_the_free_floating_plan_or_says_why_not(t
         solve(problem, "nlp-3phase", Options(wheels=True))
     history = err.value.record["metrics"]["mesh_history"]
     assert [h.get("free_floating") for h in history] == ["Maximum_Iterations_Exceeded", None]
-    assert [h["iterations"] for h in history] == [3, 3] and err.value.record["solver"]["iterations"] == 6
-    assert err.value.record["metrics"]["warm_start"] == "rns-3phase"
+    # the solver block is the plan with wheels' own: the free-floating solve counts in its entry
+    assert [h["iterations"] for h in history] == [3, 3] and err.value.record["solver"]["iterations"] == 3
+    assert err.value.record["metrics"]["nlp_start"] == err.value.record["metrics"]["warm_start"] == "rns-3phase"
 
 
 def test_a_free_floating_plan_is_refused_where_it_is_no_start():
     """Options.free_floating_plan (the report's): only for the NLP planners' RW mode, and only
     the free-floating record of the same planner and problem; each refusal one line, before
     any solve."""
-    record = {"problem": "ptp-3phase", "planner": "nlp-3phase", "mode": "free-floating"}
+    record = {
+        "problem": "ptp-3phase",
+        "planner": "nlp-3phase",
+        "mode": "free-floating",
+        "solver": {"status": "success"},
+    }
     with pytest.raises(PlannerError, match=r"^Options.free_floating_plan: expected a record \(dict\)"):
         Options(free_floating_plan="r.json")
-    with pytest.raises(PlannerError, match=r"planner 'joint-interp' does not take a free-floating plan"):
+    with pytest.raises(PlannerError, match=r"planner 'joint-interp' does not take Options.free_floating_plan"):
         solve("ptp-3phase", "joint-interp", Options(wheels=True, free_floating_plan=record))
-    with pytest.raises(PlannerError, match=r"is the start of RW mode \(--wheels\)"):
+    with pytest.raises(PlannerError, match=r"free_floating_plan: only for nlp-3phase in RW mode \(--wheels\)"):
         solve("ptp-3phase", "nlp-3phase", Options(free_floating_plan=record))
-    other = {**record, "mode": "rw"}
-    with pytest.raises(PlannerError, match=r"expected the free-floating plan of nlp-3phase on ptp-3phase, got"):
-        solve("ptp-3phase", "nlp-3phase", Options(wheels=True, free_floating_plan=other))
+    for other in ({**record, "mode": "rw"}, {**record, "solver": {"status": "failed"}}, record):  # the last: no samples
+        with pytest.raises(PlannerError, match=r"expected the solved free-floating record of nlp-3phase on ptp-3phase"):
+            solve("ptp-3phase", "nlp-3phase", Options(wheels=True, free_floating_plan=other))

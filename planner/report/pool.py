@@ -65,40 +65,47 @@ def solve_all(
 ) -> None:
     """Solve ``jobs`` (problem file, planner, options), calling ``on_done(index, outcome)`` as each ends.
 
-    ``costs`` (expected seconds per job) order the work longest first, so that the long
-    NLP solves do not end up one after another at the end. ``worker`` (a module-level
-    function, sent to the worker processes by name) runs one job. ``waits``: job j -> (k,
-    ``prepare``): job j starts once job k has ended, as ``prepare(k's outcome)`` (its
-    problem file, planner and options). An exception here (SIGTERM, Ctrl-C) cancels the
-    queued jobs and ends the workers at once.
+    ``costs`` (expected seconds per job): of the jobs ready to start, the most expensive
+    starts first, so that the long NLP solves do not end up one after another at the end.
+    ``worker`` (a module-level function, sent to the worker processes by name) runs one job.
+    ``waits``: job j -> (k, ``prepare``): job j is ready once job k has ended and ``on_done``
+    has taken k's outcome; it then runs as ``prepare(k's outcome)`` (its problem file,
+    planner and options) in place of ``jobs[j]`` (the list itself is not changed). An
+    exception here (SIGTERM, Ctrl-C) cancels the queued jobs and ends the workers at once.
     """
-    waits = waits or {}
+    jobs, waits = list(jobs), dict(waits or {})
+    _check_waits(waits, len(jobs))
     after: dict[int, list[int]] = {}
     for j, (k, _) in waits.items():
         after.setdefault(k, []).append(j)
-    order = sorted((k for k in range(len(jobs)) if k not in waits), key=lambda k: -costs[k])
-    if worker_count(len(jobs)) == 1:
-        queue = list(order)
-        while queue:
-            i = queue.pop(0)
-            outcome = worker(*jobs[i])
-            on_done(i, outcome)
-            for j in after.get(i, ()):
-                jobs[j] = waits[j][1](outcome)
-                queue.insert(0, j)
+    ready = [k for k in range(len(jobs)) if k not in waits]
+    workers = worker_count(len(jobs))
+
+    def finish(i: int, outcome: Outcome) -> None:
+        on_done(i, outcome)
+        for j in after.get(i, ()):
+            jobs[j] = waits[j][1](outcome)
+            ready.append(j)
+
+    def take() -> int:
+        ready.sort(key=lambda k: (costs[k], -k))  # the most expensive; of equal ones the first
+        return ready.pop()
+
+    if workers == 1:
+        while ready:
+            i = take()
+            finish(i, worker(*jobs[i]))
         return
-    pool = ProcessPoolExecutor(worker_count(len(jobs)), mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
     try:
-        running = {pool.submit(worker, *jobs[i]): i for i in order}
-        while running:
+        running: dict = {}
+        while ready or running:
+            while ready and len(running) < workers:
+                i = take()
+                running[pool.submit(worker, *jobs[i])] = i
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in finished:
-                i = running.pop(future)
-                outcome = future.result()
-                on_done(i, outcome)
-                for j in after.get(i, ()):
-                    jobs[j] = waits[j][1](outcome)
-                    running[pool.submit(worker, *jobs[j])] = j
+                finish(running.pop(future), future.result())
     except BaseException:  # SIGTERM, Ctrl-C, a failed callback: stop now, not after the queue
         # the running solves would go on for minutes and the executor has no public way to
         # stop them: its processes (which shutdown() forgets) are ended here
@@ -108,3 +115,17 @@ def solve_all(
             process.terminate()
         raise
     pool.shutdown(wait=True)
+
+
+def _check_waits(waits: dict, count: int) -> None:
+    """ValueError when a wait names no job of the ``count``, or when following the waits from a
+    job never reaches one that waits for nothing (it would never run)."""
+    for j, (k, _) in waits.items():
+        if not (0 <= j < count and 0 <= k < count):
+            raise ValueError(f"solve_all: job {j} waits for job {k}; expected jobs 0..{count - 1}")
+        seen = {j}
+        while k in waits:
+            if k in seen:
+                raise ValueError(f"solve_all: job {j}'s waits come back to job {k}; it would never run")
+            seen.add(k)
+            k = waits[k][0]

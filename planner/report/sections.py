@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from planner.record import read_record, write_record
-from planner.registry import FREE_FLOATING_START, restrict
+from planner.registry import RW_FROM_FREE_FLOATING, restrict
 from planner.report.cache import cache_key, cached_record, record_path
 from planner.report.grid import run_options
 from planner.report.pool import Outcome, solve_all
@@ -117,9 +117,9 @@ def run_all(sections: list[Section], full: bool, progress: bool, code: str, out:
             continue
         log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
         job = (str(s.problem.path), run.planner, options)
-        if run.planner in FREE_FLOATING_START and not run.wheels:
+        if run.planner in RW_FROM_FREE_FLOATING and not run.wheels:
             free_jobs[(s.problem.name, run.planner)] = len(jobs)
-        if run.planner in FREE_FLOATING_START and run.wheels:
+        if run.planner in RW_FROM_FREE_FLOATING and run.wheels:
             job = _with_free_floating_plan(s, run, job, free_jobs, waits, len(jobs))
         jobs.append(job)
         costs.append(expected.get((s.problem.name, run.planner, variant_of(options.wheels, options.grid)), 0.0))
@@ -136,7 +136,7 @@ def run_all(sections: list[Section], full: bool, progress: bool, code: str, out:
 
 def _with_free_floating_plan(section: Section, run: Run, job: tuple, free_jobs: dict, waits: dict, index: int):
     """The job of an RW run whose plan starts from the free-floating run's
-    (:data:`planner.registry.FREE_FLOATING_START`): given that run's record when it is
+    (:data:`planner.registry.RW_FROM_FREE_FLOATING`): given that run's record when it is
     cached; else job ``index`` waits for that run (``waits``, :func:`solve_all`) and then
     gets its record, or solves the free-floating plan itself when it failed. The record's
     cache key is that of the run without it: the plan is the same either way."""

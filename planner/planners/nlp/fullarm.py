@@ -177,8 +177,7 @@ def make_builder(
 
 def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings | None = None) -> dict:
     """Full-arm NLP plan: warm start from ``warm``, optimise, integrate and re-simulate; in
-    RW mode the NLP with wheels starts from the free-floating NLP's optimum
-    (:func:`free_floating_start`).
+    RW mode the NLP with wheels starts from the free-floating plan (:func:`free_floating_start`).
 
     Parameters
     ----------
@@ -204,21 +203,34 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     setup = PlanSetup(name, settings, ws, cmodel, wheels, monitor_of(options, f"{name} on {problem.name}"))
     intervals = mesh_intervals(settings, ws.phases, str(problem.path))
     start, history = free_floating_start(problem, robot, options, setup, warm, intervals)
+    setup = dataclasses.replace(setup, start=start.name) if start is not None else setup
     solved = _solve_meshes(problem, robot, options, setup, intervals, start, history)
     return _repaired(problem, robot, options, setup, solved, limits)
 
 
 def check_free_floating_plan(problem, options, name: str) -> None:
-    """Refuse ``options.free_floating_plan`` outside RW mode, or when it is not a free-floating
-    record of ``name`` on ``problem`` (one line)."""
+    """Refuse ``options.free_floating_plan`` outside RW mode, or when it is not the solved
+    free-floating record of ``name`` on ``problem`` with the run's objective (one line)."""
     rec = options.free_floating_plan
     if rec is None:
         return
+    where = "Options.free_floating_plan"
     if not options.wheels or options.warm_start is not None:
-        raise PlannerError(f"{name}: a free-floating plan is the start of RW mode (--wheels) without --warm-start")
-    got = (rec.get("problem"), rec.get("planner"), rec.get("mode"))
-    if got != (problem.name, name, "free-floating"):
-        raise PlannerError(f"{name}: expected the free-floating plan of {name} on {problem.name}, got {got}")
+        raise PlannerError(f"{where}: only for {name} in RW mode (--wheels) without --warm-start")
+    solver, metrics, run = (
+        rec.get(key) if isinstance(rec.get(key), dict) else {} for key in ("solver", "metrics", "options")
+    )
+    got = (rec.get("problem"), rec.get("planner"), rec.get("mode"), solver.get("status"), run.get("objective"))
+    want = (problem.name, name, "free-floating", "success", options.objective)
+    if got != want or not all(key in rec for key in ("t", "q", "qdot", "phases", "joint_names")):
+        raise PlannerError(
+            f"{where}: expected the solved free-floating record of {name} on {problem.name} (objective "
+            f"{options.objective}) with its samples and phases, got problem, planner, mode, status, objective {got}"
+        )
+    if not isinstance(metrics.get("mesh_history"), list):
+        raise PlannerError(
+            f"{where}.metrics.mesh_history: expected the record's solves, got {metrics.get('mesh_history')!r:.40}"
+        )
 
 
 def free_floating_start(
@@ -228,11 +240,12 @@ def free_floating_start(
     without wheels, on the same settings), and its ``mesh_history`` entries, marked
     ``free_floating`` with its IPOPT status.
 
-    That plan, the wheels at rest, meets every row of the NLP with wheels, which then only
-    moves it where the wheels help instead of the whole path from the warm start. (None, [])
-    in free-floating mode or with the user's ``--warm-start``; (None, its entries) when IPOPT
-    does not solve the free-floating NLP: the NLP with wheels then
-    starts from the warm start.
+    That plan, the wheels at rest, is feasible for the NLP with wheels (to the resampling of
+    its record), which then only moves it where the wheels help instead of the whole path
+    from the warm start. ``options.free_floating_plan``, when given, is that record (the
+    report's free-floating run). (None, []) in free-floating mode or with the user's
+    ``--warm-start``; (None, its entries) when IPOPT does not solve the free-floating NLP:
+    the NLP with wheels then starts from the warm start.
     """
     if setup.wheels is None or options.warm_start is not None:
         return None, []

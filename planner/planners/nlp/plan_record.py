@@ -27,8 +27,9 @@ NOT_A_MESH = ("limit_repair", "best_iterate", "free_floating")
 class PlanSetup:
     """What an NLP plan is solved with: the record's planner ``name``, the ``[nlp]``
     settings, the warm start, the problem's collision model, the planned wheels (None:
-    free-floating) and what its solves show
-    (:func:`planner.planners.nlp.fullarm.monitor_of`; default: nothing)."""
+    free-floating), what its solves show (:func:`planner.planners.nlp.fullarm.monitor_of`;
+    default: nothing) and the first solve's start when it is not the warm start (the record's
+    ``nlp_start``)."""
 
     name: str
     settings: ArmSettings
@@ -36,12 +37,14 @@ class PlanSetup:
     cmodel: CollisionModel
     wheels: WheelModel | None = None
     monitor: Monitor = field(default_factory=quiet)
+    start: str = ""  # the name of the first solve's start when it is not the warm start
 
 
 @dataclass(frozen=True)
 class Solved:
     """An NLP solve's outcome: the builder, the NLP it built, IPOPT's result of the last
-    mesh and the mesh history (per mesh: 'intervals', 'cost', 'iterations', 'ipopt_time_s')."""
+    mesh and the mesh history (per solve: 'intervals', 'cost', 'iterations', 'ipopt_time_s';
+    first, marked 'free_floating', those of the free-floating plan an RW-mode plan started from)."""
 
     builder: Builder
     built: object
@@ -56,6 +59,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
     return {
         "objective": settings.objective,
         "warm_start": ws.name,
+        "nlp_start": setup.start or ws.name,
         "warm_start_reason": ws.reason,
         "warm_start_min_clearance_m": ws.min_clearance_m,
         "driven_joints": [robot.arm_joints[i] for i in built.driven],
@@ -108,15 +112,17 @@ def record_of(problem, robot, options, setup: PlanSetup, solved: Solved) -> dict
     integrated again at ``options.dt``), simulated, with the solver block and NLP metrics."""
     built, res, history, wheels = solved.built, solved.res, solved.history, setup.wheels
     sol = read_solution(built, solved.builder.ns, res.x, options.dt)
+    # this NLP's solves: the free-floating plan a start came from counts in its own record
+    own = [h for h in history if "free_floating" not in h]
     sim = simulate(robot, sol.traj, dt=options.dt, wheels=wheels is not None, wheel_momentum=sol.wheel_momentum)
     solver = solver_info(
         status="success" if res.success else "failed",
         return_status=res.status,
-        iterations=sum(h["iterations"] for h in history),
+        iterations=sum(h["iterations"] for h in own),
         cost=res.cost,
         primal_infeasibility=res.inf_pr,
         dual_infeasibility=res.inf_du,
-        ipopt_time_s=sum(h["ipopt_time_s"] for h in history),
+        ipopt_time_s=sum(h["ipopt_time_s"] for h in own),
         nodes=int(len(sol.node_t)),
         variables=int(built.nlp["x"].numel()),
         constraints=int(built.nlp["g"].numel()),
