@@ -54,7 +54,14 @@ def load_record(path: str | Path, what: str = "") -> dict:
     """
     path = Path(path)
     name = f"{what} {path}".strip()
-    record = _read_json(path, name)
+    return check_record(_read_json(path, name), name, path)
+
+
+def check_record(record, name: str, path: str | Path | None = None) -> dict:
+    """``record`` (a JSON value: a file's, or a record handed over in memory) checked as
+    :func:`load_record` checks a file's; ``name`` starts an error line about the whole
+    record, ``path`` (default ``name``) one about a key. Returns the record."""
+    path = name if path is None else path
     if not isinstance(record, dict):
         raise PlannerError(
             f"{name}: expected a JSON object (a record of planner solve --out), got {type(record).__name__}"
@@ -95,7 +102,7 @@ def _read_json(path: Path, name: str):
         raise PlannerError(f"{name}: not a JSON record ({str(exc).splitlines()[0]})") from None
 
 
-def _samples(path: Path, record: dict, key: str, columns: int) -> np.ndarray:
+def _samples(path: str | Path, record: dict, key: str, columns: int) -> np.ndarray:
     """``record[key]`` as an (N, columns) float array (N = len(t)); one line otherwise."""
     try:
         values = np.asarray(record[key], dtype=float)
@@ -118,7 +125,7 @@ def _is_number(value) -> bool:
         return False
 
 
-def _unit(path: Path, key: str, quat: np.ndarray) -> None:
+def _unit(path: str | Path, key: str, quat: np.ndarray) -> None:
     """Refuse quaternions that are not of unit length (a zero one has no attitude)."""
     off = np.abs(np.linalg.norm(quat, axis=1) - 1.0)
     if off.max() > UNIT_TOL:
@@ -126,7 +133,7 @@ def _unit(path: Path, key: str, quat: np.ndarray) -> None:
         raise PlannerError(f"{path}.{key}[{k}]: |q| = {np.linalg.norm(quat[k]):.6g}; expected unit quaternions")
 
 
-def _check_phases(path: Path, record: dict) -> None:
+def _check_phases(path: str | Path, record: dict) -> None:
     """``phases``, if present: a list of objects with ``name``, ``t0``, ``t1`` [s] and ``reactionless``."""
     phases = record.get("phases", [])
     kinds = {"name": str, "t0": (int, float), "t1": (int, float), "reactionless": bool}
@@ -141,7 +148,7 @@ def _check_phases(path: Path, record: dict) -> None:
             )
 
 
-def _check_samples(path: Path, record: dict) -> None:
+def _check_samples(path: str | Path, record: dict) -> None:
     n = len(record["joint_names"])
     if not all(isinstance(name, str) for name in record["joint_names"]):
         raise PlannerError(f"{path}.joint_names: expected the arm's joint names (strings)")

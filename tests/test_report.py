@@ -461,10 +461,11 @@ def test_an_rw_nlp_run_of_the_report_starts_from_its_free_floating_run():
     job = (str(prob.path), "nlp-3phase", Options(wheels=True))
     free.record = {"planner": "nlp-3phase", "q": [[0.0]]}
     waits = {}
-    path, planner, options = _with_free_floating_plan(section, rw, job, {}, waits, 3)
+    path, planner, options = _with_free_floating_plan(section, rw, job, [], waits, 3)
     assert options.free_floating_plan is free.record and not waits and (path, planner) == job[:2]
     free.record = None
-    assert _with_free_floating_plan(section, rw, job, {(prob.name, "nlp-3phase"): 1}, waits, 3) == job
+    pending = [(1, section, Run(prob, "rns-3phase"), None, ""), (2, section, free, None, "")]
+    assert _with_free_floating_plan(section, rw, job, pending, waits, 3) == job
     prerequisite, prepare = waits[3]
     assert prerequisite == 1 and prepare(None) == job  # the free-floating run failed: as it was
     free.record = {"planner": "nlp-3phase"}

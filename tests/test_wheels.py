@@ -225,3 +225,9 @@ def test_a_free_floating_plan_is_refused_where_it_is_no_start():
     for other in ({**record, "mode": "rw"}, {**record, "solver": {"status": "failed"}}, record):  # the last: no samples
         with pytest.raises(PlannerError, match=r"expected the solved free-floating record of nlp-3phase on ptp-3phase"):
             solve("ptp-3phase", "nlp-3phase", Options(wheels=True, free_floating_plan=other))
+    # a record that says the right things but holds no samples: checked as a --warm-start file is
+    solved = {**record, "solver": {"status": "success", "return_status": "Solve_Succeeded"}}
+    with pytest.raises(
+        PlannerError, match=r"free-floating record of nlp-3phase on ptp-3phase: record: missing key 'metrics'"
+    ):
+        solve("ptp-3phase", "nlp-3phase", Options(wheels=True, free_floating_plan=solved))

@@ -104,7 +104,7 @@ def _store(run: Run, outcome: Outcome, options, key: str, out: Path, progress: b
 def run_all(sections: list[Section], full: bool, progress: bool, code: str, out: Path) -> None:
     """Every run of the report: cached records reused, the others solved (on several cores)."""
     total = sum(len(s.runs) for s in sections)
-    jobs, costs, pending, waits, free_jobs = [], [], [], {}, {}
+    jobs, costs, pending, waits = [], [], [], {}
     # the reference's solve times order the work (the longest first); unknown runs last
     expected = {(e.problem, e.planner, e.variant): e.solve_time_s for e in load_entries()}
     for i, (s, run) in enumerate(((sec, r) for sec in sections for r in sec.runs), start=1):
@@ -117,10 +117,8 @@ def run_all(sections: list[Section], full: bool, progress: bool, code: str, out:
             continue
         log(progress, f"[{i}/{total}] {s.problem.name} / {run.label} ...")
         job = (str(s.problem.path), run.planner, options)
-        if run.planner in RW_FROM_FREE_FLOATING and not run.wheels:
-            free_jobs[(s.problem.name, run.planner)] = len(jobs)
         if run.planner in RW_FROM_FREE_FLOATING and run.wheels:
-            job = _with_free_floating_plan(s, run, job, free_jobs, waits, len(jobs))
+            job = _with_free_floating_plan(s, run, job, pending, waits, len(jobs))
         jobs.append(job)
         costs.append(expected.get((s.problem.name, run.planner, variant_of(options.wheels, options.grid)), 0.0))
         pending.append((i, s, run, options, key))
@@ -134,22 +132,23 @@ def run_all(sections: list[Section], full: bool, progress: bool, code: str, out:
     solve_all(jobs, costs, done, waits=waits)
 
 
-def _with_free_floating_plan(section: Section, run: Run, job: tuple, free_jobs: dict, waits: dict, index: int):
+def _with_free_floating_plan(section: Section, run: Run, job: tuple, pending: list, waits: dict, index: int):
     """The job of an RW run whose plan starts from the free-floating run's
     (:data:`planner.registry.RW_FROM_FREE_FLOATING`): given that run's record when it is
-    cached; else job ``index`` waits for that run (``waits``, :func:`solve_all`) and then
-    gets its record, or solves the free-floating plan itself when it failed. The record's
-    cache key is that of the run without it: the plan is the same either way."""
+    cached; else, when that run is one of the ``pending`` (per job: its index in the log,
+    section, run, options and key), job ``index`` waits for it (``waits``, :func:`solve_all`)
+    and then gets its record, or solves the free-floating plan itself when it failed. The
+    record's cache key is that of the run without it: the plan is the same either way."""
     free = next(r for r in section.runs if r.planner == run.planner and not r.wheels)
     path, planner, options = job
-    if free.record is not None:
+
+    def given(_outcome=None) -> tuple:
+        if free.record is None:
+            return job
         return path, planner, dataclasses.replace(options, free_floating_plan=free.record)
-    if (section.problem.name, run.planner) in free_jobs:
 
-        def prepare(outcome: Outcome) -> tuple:
-            if free.record is None:
-                return job
-            return path, planner, dataclasses.replace(options, free_floating_plan=free.record)
-
-        waits[index] = (free_jobs[(section.problem.name, run.planner)], prepare)
-    return job
+    if free.record is None:
+        prerequisite = next((k for k, p in enumerate(pending) if p[2] is free), None)
+        if prerequisite is not None:
+            waits[index] = (prerequisite, given)
+    return given()

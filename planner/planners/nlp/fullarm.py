@@ -36,6 +36,7 @@ from planner.planners.nlp.torque import needed as torque_needed
 from planner.planners.nlp.torque import torque_spec
 from planner.planners.nlp.warm_start import WarmStart, choose, record_start
 from planner.planners.nlp.wheels import WheelModel
+from planner.record_file import check_record
 
 FREE_FLOATING_START = "the free-floating plan"  # the start's name in RW mode
 
@@ -203,8 +204,8 @@ def plan(problem, robot, options, *, name: str, warm: str, settings: ArmSettings
     setup = PlanSetup(name, settings, ws, cmodel, wheels, monitor_of(options, f"{name} on {problem.name}"))
     intervals = mesh_intervals(settings, ws.phases, str(problem.path))
     start, history = free_floating_start(problem, robot, options, setup, warm, intervals)
-    setup = dataclasses.replace(setup, start=start.name) if start is not None else setup
-    solved = _solve_meshes(problem, robot, options, setup, intervals, start, history)
+    setup = dataclasses.replace(setup, start=start)
+    solved = _solve_meshes(problem, robot, options, setup, intervals, history)
     return _repaired(problem, robot, options, setup, solved, limits)
 
 
@@ -217,16 +218,20 @@ def check_free_floating_plan(problem, options, name: str) -> None:
     where = "Options.free_floating_plan"
     if not options.wheels or options.warm_start is not None:
         raise PlannerError(f"{where}: only for {name} in RW mode (--wheels) without --warm-start")
+    expected = f"{where}: expected the solved free-floating record of {name} on {problem.name}"
     solver, metrics, run = (
         rec.get(key) if isinstance(rec.get(key), dict) else {} for key in ("solver", "metrics", "options")
     )
     got = (rec.get("problem"), rec.get("planner"), rec.get("mode"), solver.get("status"), run.get("objective"))
     want = (problem.name, name, "free-floating", "success", options.objective)
-    if got != want or not all(key in rec for key in ("t", "q", "qdot", "phases", "joint_names")):
+    if got != want or not isinstance(solver.get("return_status"), str):
         raise PlannerError(
-            f"{where}: expected the solved free-floating record of {name} on {problem.name} (objective "
-            f"{options.objective}) with its samples and phases, got problem, planner, mode, status, objective {got}"
+            f"{expected} (objective {options.objective}), got problem, planner, mode, status, objective {got}"
         )
+    try:  # its samples and phases, as a --warm-start file's are checked
+        check_record(rec, "record")
+    except PlannerError as exc:
+        raise PlannerError(f"{expected}: {exc}") from None
     if not isinstance(metrics.get("mesh_history"), list):
         raise PlannerError(
             f"{where}.metrics.mesh_history: expected the record's solves, got {metrics.get('mesh_history')!r:.40}"
@@ -255,29 +260,29 @@ def free_floating_start(
             setup.monitor.note("the free-floating plan first: the plan with wheels starts from it")
             free = dataclasses.replace(options, wheels=False)
             record = plan(problem, robot, free, name=setup.name, warm=warm, settings=setup.settings)
+        start = record_start(record, FREE_FLOATING_START, problem, robot, setup.ws, setup.cmodel, FREE_FLOATING_START)
+        status, entries = record["solver"]["return_status"], record["metrics"]["mesh_history"]
     except SolverError as exc:
         setup.monitor.note(
             f"the free-floating plan stopped with {exc.status}: the plan with wheels starts from {setup.ws.name}"
         )
-        failed = (
+        start, status = None, exc.status
+        entries = (
             exc.record["metrics"]["mesh_history"] if exc.record else [history_entry(intervals, intervals, exc.result)]
         )
-        return None, [{**h, "free_floating": exc.status} for h in failed]
-    status = record["solver"]["return_status"]
-    start = record_start(record, FREE_FLOATING_START, problem, robot, setup.ws, setup.cmodel, FREE_FLOATING_START)
-    return start, [{**h, "free_floating": status} for h in record["metrics"]["mesh_history"]]
+    return start, [{**h, "free_floating": status} for h in entries]
 
 
-def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals, start=None, history=()) -> Solved:
-    """The NLP solved on ``intervals``, then on each of ``refine`` doublings of it in the
-    same control space (:meth:`planner.planners.nlp.assembly.Builder.build`): what the
-    doublings change is the transcription's error and its margins between points, so the
-    cost's change measures them. ``start``: the first mesh's start (default the warm
-    start); ``history``: the mesh history entries before this NLP's."""
+def _solve_meshes(problem, robot, options, setup: PlanSetup, intervals, history=()) -> Solved:
+    """The NLP solved on ``intervals`` from ``setup``'s start, then on each of ``refine``
+    doublings of it in the same control space
+    (:meth:`planner.planners.nlp.assembly.Builder.build`): what the doublings change is the
+    transcription's error and its margins between points, so the cost's change measures
+    them. ``history``: the mesh history entries before this NLP's."""
     settings = setup.settings
     builder = make_builder(problem, robot, settings, setup.ws, setup.cmodel, setup.wheels)
     ipopt = ipopt_options(settings, options)
-    history, label, start = list(history), f"{setup.name} on {problem.name}", start or setup.ws
+    history, label, start = list(history), f"{setup.name} on {problem.name}", setup.first_start
     for level in range(settings.refine + 1):
         mesh = tuple(n * 2**level for n in intervals)
         setup.monitor.note(f"building the NLP on mesh {list(mesh)}")

@@ -37,7 +37,12 @@ class PlanSetup:
     cmodel: CollisionModel
     wheels: WheelModel | None = None
     monitor: Monitor = field(default_factory=quiet)
-    start: str = ""  # the name of the first solve's start when it is not the warm start
+    start: WarmStart | None = None  # the first solve's start when it is not the warm start
+
+    @property
+    def first_start(self) -> WarmStart:
+        """The start of the first solve: :attr:`start`, else the warm start."""
+        return self.start if self.start is not None else self.ws
 
 
 @dataclass(frozen=True)
@@ -59,7 +64,7 @@ def _extra(setup: PlanSetup, robot, solved: Solved, sol) -> dict:
     return {
         "objective": settings.objective,
         "warm_start": ws.name,
-        "nlp_start": setup.start or ws.name,
+        "nlp_start": setup.first_start.name,
         "warm_start_reason": ws.reason,
         "warm_start_min_clearance_m": ws.min_clearance_m,
         "driven_joints": [robot.arm_joints[i] for i in built.driven],
